@@ -1,0 +1,393 @@
+"""The gait generator: one IS-MPC iteration per ``step`` call (paper Fig. 2).
+
+Per call at ``t_k = k delta``:
+
+1. measured CoM position/velocity and ZMP -> DCM ``(x_u, y_u)``;
+2. per-axis linear model of the horizon (:mod:`ismpc_core.axis_model`);
+3. first-footstep sub-regions: ``standard`` mode uses K-bar only (the paper's
+   baseline); ``nonconvex`` mode decomposes the non-convex KAR (crossing
+   regions, obstacles) (:mod:`ismpc_core.decomposition`);
+4. feasibility check and selection with the closed-form ``F^k(K_nu)``
+   (:mod:`ismpc_core.feasibility`, :mod:`ismpc_core.selection`);
+5. the QP (6) with the selected sub-region (:mod:`ismpc_core.qp`). If no
+   sub-region is feasible, or the solver rejects the QP, the *relaxed* QP
+   (stability constraint softened by a heavily weighted slack) is solved with
+   the least infeasible sub-region and ``status`` is ``"infeasible"``: the
+   references stay finite and callers can tell the two cases apart;
+6. references: CoM by integrating the LIP one sample from the measured state
+   with the first ZMP velocity; feet from the swing trajectory
+   (:mod:`ismpc_core.swing`).
+
+All mutable data lives in :class:`ControllerState` (``get_state``/``set_state``).
+"""
+
+from __future__ import annotations
+
+import copy
+import time
+from dataclasses import dataclass, field
+from typing import Literal, Sequence
+
+import numpy as np
+
+from .axis_model import AxisModel
+from .decomposition import Obstacle, canonical_to_support_frame, decompose_for_support, kbar
+from .feasibility import AxisFeasibility, FeasibilityRegion, feasibility_region
+from .lip import discrete_lip, dcm, lip_acceleration
+from .params import ISMPCParams
+from .plan import FootstepPlan, other_foot
+from .qp import AxisQPBuilder, QPSolution, solve_qp
+from .regions import ConvexRegion
+from .selection import Selection, select_region
+from .swing import SwingPlan, swing_step
+
+Mode = Literal["standard", "nonconvex"]
+
+
+@dataclass
+class ControllerState:
+    """Everything that changes between two ``step`` calls."""
+
+    k: int
+    landed: np.ndarray  # (2, n_p) footstep vectors (x row, y row): initial feet + landed targets [m]
+    feet_pos: dict[str, np.ndarray]  # foot reference positions (3,) [m]
+    feet_vel: dict[str, np.ndarray]  # (3,) [m/s]
+    zmp: np.ndarray  # last ZMP reference (2,) [m], used when no measurement is given
+    warm: dict[str, np.ndarray | None] = field(default_factory=dict)  # previous QP solutions
+    warm_key: tuple = ()
+    swing: SwingPlan = field(default_factory=SwingPlan)
+    swing_step_index: int = -1
+
+
+@dataclass
+class MPCOutput:
+    """References and diagnostics of one iteration (SI units; see docs/architecture.md)."""
+
+    time: float
+    com_pos_ref: np.ndarray
+    com_vel_ref: np.ndarray
+    com_acc_ref: np.ndarray
+    zmp_ref: np.ndarray
+    zmp_vel_ref: np.ndarray
+    lfoot_pos_ref: np.ndarray
+    lfoot_vel_ref: np.ndarray
+    lfoot_yaw_ref: float
+    rfoot_pos_ref: np.ndarray
+    rfoot_vel_ref: np.ndarray
+    rfoot_yaw_ref: float
+    support_foot: str
+    phase: str
+    step_index: int
+    dcm: np.ndarray
+    footsteps: np.ndarray  # (F, 2) predicted footsteps [m]
+    status: str  # "optimal" | "infeasible" | "failed"
+    solve_time_s: float
+    regions: list[ConvexRegion]  # first-footstep sub-regions, world frame (footstep positions)
+    region_feasibility: list[FeasibilityRegion]
+    selected_index: int | None  # None when no sub-region is feasible
+    used_index: int | None  # the sub-region in the QP (selected or least infeasible)
+    feasible_count: int
+    feasibility: FeasibilityRegion  # F^k of the used sub-region (or without footsteps)
+    margin: float  # signed margin of the DCM in ``feasibility`` [m]
+    zmp_box_centre: np.ndarray  # (2,) centre of the current ZMP box [m]
+
+    @property
+    def next_footstep(self) -> np.ndarray:
+        return self.footsteps[0] if len(self.footsteps) else np.full(2, np.nan)
+
+    @property
+    def selected_kind(self) -> str:
+        return self.regions[self.selected_index].kind if self.selected_index is not None else "none"
+
+
+class ISMPC:
+    """Non-convex IS-MPC gait generator.
+
+    Parameters
+    ----------
+    params: the IS-MPC settings.
+    plan: candidate footsteps and timing.
+    mode: ``"nonconvex"`` (crossing regions and obstacle decomposition) or
+        ``"standard"`` (K-bar only, the paper's baseline).
+    solver: ``"daqp"`` (default, called directly) or any qpsolvers backend name.
+    crossing: in ``nonconvex`` mode, include the crossing regions K2, K3.
+    """
+
+    def __init__(
+        self,
+        params: ISMPCParams,
+        plan: FootstepPlan,
+        mode: Mode = "nonconvex",
+        solver: str = "daqp",
+        crossing: bool = True,
+        warm_start: bool = True,
+    ) -> None:
+        if mode not in ("standard", "nonconvex"):
+            raise ValueError(f"mode: must be 'standard' or 'nonconvex', got {mode!r}")
+        if any(abs(s.yaw) > 1e-12 for s in plan.steps):
+            raise ValueError(
+                "plan: footstep orientations must all be 0 rad (a common non-zero or "
+                "varying orientation is not supported yet)"
+            )
+        self.params = params
+        self.plan = plan
+        self.mode = mode
+        self.solver = solver
+        self.crossing = crossing and mode == "nonconvex"
+        self.warm_start = warm_start
+        self._A, self._B = discrete_lip(params.eta, params.sampling_time)
+        self._qp = AxisQPBuilder(params.C, params.sampling_time, params.footstep_weight, params.fallback_slack_weight)
+        self._cand = np.vstack([plan.candidate_vector(0), plan.candidate_vector(1)])
+        self._offsets = params.sampling_time * np.arange(1, params.C + 1)
+        self.state = self.initial_state()
+
+    # -- state -------------------------------------------------------------
+    def initial_state(self) -> ControllerState:
+        lf, rf = self.plan.left_foot, self.plan.right_foot
+        return ControllerState(
+            k=0,
+            landed=self._cand.copy(),
+            feet_pos={"left": np.array([lf[0], lf[1], 0.0]), "right": np.array([rf[0], rf[1], 0.0])},
+            feet_vel={"left": np.zeros(3), "right": np.zeros(3)},
+            zmp=np.array([(lf[0] + rf[0]) / 2, (lf[1] + rf[1]) / 2]),
+        )
+
+    def get_state(self) -> ControllerState:
+        return copy.deepcopy(self.state)
+
+    def set_state(self, state: ControllerState) -> None:
+        self.state = copy.deepcopy(state)
+
+    @property
+    def time(self) -> float:
+        return self.state.k * self.params.sampling_time
+
+    # -- helpers -----------------------------------------------------------
+    def _decision(self, n: int, t_k: float) -> np.ndarray:
+        """Indices into p of the decision footsteps: targets touching down within T_p."""
+        Tp = self.params.preview_horizon
+        steps = self.plan.steps
+        return np.array([2 + m for m in range(n, len(steps)) if steps[m].t_end - t_k < Tp - 1e-9], dtype=int)
+
+    def _kin_boxes(self, n: int, F: int) -> tuple[np.ndarray, np.ndarray]:
+        """K-bar bounds of f_j - f_{j-1} for j = 2..F (entry 0 is the first-footstep region)."""
+        pr = self.params
+        lo, hi = np.zeros((2, F)), np.zeros((2, F))
+        for j in range(1, F):
+            side = 1.0 if self.plan.steps[n + j].swing_foot == "left" else -1.0
+            lo[0, j], hi[0, j] = -pr.kar_x / 2, pr.kar_x / 2
+            c = side * pr.lateral_displacement
+            lo[1, j], hi[1, j] = c - pr.kar_y / 2, c + pr.kar_y / 2
+        return lo, hi
+
+    def _first_step_regions(
+        self, stance: np.ndarray, stance_foot: str, obstacles: Sequence[Obstacle]
+    ) -> list[ConvexRegion]:
+        """Sub-regions of ``f^1 - f^0`` (support frame): K-bar alone, or the decomposed KAR."""
+        if self.mode == "standard":
+            return canonical_to_support_frame([kbar(self.params)], stance_foot)
+        return decompose_for_support(
+            self.params, obstacles, (float(stance[0]), float(stance[1])), 0.0, stance_foot, crossing=self.crossing
+        )
+
+    def _solve(
+        self, mx: AxisModel, my: AxisModel, u: np.ndarray, region: ConvexRegion | None, relaxed: bool
+    ) -> tuple[np.ndarray | None, np.ndarray | None, QPSolution]:
+        """Solve x and y (decoupled, or coupled for a polygonal region); returns (vx, vy, worst)."""
+        st = self.state
+        key = "relaxed" if relaxed else "nominal"
+        if region is None or region.is_box:
+            if region is None:
+                bx = by = None
+            else:
+                x0, x1, y0, y1 = region.bounds
+                bx, by = (x0, x1), (y0, y1)
+            out = []
+            sols = []
+            for axis, (m, b) in enumerate(((mx, bx), (my, by))):
+                prob = self._qp.build(m, float(u[axis]), b if m.F else None, relaxed)
+                warm = st.warm.get(f"{key}{axis}") if self.warm_start else None
+                if warm is not None and len(warm) != len(prob.q):
+                    warm = None
+                sol = solve_qp(prob, self.solver, warm)
+                sols.append(sol)
+                out.append(sol.v)
+                st.warm[f"{key}{axis}"] = sol.v
+            worst = sols[0] if not sols[0].ok else sols[1]
+            worst = QPSolution(worst.v, worst.status, worst.solver, sols[0].solve_time_s + sols[1].solve_time_s,
+                               worst.exitflag, max(s.residual if s.ok else np.inf for s in sols))
+            if not all(s.ok for s in sols):
+                return None, None, worst
+            return out[0], out[1], worst
+        prob, nx = self._qp.build_coupled(mx, my, u, region, relaxed)
+        sol = solve_qp(prob, self.solver, None)
+        if not sol.ok:
+            return None, None, sol
+        return sol.v[:nx], sol.v[nx:], sol
+
+    def _shift_warm(self, key: tuple) -> None:
+        """Shift the stored solutions by one sample (warm start of the next QP)."""
+        st = self.state
+        same = key == st.warm_key
+        for name, v in list(st.warm.items()):
+            if v is None:
+                continue
+            C = self.params.C
+            w = v.copy()
+            w[: C - 1] = v[1:C]
+            if not same:
+                st.warm[name] = None
+            else:
+                st.warm[name] = w
+        st.warm_key = key
+
+    # -- the iteration -----------------------------------------------------
+    def step(
+        self,
+        com_pos: Sequence[float],
+        com_vel: Sequence[float],
+        zmp: Sequence[float] | None = None,
+        obstacles: Sequence[Obstacle] = (),
+    ) -> MPCOutput:
+        """One IS-MPC iteration from the measured state (see the module docstring)."""
+        t_start = time.perf_counter()
+        pr, plan, st = self.params, self.plan, self.state
+        c = np.asarray(com_pos, dtype=float).reshape(-1)
+        cv = np.asarray(com_vel, dtype=float).reshape(-1)
+        if c.shape != (3,) or cv.shape != (3,):
+            raise ValueError("com_pos and com_vel: expected 3 numbers each [m], [m/s]")
+        z = st.zmp.copy() if zmp is None else np.asarray(zmp, dtype=float).reshape(-1)
+        if z.shape != (2,):
+            raise ValueError("zmp: expected 2 numbers (x, y) [m] or None")
+        for name, v in (("com_pos", c), ("com_vel", cv), ("zmp", z)):
+            if not np.all(np.isfinite(v)):
+                raise ValueError(f"{name}: must be finite, got {v.tolist()}")
+
+        t_k = self.time
+        n = plan.step_index_at(t_k)
+        phase = plan.phase_at(t_k)
+        N = plan.n_steps
+        if n < N:
+            stance_foot = plan.steps[n].stance_foot
+            stance_idx = plan.stance_index[n]
+        else:
+            stance_foot = plan.support_foot_at(t_k)
+            stance_idx = plan.final_index[stance_foot]
+        stance = st.landed[:, stance_idx]
+        decision = self._decision(n, t_k) if n < N else np.zeros(0, dtype=int)
+        F = len(decision)
+        lo, hi = self._kin_boxes(n, F)
+        times = t_k + self._offsets
+        models = [
+            AxisModel.build(
+                pr, plan.anchor_weights, plan.ramp_starts, plan.ramp_durations, t_k,
+                st.landed[a], self._cand[a, decision], decision, stance[a], lo[a], hi[a], z[a],
+                (pr.footprint_x if a == 0 else pr.footprint_y) / 2, times,
+            )
+            for a in (0, 1)
+        ]
+        u = dcm(c[:2], cv[:2], pr.eta)
+
+        # sub-regions, feasibility check, selection
+        fx, fy = AxisFeasibility.from_model(models[0]), AxisFeasibility.from_model(models[1])
+        if F:
+            rel_regions = self._first_step_regions(stance, stance_foot, obstacles)
+            feas = [feasibility_region(fx, fy, r) for r in rel_regions]
+            sel: Selection | None = select_region([r.priority for r in rel_regions], [f.margin(u) for f in feas])
+            used = sel.index
+            region = rel_regions[used]
+            feas_used = feas[used]
+        else:
+            rel_regions, feas, sel, used, region = [], [], None, None, None
+            feas_used = feasibility_region(fx, fy, None)
+        margin = feas_used.margin(u)
+
+        key = (n, F)
+        self._shift_warm(key)
+        status = "optimal"
+        vx = vy = None
+        if sel is None or sel.feasible:
+            vx, vy, sol = self._solve(models[0], models[1], u, region, relaxed=False)
+        if vx is None:
+            status = "infeasible"
+            vx, vy, sol = self._solve(models[0], models[1], u, region, relaxed=True)
+            if vx is None:
+                status = "failed"
+        C = pr.C
+        if vx is None:
+            zd = np.zeros(2)
+            steps_xy = np.column_stack([self._cand[0, decision], self._cand[1, decision]])
+        else:
+            zd = np.array([vx[0], vy[0]])
+            steps_xy = np.column_stack([vx[C : C + F], vy[C : C + F]])
+
+        # CoM / ZMP references: LIP integrated one sample from the measured state
+        com_ref, vel_ref, zmp_ref = np.empty(3), np.zeros(3), np.empty(2)
+        com_ref[2] = pr.com_height
+        for a in (0, 1):
+            x_next = self._A @ np.array([c[a], cv[a], z[a]]) + self._B * zd[a]
+            com_ref[a], vel_ref[a], zmp_ref[a] = x_next
+        acc_ref = np.zeros(3)
+        acc_ref[:2] = lip_acceleration(com_ref[:2], zmp_ref, pr.eta)
+
+        self._update_feet(n, t_k, phase, stance, steps_xy)
+        centre = np.array([models[0].m_known[0] + (models[0].Md[0] @ steps_xy[:, 0] if F else 0.0),
+                           models[1].m_known[0] + (models[1].Md[0] @ steps_xy[:, 1] if F else 0.0)])
+        st.zmp = zmp_ref.copy()
+        st.k += 1
+        world_regions = [r.transformed(stance, 0.0) for r in rel_regions]
+        out = MPCOutput(
+            time=t_k,
+            com_pos_ref=com_ref,
+            com_vel_ref=vel_ref,
+            com_acc_ref=acc_ref,
+            zmp_ref=zmp_ref,
+            zmp_vel_ref=zd,
+            lfoot_pos_ref=st.feet_pos["left"].copy(),
+            lfoot_vel_ref=st.feet_vel["left"].copy(),
+            lfoot_yaw_ref=0.0,
+            rfoot_pos_ref=st.feet_pos["right"].copy(),
+            rfoot_vel_ref=st.feet_vel["right"].copy(),
+            rfoot_yaw_ref=0.0,
+            support_foot=stance_foot,
+            phase=phase,
+            step_index=min(n + 1, N) if N else 0,
+            dcm=u,
+            footsteps=steps_xy,
+            status=status,
+            solve_time_s=time.perf_counter() - t_start,
+            regions=world_regions,
+            region_feasibility=feas,
+            selected_index=(sel.index if sel is not None and sel.feasible else None),
+            used_index=used,
+            feasible_count=sel.feasible_count if sel is not None else 0,
+            feasibility=feas_used,
+            margin=margin,
+            zmp_box_centre=centre,
+        )
+        return out
+
+    def _update_feet(self, n: int, t_k: float, phase: str, stance: np.ndarray, steps_xy: np.ndarray) -> None:
+        """Advance the feet references to t_k + delta; record touch-downs."""
+        pr, plan, st = self.params, self.plan, self.state
+        if n >= plan.n_steps or phase == "double" or len(steps_xy) == 0:
+            for f in ("left", "right"):
+                st.feet_vel[f] = np.zeros(3)
+            return
+        s = plan.steps[n]
+        if st.swing_step_index != n:
+            st.swing = SwingPlan()
+            st.swing_step_index = n
+        foot = s.swing_foot
+        side = 1.0 if foot == "left" else -1.0
+        p, v = swing_step(
+            st.feet_pos[foot], st.feet_vel[foot], steps_xy[0], stance, side,
+            t_k - s.t_ss_start, s.T_ss, pr.sampling_time, pr.step_height,
+            pr.foot_length, pr.foot_width, st.swing,
+        )
+        st.feet_pos[foot], st.feet_vel[foot] = p, v
+        st.feet_vel[other_foot(foot)] = np.zeros(3)
+        if t_k + pr.sampling_time >= s.t_end - 1e-9:  # touch-down at the end of this sample
+            st.feet_pos[foot] = np.array([steps_xy[0, 0], steps_xy[0, 1], 0.0])
+            st.feet_vel[foot] = np.zeros(3)
+            st.landed[:, 2 + n] = steps_xy[0]

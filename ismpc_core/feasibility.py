@@ -1,0 +1,100 @@
+"""Closed-form feasibility region F^k(K) (paper Sect. III-F, Proposition 1).
+
+With the stability constraint written on the ZMP samples,
+``x_u = w0 z0 + sum_i w_i z_i + t_known + tD . f``, the moving ZMP box
+``z_i in mc_i(f) +- d_z/2`` and the footsteps as chained displacements
+``f_j = f_0 + Delta_1 + ... + Delta_j`` with ``Delta_j`` in its kinematic region,
+``x_u`` is affine in independent box-constrained quantities. Its range over the
+QP's constraint set is therefore reached at box corners picked by the sign of
+each coefficient (method notes Sect. 6):
+
+    x_u^{k,m} = base_min + min_{Delta_1 in K} c1 Delta_1,
+    x_u^{k,M} = base_max + max_{Delta_1 in K} c1 Delta_1,
+
+where ``base_*`` collects the current ZMP, the fixed footsteps, the ZMP-box
+half width and the later footsteps' boxes, and ``c1 >= 0`` is the total
+sensitivity of ``x_u`` to the first footstep. The QP (6) is solvable iff
+``(x_u^k, y_u^k)`` lies in ``F^k(K)``.
+
+For a box K, F^k(K) is the paper's rectangle. For a general convex polygon K
+(x and y coupled through the first footstep) it is the convex polygon
+``(base_min + c1 K) (+) [0, W_x] x [0, W_y]`` (Minkowski sum), which this
+module also returns.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .axis_model import AxisModel
+from .regions import ConvexRegion, convex_hull, halfspaces
+
+
+@dataclass(frozen=True)
+class AxisFeasibility:
+    """x_u range of one axis without the first footstep's term, and that term's coefficient."""
+
+    base_min: float  # [m]
+    base_max: float  # [m]
+    c1: float  # [-], d x_u / d Delta_1 (0 when no footstep is a decision variable)
+
+    @classmethod
+    def from_model(cls, m: AxisModel) -> "AxisFeasibility":
+        w0, w = m.zmp_weights()
+        const = w0 * m.z0 + w @ m.m_known + m.t_known
+        spread = m.half_box * float(np.abs(w).sum())
+        if m.F == 0:
+            return cls(const - spread, const + spread, 0.0)
+        # coefficient of every footstep, then of every displacement (reverse cumulative sum)
+        cf = m.Md.T @ w + m.tD
+        const += float(cf.sum()) * m.stance
+        c = np.cumsum(cf[::-1])[::-1]
+        lo = np.minimum(c[1:] * m.kin_lo[1:], c[1:] * m.kin_hi[1:]).sum()
+        hi = np.maximum(c[1:] * m.kin_lo[1:], c[1:] * m.kin_hi[1:]).sum()
+        return cls(const - spread + lo, const + spread + hi, float(c[0]))
+
+
+@dataclass(frozen=True)
+class FeasibilityRegion:
+    """F^k(K) in the (x_u, y_u) plane: a convex polygon (a rectangle for box K)."""
+
+    vertices: np.ndarray  # (n, 2) CCW [m]
+    bounds: tuple[float, float, float, float]  # (xu_min, xu_max, yu_min, yu_max) [m]
+    is_box: bool
+
+    def margin(self, u: np.ndarray) -> float:
+        """Signed distance of the DCM ``u`` to the boundary, > 0 inside [m] (Sect. IV-C)."""
+        if self.is_box:
+            x0, x1, y0, y1 = self.bounds
+            return float(min(u[0] - x0, x1 - u[0], u[1] - y0, y1 - u[1]))
+        A, b = halfspaces(self.vertices)
+        return float(np.min(b - A @ np.asarray(u, float)))
+
+    def contains(self, u: np.ndarray, tol: float = 0.0) -> bool:
+        return self.margin(u) >= -tol
+
+
+def _box_region(x0: float, x1: float, y0: float, y1: float) -> FeasibilityRegion:
+    v = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]])
+    return FeasibilityRegion(v, (x0, x1, y0, y1), True)
+
+
+def feasibility_region(
+    fx: AxisFeasibility, fy: AxisFeasibility, region: ConvexRegion | None
+) -> FeasibilityRegion:
+    """F^k(K) for the first-footstep displacement region ``region`` (support frame, yaw 0)."""
+    if region is None:
+        return _box_region(fx.base_min, fx.base_max, fy.base_min, fy.base_max)
+    if region.is_box:
+        kx0, kx1, ky0, ky1 = region.bounds
+        ax = sorted((fx.c1 * kx0, fx.c1 * kx1))
+        ay = sorted((fy.c1 * ky0, fy.c1 * ky1))
+        return _box_region(fx.base_min + ax[0], fx.base_max + ax[1], fy.base_min + ay[0], fy.base_max + ay[1])
+    scaled = region.vertices * np.array([fx.c1, fy.c1]) + np.array([fx.base_min, fy.base_min])
+    wx, wy = fx.base_max - fx.base_min, fy.base_max - fy.base_min
+    corners = np.array([[0.0, 0.0], [wx, 0.0], [wx, wy], [0.0, wy]])
+    hull = convex_hull((scaled[:, None, :] + corners[None, :, :]).reshape(-1, 2))
+    b = (float(hull[:, 0].min()), float(hull[:, 0].max()), float(hull[:, 1].min()), float(hull[:, 1].max()))
+    return FeasibilityRegion(hull, b, False)

@@ -1,0 +1,176 @@
+"""The IS-MPC quadratic program (paper eq. (6)), solver-agnostic.
+
+Per axis, decision vector ``v = (Zdot, f)`` (C ZMP velocities [m/s], F footsteps [m]):
+
+    min  ||Zdot||^2 + beta ||f - fhat||^2
+    s.t. g . Zdot + tD . f = rhs                              stability (4)
+         mc - d_z/2 <= z0 + delta L Zdot <= mc + d_z/2,        ZMP (2), mc = m_known + Md f
+         f_1 - f_0 in K (first footstep), f_j - f_{j-1} in [lo_j, hi_j]   kinematic (5)
+
+x and y are independent QPs when the first-footstep region K is a box (the
+paper's case); a polygonal K couples them through ``f_1`` and one stacked QP
+is solved. The *relaxed* QP (fallback when the state is outside F^k) adds a
+slack ``s`` to the stability constraint, weighted by ``fallback_slack_weight``:
+it is always feasible and returns finite references.
+
+:class:`QPProblem` is plain data (``lb <= A v <= ub``, first ``n_eq`` rows
+equalities); :class:`QPSolution` carries its own residual check.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from .axis_model import AxisModel
+from .regions import ConvexRegion
+
+DAQP_OPTIMAL = (1, 2)
+DAQP_INFEASIBLE = -1
+
+
+@dataclass
+class QPProblem:
+    """``min 0.5 v'Hv + q'v`` s.t. ``lb <= A v <= ub``; rows ``< n_eq`` are equalities."""
+
+    H: np.ndarray
+    q: np.ndarray
+    A: np.ndarray
+    lb: np.ndarray
+    ub: np.ndarray
+    n_eq: int
+
+    def residual(self, v: np.ndarray) -> float:
+        """Largest constraint violation of ``v`` (0 when feasible)."""
+        Av = self.A @ v
+        return float(max(np.max(self.lb - Av, initial=0.0), np.max(Av - self.ub, initial=0.0)))
+
+
+@dataclass
+class QPSolution:
+    v: np.ndarray | None
+    status: str  # "optimal", "infeasible", "failed"
+    solver: str
+    solve_time_s: float
+    exitflag: int = 0
+    residual: float = float("nan")
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "optimal"
+
+
+def solve_qp(
+    problem: QPProblem, solver: str = "daqp", warm_start: np.ndarray | None = None, tol: float = 1e-6
+) -> QPSolution:
+    """Solve with daqp directly (exit flag kept) or any qpsolvers backend."""
+    t0 = time.perf_counter()
+    if solver == "daqp":
+        import daqp
+
+        sense = np.zeros(len(problem.lb), dtype=np.int32)
+        sense[: problem.n_eq] = 5
+        kwargs = {} if warm_start is None else {"primal_start": warm_start}
+        ub = np.minimum(problem.ub, 1e30)
+        lb = np.maximum(problem.lb, -1e30)
+        v, _, flag, _ = daqp.solve(problem.H, problem.q, problem.A, ub, lb, sense, **kwargs)
+        dt = time.perf_counter() - t0
+        if flag in DAQP_OPTIMAL:
+            v = np.asarray(v)
+            return QPSolution(v, "optimal", solver, dt, int(flag), problem.residual(v))
+        status = "infeasible" if flag == DAQP_INFEASIBLE else "failed"
+        return QPSolution(None, status, solver, dt, int(flag))
+    import qpsolvers
+
+    ne = problem.n_eq
+    Ai, lbi, ubi = problem.A[ne:], problem.lb[ne:], problem.ub[ne:]
+    G = np.vstack([Ai, -Ai])
+    h = np.concatenate([ubi, -lbi])
+    fin = np.isfinite(h)
+    qp = qpsolvers.Problem(
+        problem.H, problem.q, G[fin], h[fin], problem.A[:ne] if ne else None, problem.lb[:ne] if ne else None
+    )
+    sol = qpsolvers.solve_problem(qp, solver=solver, initvals=warm_start)
+    dt = time.perf_counter() - t0
+    if sol.found and sol.x is not None and np.all(np.isfinite(sol.x)):
+        res = problem.residual(sol.x)
+        if res <= 1e3 * tol:
+            return QPSolution(np.asarray(sol.x), "optimal", solver, dt, 1, res)
+    return QPSolution(None, "infeasible", solver, dt, -1)
+
+
+class AxisQPBuilder:
+    """Assembles the per-axis QP; the constant ``delta L`` block is built once."""
+
+    def __init__(self, C: int, delta: float, beta: float, slack_weight: float) -> None:
+        self.C = C
+        self.beta = beta
+        self.slack_weight = slack_weight
+        self.dL = delta * np.tril(np.ones((C, C)))
+
+    def build(self, m: AxisModel, x_u: float, first: tuple[float, float] | None, relaxed: bool = False) -> QPProblem:
+        """QP of one axis. ``first``: bounds of ``f_1 - f_0`` (None: left for a coupling row)."""
+        C, F = self.C, m.F
+        n = C + F + (1 if relaxed else 0)
+        n_kin = F if first is not None else F - 1
+        rows = 1 + C + max(n_kin, 0)
+        A = np.zeros((rows, n))
+        lb = np.empty(rows)
+        ub = np.empty(rows)
+        # stability (equality)
+        A[0, :C] = m.g
+        A[0, C : C + F] = m.tD
+        if relaxed:
+            A[0, -1] = 1.0
+        lb[0] = ub[0] = m.stability_rhs(x_u)
+        # moving ZMP box
+        A[1 : 1 + C, :C] = self.dL
+        A[1 : 1 + C, C : C + F] = -m.Md
+        lb[1 : 1 + C] = m.m_known - m.z0 - m.half_box
+        ub[1 : 1 + C] = m.m_known - m.z0 + m.half_box
+        # kinematic chain
+        r = 1 + C
+        if F and first is not None:
+            A[r, C] = 1.0
+            lb[r], ub[r] = m.stance + first[0], m.stance + first[1]
+            r += 1
+        for j in range(1, F):
+            A[r, C + j] = 1.0
+            A[r, C + j - 1] = -1.0
+            lb[r], ub[r] = m.kin_lo[j], m.kin_hi[j]
+            r += 1
+        h = np.ones(n)
+        h[C : C + F] = self.beta
+        q = np.zeros(n)
+        q[C : C + F] = -self.beta * m.fhat
+        if relaxed:
+            h[-1] = self.slack_weight
+        return QPProblem(np.diag(h), q, A, lb, ub, 1)
+
+    def build_coupled(
+        self, mx: AxisModel, my: AxisModel, u: np.ndarray, region: ConvexRegion, relaxed: bool = False
+    ) -> tuple[QPProblem, int]:
+        """Stacked x-y QP with a polygonal first-footstep region; returns (problem, n_x)."""
+        px = self.build(mx, float(u[0]), None, relaxed)
+        py = self.build(my, float(u[1]), None, relaxed)
+        nx, ny = len(px.q), len(py.q)
+        Ar = region.A
+        K = np.zeros((len(Ar), nx + ny))
+        K[:, self.C] = Ar[:, 0]
+        K[:, nx + self.C] = Ar[:, 1]
+        kub = region.b + Ar @ np.array([mx.stance, my.stance])
+        A = np.block(
+            [
+                [px.A[:1], np.zeros((1, ny))],
+                [np.zeros((1, nx)), py.A[:1]],
+                [px.A[1:], np.zeros((len(px.A) - 1, ny))],
+                [np.zeros((len(py.A) - 1, nx)), py.A[1:]],
+                [K],
+            ]
+        )
+        lb = np.concatenate([px.lb[:1], py.lb[:1], px.lb[1:], py.lb[1:], np.full(len(Ar), -np.inf)])
+        ub = np.concatenate([px.ub[:1], py.ub[:1], px.ub[1:], py.ub[1:], kub])
+        H = np.block([[px.H, np.zeros((nx, ny))], [np.zeros((ny, nx)), py.H]])
+        return QPProblem(H, np.concatenate([px.q, py.q]), A, lb, ub, 2), nx
