@@ -1,0 +1,779 @@
+"""Headless DART HRP-4 plant with velocity-level whole-body control.
+
+@system HRP4Plant
+    inputs (one call of ``step`` per control period T = 0.01 s):
+        TaskReferences (world frame, SI, desired values at the END of the period,
+        t_k + T, like the IS-MPC output):
+            com_pos, com_vel, com_acc    (3,) [m], [m/s], [m/s^2]
+            lfoot_pos, lfoot_vel         (3,) [m], [m/s]  left sole frame origin
+            lfoot_yaw                    [rad]
+            rfoot_pos, rfoot_vel, rfoot_yaw               likewise
+            torso_yaw                    [rad]
+        apply_push(force (3,) [N], duration [s], body)   external disturbance
+    outputs:
+        Measurement at t_k + T: time [s], com_pos, com_vel (3,), zmp (2,) [m],
+        lfoot_pos, rfoot_pos (3,), lfoot_yaw, rfoot_yaw [rad], contact_left,
+        contact_right (bool), base_pos (3,) [m], base_rpy (3,) [rad]
+        events: obstacle_contact, sole_sole_contact, fall (time, position)
+        fallen (bool)
+    parameters: PlantConfig
+    state: PlantState (positions, velocities, world time, controller and
+        measurement memory, pending pushes, events), see save_state/restore_state
+
+Simulation
+----------
+A headless ``dart.simulation.World`` holds a static ground box (top face at
+z = 0), the robot and optional static obstacle boxes standing on the ground.  A
+control period is ``control_period / internal_dt`` DART steps (default
+0.01 / 0.005 = 2).  The joint velocity command of the whole-body controller
+(``cosim.wbc``) is computed once per period and held (zero-order hold); the
+revolute joints use DART ``VELOCITY`` actuators, so the robot motion comes from
+DART's contact dynamics (positions are never written while it runs).
+
+``world.step(False)`` is used for every internal step: ``world.step()`` (reset
+= True) clears the commands and the external forces after each step, which
+would leave the second internal step of a period without command.  The plant
+therefore clears external forces itself and re-applies the active pushes before
+every internal step (with ``setExtForce``, which replaces instead of adding).
+
+Contact forces and the ZMP
+--------------------------
+DART's ``contact.force`` is the force acting on ``contact.collisionObject1``;
+which object comes first depends on the collision detector, so the plant looks
+at both objects and flips the sign when the robot is ``collisionObject2``.  The
+ZMP is the point of the ground plane z = 0 where the moment of the ground
+reaction forces has no horizontal component:
+
+    p_x = sum_i (x_i f_z,i - z_i f_x,i) / sum_i f_z,i,
+    p_y = sum_i (y_i f_z,i - z_i f_y,i) / sum_i f_z,i,
+
+summed over all robot-environment contacts (ground and obstacles) of all the
+internal steps of the period (so it is the period-averaged ZMP).  With less than
+``PlantConfig.contact_threshold`` newtons of normal force (no contact, e.g. a
+jump or a fall) the ZMP is undefined: the last valid value is held (the CoM
+ground projection before the first contact), so it never jumps to the origin.
+A foot is "in contact" when its period-averaged normal force exceeds the same
+threshold.
+
+Events
+------
+``obstacle_contact`` (a sole touches an obstacle box) and ``sole_sole_contact``
+(the two sole boxes touch) are recorded at the onset of the contact, with the
+world time and the contact point; ``fall`` is recorded once, when the base
+height drops below ``PlantConfig.fall_base_height`` or the torso tilt exceeds
+``PlantConfig.fall_tilt_deg``; ``plant.fallen`` then stays True.  Stepping after
+a fall is allowed (the caller decides when to stop).
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, fields
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import dartpy as dart
+import numpy as np
+
+from cosim.wbc import TaskTargets, WBCGains, WholeBodyController, rotz, rpy_of, yaw_of
+
+__all__ = [
+    "HRP4_INITIAL_POSE_DEG",
+    "PAPER_OBSTACLE_SIZE",
+    "HRP4Plant",
+    "Measurement",
+    "PlantConfig",
+    "PlantEvent",
+    "PlantState",
+    "TaskReferences",
+    "default_urdf_path",
+]
+
+#: Knees-bent initial pose of the IS-MPC HRP-4 codes [deg] (joints not listed: 0).
+HRP4_INITIAL_POSE_DEG: Mapping[str, float] = {
+    "R_HIP_P": -25.0, "R_KNEE_P": 50.0, "R_ANKLE_P": -25.0,
+    "L_HIP_P": -25.0, "L_KNEE_P": 50.0, "L_ANKLE_P": -25.0,
+    "R_HIP_R": -3.0, "L_HIP_R": 3.0, "R_ANKLE_R": 3.0, "L_ANKLE_R": -3.0,
+    "R_SHOULDER_P": 4.0, "L_SHOULDER_P": 4.0, "R_SHOULDER_R": -8.0, "L_SHOULDER_R": 8.0,
+    "R_ELBOW_P": -25.0, "L_ELBOW_P": -25.0,
+}  # fmt: skip
+
+#: Obstacle of the paper's simulation (x, y, z sizes) [m].
+PAPER_OBSTACLE_SIZE: tuple[float, float, float] = (0.04, 0.07, 0.01)
+
+#: obstacle spec: ((x, y) centre on the ground [m], (sx, sy, sz) size [m])
+ObstacleSpec = tuple[Sequence[float], Sequence[float]]
+
+
+def default_urdf_path() -> Path:
+    """The HRP-4 model shipped with the package (``cosim/models/hrp4.urdf``)."""
+    return Path(str(resources.files("cosim") / "models" / "hrp4.urdf"))
+
+
+# --------------------------------------------------------------------------- data classes
+def _vec(name: str, value: Any, n: int) -> np.ndarray:
+    try:
+        a = np.array(value, dtype=float).reshape(-1)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name}: expected {n} real numbers, got {value!r}") from exc
+    if a.shape != (n,):
+        raise ValueError(f"{name}: expected shape ({n},), got {np.shape(value)}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{name}: must be finite, got {a.tolist()}")
+    return a
+
+
+def _scalar(name: str, value: Any) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name}: expected a real number, got {value!r}") from exc
+    if not math.isfinite(v):
+        raise ValueError(f"{name}: must be finite, got {v}")
+    return v
+
+
+@dataclass(frozen=True)
+class PlantConfig:
+    """Settings of the HRP-4 plant (SI units unless the name says otherwise).
+
+    Attributes:
+        urdf_path: robot URDF; None = the HRP-4 shipped in ``cosim/models``.  Any
+            URDF with sole frames named ``sole_bodies`` and a ``torso_body`` works.
+        control_period: duration of one ``step`` call [s].
+        internal_dt: DART time step [s]; ``control_period`` must be a multiple.
+        gains: whole-body controller gains and weights.
+        control_enabled: False = joints hold their posture (zero velocity
+            command) whatever the references: a stiff, uncontrolled robot.
+        initial_pose_deg: joint angles of the initial pose [deg] (others 0).
+        fall_base_height: fall when the base (root body) origin is lower [m]
+            (nominal: about 0.73 m in the knees-bent pose).
+        fall_tilt_deg: fall when the torso z axis is tilted more than this
+            from the vertical [deg].
+        contact_threshold: normal force above which a foot is in contact and
+            the ZMP is defined [N].
+        friction: Coulomb friction coefficient of all shapes [-].
+        max_reference_offset: references farther than this from the current
+            measured CoM / foot positions are rejected [m].
+        max_reference_velocity: larger reference velocities are rejected [m/s].
+        max_reference_acceleration: larger CoM accelerations are rejected [m/s^2].
+        sole_bodies: names of the (left, right) sole frames.
+        torso_body: name of the torso body.
+        ground_size: side of the square ground box [m].
+    """
+
+    urdf_path: str | Path | None = None
+    control_period: float = 0.01
+    internal_dt: float = 0.005
+    gains: WBCGains = field(default_factory=WBCGains)
+    control_enabled: bool = True
+    initial_pose_deg: Mapping[str, float] = field(default_factory=lambda: dict(HRP4_INITIAL_POSE_DEG))
+    fall_base_height: float = 0.45
+    fall_tilt_deg: float = 35.0
+    contact_threshold: float = 5.0
+    friction: float = 1.0
+    max_reference_offset: float = 1.0
+    max_reference_velocity: float = 5.0
+    max_reference_acceleration: float = 50.0
+    sole_bodies: tuple[str, str] = ("l_sole", "r_sole")
+    torso_body: str = "torso"
+    ground_size: float = 20.0
+
+    def __post_init__(self) -> None:
+        positive = (
+            "control_period internal_dt fall_base_height fall_tilt_deg contact_threshold "
+            "max_reference_offset max_reference_velocity max_reference_acceleration ground_size"
+        ).split()
+        for name in positive + ["friction"]:
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise ValueError(f"PlantConfig.{name}: must be a finite number, got {v!r}")
+            if name in positive and v <= 0.0:
+                raise ValueError(f"PlantConfig.{name}: must be > 0, got {v!r}")
+        if self.friction < 0.0:
+            raise ValueError(f"PlantConfig.friction: must be >= 0, got {self.friction!r}")
+        n = self.control_period / self.internal_dt
+        if round(n) < 1 or abs(n - round(n)) > 1e-9 * n:
+            raise ValueError(
+                f"PlantConfig.control_period ({self.control_period} s) must be a positive integer "
+                f"multiple of internal_dt ({self.internal_dt} s)"
+            )
+        if not isinstance(self.gains, WBCGains):
+            raise ValueError(f"PlantConfig.gains: expected a WBCGains, got {type(self.gains).__name__}")
+        for k, v in self.initial_pose_deg.items():
+            _scalar(f"PlantConfig.initial_pose_deg[{k!r}]", v)
+
+    @property
+    def steps_per_period(self) -> int:
+        """Number of DART steps per control period."""
+        return int(round(self.control_period / self.internal_dt))
+
+
+@dataclass
+class Measurement:
+    """What the plant measures at ``time`` (world frame, SI units).
+
+    Foot positions are the sole frame origins (bottom of the sole boxes); yaws
+    are ZYX yaws [rad]; ``base_rpy`` is (roll, pitch, yaw) of the root body.
+    """
+
+    time: float
+    com_pos: np.ndarray
+    com_vel: np.ndarray
+    zmp: np.ndarray
+    lfoot_pos: np.ndarray
+    rfoot_pos: np.ndarray
+    lfoot_yaw: float
+    rfoot_yaw: float
+    contact_left: bool
+    contact_right: bool
+    base_pos: np.ndarray
+    base_rpy: np.ndarray
+
+
+@dataclass
+class TaskReferences:
+    """Task-space references for one control period (world frame, SI units).
+
+    They are the desired values at the end of the period (t_k + T), as the
+    IS-MPC produces them; see ``HRP4Plant.step``.  Arrays are converted to
+    float (3,) arrays and checked (finite, right shape) on construction.
+    """
+
+    com_pos: np.ndarray
+    com_vel: np.ndarray
+    com_acc: np.ndarray
+    lfoot_pos: np.ndarray
+    lfoot_vel: np.ndarray
+    lfoot_yaw: float
+    rfoot_pos: np.ndarray
+    rfoot_vel: np.ndarray
+    rfoot_yaw: float
+    torso_yaw: float
+
+    _VECTORS = ("com_pos", "com_vel", "com_acc", "lfoot_pos", "lfoot_vel", "rfoot_pos", "rfoot_vel")
+    _SCALARS = ("lfoot_yaw", "rfoot_yaw", "torso_yaw")
+
+    def __post_init__(self) -> None:
+        for name in self._VECTORS:
+            setattr(self, name, _vec(f"TaskReferences.{name}", getattr(self, name), 3))
+        for name in self._SCALARS:
+            setattr(self, name, _scalar(f"TaskReferences.{name}", getattr(self, name)))
+
+    @classmethod
+    def standing(cls, m: Measurement) -> "TaskReferences":
+        """References that hold the measured pose: CoM and feet where they are, zero velocity.
+
+        The CoM reference is the measured CoM; use it with the initial measurement
+        to stand still.
+        """
+        z = np.zeros(3)
+        return cls(
+            com_pos=m.com_pos.copy(), com_vel=z, com_acc=z,
+            lfoot_pos=m.lfoot_pos.copy(), lfoot_vel=z, lfoot_yaw=m.lfoot_yaw,
+            rfoot_pos=m.rfoot_pos.copy(), rfoot_vel=z, rfoot_yaw=m.rfoot_yaw,
+            torso_yaw=_mean_angle(m.lfoot_yaw, m.rfoot_yaw),
+        )  # fmt: skip
+
+    @classmethod
+    def from_mpc_output(cls, out: Any, torso_yaw: float | None = None) -> "TaskReferences":
+        """Build from an ``ismpc_core`` ``MPCOutput`` (``com_pos_ref``, ``lfoot_pos_ref``...).
+
+        ``torso_yaw`` defaults to the mean of the two foot yaw references.
+        """
+        ly, ry = float(out.lfoot_yaw_ref), float(out.rfoot_yaw_ref)
+        return cls(
+            com_pos=out.com_pos_ref, com_vel=out.com_vel_ref, com_acc=out.com_acc_ref,
+            lfoot_pos=out.lfoot_pos_ref, lfoot_vel=out.lfoot_vel_ref, lfoot_yaw=ly,
+            rfoot_pos=out.rfoot_pos_ref, rfoot_vel=out.rfoot_vel_ref, rfoot_yaw=ry,
+            torso_yaw=_mean_angle(ly, ry) if torso_yaw is None else torso_yaw,
+        )  # fmt: skip
+
+
+@dataclass(frozen=True)
+class PlantEvent:
+    """Something that happened in the simulation.
+
+    Attributes:
+        kind: "obstacle_contact", "sole_sole_contact" or "fall".
+        time: world time [s].
+        position: where (contact point, or base position for a fall) [m].
+        detail: which sole / obstacle, or the fall criterion.
+    """
+
+    kind: str
+    time: float
+    position: tuple[float, float, float]
+    detail: str = ""
+
+
+@dataclass
+class _Push:
+    body: str
+    force: np.ndarray
+    remaining_steps: int
+
+
+@dataclass(frozen=True)
+class PlantState:
+    """Everything ``HRP4Plant.restore_state`` needs for a bit-identical replay."""
+
+    positions: np.ndarray
+    velocities: np.ndarray
+    time: float
+    step_count: int
+    measurement: Measurement
+    last_zmp: np.ndarray
+    pushes: tuple[tuple[str, tuple[float, float, float], int], ...]
+    events: tuple[PlantEvent, ...]
+    active_contacts: frozenset
+    fallen: bool
+    control_enabled: bool
+
+
+def _mean_angle(a: float, b: float) -> float:
+    return a + 0.5 * math.atan2(math.sin(b - a), math.cos(b - a))
+
+
+# --------------------------------------------------------------------------- the plant
+_GROUND = "ground"
+_OBSTACLE = "obstacle"
+_SOLE = "sole"
+
+
+class HRP4Plant:
+    """Headless DART HRP-4 (or any biped URDF with sole frames) under whole-body control.
+
+    Args:
+        config: plant settings (default ``PlantConfig()``).
+        obstacles: static boxes on the ground, each ``((x, y), (sx, sy, sz))``
+            [m] (centre on the ground, size); e.g. ``((0.5, 0.1), PAPER_OBSTACLE_SIZE)``.
+
+    The robot starts in ``config.initial_pose_deg`` with both soles on the ground
+    (z = 0), base at the world origin in x, y.
+    """
+
+    def __init__(self, config: PlantConfig | None = None, obstacles: Sequence[ObstacleSpec] = ()) -> None:
+        self.config = config if config is not None else PlantConfig()
+        self._obstacles = [self._check_obstacle(i, o) for i, o in enumerate(obstacles)]
+        self._world = dart.simulation.World()
+        self._world.setTimeStep(self.config.internal_dt)
+        self._world.setGravity(np.array([0.0, 0.0, -9.81]))
+        self._shape_roles: dict[str, tuple[str, Any]] = {}
+        self._build_ground()
+        self._build_obstacles()
+        self._skel = self._load_robot()
+        self._world.addSkeleton(self._skel)
+        self._mass = float(self._skel.getMass())
+        self._pose_robot()
+        q = self._skel.getPositions()
+        vlim = np.minimum(np.abs(self._skel.getVelocityLowerLimits()[6:]), self._skel.getVelocityUpperLimits()[6:])
+        vlim = np.where(np.isfinite(vlim) & (vlim > 0.0), vlim, 5.0)
+        self._wbc = WholeBodyController(
+            self._skel, self.config.gains, self._lsole, self._rsole, self._torso, q[6:], vlim
+        )
+        self._commands = np.zeros(self._skel.getNumDofs())
+        self._pushes: list[_Push] = []
+        self._events: list[PlantEvent] = []
+        self._active_contacts: set[tuple[str, str]] = set()
+        self._fallen = False
+        self._step_count = 0
+        self.control_enabled = bool(self.config.control_enabled)
+        self._last_zmp = self._skel.getCOM()[:2].copy()
+        self._last_grf = np.zeros(3)
+        self._contact = (True, True)
+        self._measurement = self._measure()
+        self._initial_measurement = self._measurement
+
+    # ------------------------------------------------------------------ construction
+    @staticmethod
+    def _check_obstacle(i: int, spec: ObstacleSpec) -> tuple[np.ndarray, np.ndarray]:
+        try:
+            center, size = spec
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"obstacles[{i}]: expected ((x, y), (sx, sy, sz)), got {spec!r}") from exc
+        c = _vec(f"obstacles[{i}] centre", center, 2)
+        s = _vec(f"obstacles[{i}] size", size, 3)
+        if np.any(s <= 0.0):
+            raise ValueError(f"obstacles[{i}] size: must be > 0, got {s.tolist()}")
+        return c, s
+
+    def _static_box(self, name: str, size: np.ndarray, center: np.ndarray, role: tuple[str, Any]) -> None:
+        skel = dart.dynamics.Skeleton(name)
+        joint, body = skel.createWeldJointAndBodyNodePair()
+        body.setName(name)
+        T = dart.math.Isometry3()
+        T.set_translation(np.asarray(center, dtype=float))
+        joint.setTransformFromParentBodyNode(T)
+        node = body.createShapeNode(dart.dynamics.BoxShape(np.asarray(size, dtype=float)))
+        node.setName(f"{name}_box")
+        node.createVisualAspect()
+        node.createCollisionAspect()
+        node.createDynamicsAspect().setFrictionCoeff(self.config.friction)
+        self._shape_roles[node.getName()] = role
+        self._world.addSkeleton(skel)
+
+    def _build_ground(self) -> None:
+        s = self.config.ground_size
+        self._static_box(_GROUND, np.array([s, s, 1.0]), np.array([0.0, 0.0, -0.5]), (_GROUND, None))
+
+    def _build_obstacles(self) -> None:
+        for i, (c, s) in enumerate(self._obstacles):
+            self._static_box(f"obstacle_{i}", s, np.array([c[0], c[1], 0.5 * s[2]]), (_OBSTACLE, i))
+
+    def _load_robot(self):
+        cfg = self.config
+        path = Path(cfg.urdf_path) if cfg.urdf_path is not None else default_urdf_path()
+        path = path.expanduser().resolve()
+        if not path.is_file():
+            raise ValueError(f"PlantConfig.urdf_path: no such file {path}")
+        skel = dart.utils.DartLoader().parseSkeleton(str(path))
+        if skel is None:
+            raise ValueError(f"PlantConfig.urdf_path: DART could not parse {path} (see the messages above)")
+        if not isinstance(skel.getRootJoint(), dart.dynamics.FreeJoint):
+            raise ValueError(f"{path}: the root joint must be floating (got {type(skel.getRootJoint()).__name__})")
+        names = {skel.getBodyNode(i).getName() for i in range(skel.getNumBodyNodes())}
+        missing = [n for n in (*cfg.sole_bodies, cfg.torso_body) if n not in names]
+        if missing:
+            raise ValueError(
+                f"{path}: bodies {missing} not found; set PlantConfig.sole_bodies / torso_body "
+                f"to the names of the sole frames and the torso of this robot"
+            )
+        self._lsole = skel.getBodyNode(cfg.sole_bodies[0])
+        self._rsole = skel.getBodyNode(cfg.sole_bodies[1])
+        self._torso = skel.getBodyNode(cfg.torso_body)
+        self._base = skel.getRootBodyNode()
+        side = {cfg.sole_bodies[0]: "left", cfg.sole_bodies[1]: "right"}
+        self._sole_boxes: list[tuple[Any, Any]] = []
+        for i in range(skel.getNumBodyNodes()):
+            bn = skel.getBodyNode(i)
+            for sn in bn.getShapeNodes():
+                if not sn.hasCollisionAspect():
+                    continue
+                if bn.getName() not in side:
+                    raise ValueError(
+                        f"{path}: body {bn.getName()!r} has a collision shape; only the sole frames "
+                        f"{cfg.sole_bodies} may collide (mesh collisions are slow and jittery)"
+                    )
+                (sn.getDynamicsAspect() or sn.createDynamicsAspect()).setFrictionCoeff(cfg.friction)
+                self._shape_roles[sn.getName()] = (_SOLE, side[bn.getName()])
+                self._sole_boxes.append((bn, sn))
+        if {r[1] for r in self._shape_roles.values() if r[0] == _SOLE} != {"left", "right"}:
+            raise ValueError(f"{path}: both sole frames {cfg.sole_bodies} need a collision shape")
+        skel.enableSelfCollisionCheck()  # only the soles collide: detects sole-sole contact
+        skel.disableAdjacentBodyCheck()
+        for j in range(1, skel.getNumJoints()):
+            joint = skel.getJoint(j)
+            if joint.getNumDofs() > 0:
+                joint.setActuatorType(dart.dynamics.ActuatorType.VELOCITY)
+        return skel
+
+    def _pose_robot(self) -> None:
+        """Initial joint angles, then lift the base so that the lowest sole point is at z = 0."""
+        skel = self._skel
+        q = np.zeros(skel.getNumDofs())
+        for name, deg in self.config.initial_pose_deg.items():
+            try:
+                dof = skel.getDof(name)
+            except Exception:  # pragma: no cover - pybind may raise instead of returning None
+                dof = None
+            if dof is None:
+                raise ValueError(f"PlantConfig.initial_pose_deg: the robot has no joint {name!r}")
+            q[dof.getIndexInSkeleton()] = math.radians(deg)
+        skel.setPositions(q)
+        skel.setVelocities(np.zeros_like(q))
+        zmin = min(self._lowest_point(bn, sn) for bn, sn in self._sole_boxes)
+        q[5] -= zmin
+        skel.setPositions(q)
+
+    @staticmethod
+    def _lowest_point(bn, sn) -> float:
+        """Lowest z [m] of the corners of a box collision shape."""
+        shape = sn.getShape()
+        if not isinstance(shape, dart.dynamics.BoxShape):
+            raise ValueError(f"sole collision shape {sn.getName()!r} must be a box")
+        half = 0.5 * np.asarray(shape.getSize())
+        corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * half
+        T = sn.getWorldTransform()
+        return float(np.min((corners @ T.rotation().T + T.translation())[:, 2]))
+
+    # ------------------------------------------------------------------ properties
+    @property
+    def world(self):
+        """The DART world (read it; do not step or modify it from outside)."""
+        return self._world
+
+    @property
+    def skeleton(self):
+        """The robot skeleton (read only)."""
+        return self._skel
+
+    @property
+    def mass(self) -> float:
+        """Total robot mass [kg]."""
+        return self._mass
+
+    @property
+    def time(self) -> float:
+        """World time [s]."""
+        return float(self._world.getTime())
+
+    @property
+    def events(self) -> list[PlantEvent]:
+        """Events so far (a copy)."""
+        return list(self._events)
+
+    @property
+    def fallen(self) -> bool:
+        """True once a fall has been detected."""
+        return self._fallen
+
+    @property
+    def ground_reaction_force(self) -> np.ndarray:
+        """Total environment force on the robot, averaged over the last control period (3,) [N]."""
+        return self._last_grf.copy()
+
+    @property
+    def initial_measurement(self) -> Measurement:
+        """The measurement at construction (initial pose)."""
+        return copy.deepcopy(self._initial_measurement)
+
+    # ------------------------------------------------------------------ interface
+    def measure(self) -> Measurement:
+        """Measurement at the current time (the one returned by the last ``step``)."""
+        return copy.deepcopy(self._measurement)
+
+    def apply_push(self, force: Sequence[float], duration: float, body: str = "torso") -> None:
+        """Apply ``force`` [N] (world frame) at the CoM of ``body`` for ``duration`` [s].
+
+        The force is re-applied at every internal DART step, starting with the next
+        one, for ``round(duration / internal_dt)`` steps (at least one), so the
+        impulse is force * that number * internal_dt.  Several pushes add up.
+        """
+        f = _vec("apply_push force", force, 3)
+        d = _scalar("apply_push duration", duration)
+        n = int(round(d / self.config.internal_dt))
+        if d <= 0.0 or n < 1:
+            raise ValueError(
+                f"apply_push duration: must be >= internal_dt/2 = {self.config.internal_dt / 2} s, got {d}"
+            )
+        if not self._skel.getBodyNode(body):
+            raise ValueError(f"apply_push body: the robot has no body {body!r}")
+        self._pushes.append(_Push(body, f, n))
+
+    def step(self, refs: TaskReferences) -> Measurement:
+        """Advance one control period under the whole-body controller; return the new measurement.
+
+        ``refs`` are the desired values at the end of the period; the controller
+        shifts them back to the current time with their velocity (and CoM
+        acceleration), p(t_k) = p(t_k+T) - T v + T^2/2 a, and uses the mean
+        velocity over the period, v - T a / 2, as feed-forward.
+
+        Raises:
+            ValueError: a reference that is not finite or has an absurd magnitude
+                (see ``PlantConfig.max_reference_*``); DART is not touched then.
+        """
+        targets = self._targets(refs)
+        if self.control_enabled:
+            self._commands[6:] = self._wbc.compute(targets)
+        else:
+            self._commands[:] = 0.0
+        self._simulate_period()
+        return self.measure()
+
+    def save_state(self) -> PlantState:
+        """Snapshot of everything that evolves (see ``PlantState``)."""
+        return PlantState(
+            positions=self._skel.getPositions().copy(),
+            velocities=self._skel.getVelocities().copy(),
+            time=float(self._world.getTime()),
+            step_count=self._step_count,
+            measurement=copy.deepcopy(self._measurement),
+            last_zmp=self._last_zmp.copy(),
+            pushes=tuple((p.body, tuple(float(x) for x in p.force), p.remaining_steps) for p in self._pushes),
+            events=tuple(self._events),
+            active_contacts=frozenset(self._active_contacts),
+            fallen=self._fallen,
+            control_enabled=self.control_enabled,
+        )
+
+    def restore_state(self, s: PlantState) -> None:
+        """Return to a state from ``save_state`` (of a plant with the same config and obstacles)."""
+        if not isinstance(s, PlantState):
+            raise ValueError(f"restore_state: expected a PlantState, got {type(s).__name__}")
+        if np.shape(s.positions) != (self._skel.getNumDofs(),):
+            raise ValueError("restore_state: the state comes from a robot with a different number of DoFs")
+        self._skel.clearExternalForces()
+        self._skel.resetCommands()
+        self._skel.setPositions(np.array(s.positions, dtype=float))
+        self._skel.setVelocities(np.array(s.velocities, dtype=float))
+        self._world.setTime(float(s.time))
+        self._step_count = int(s.step_count)
+        self._measurement = copy.deepcopy(s.measurement)
+        self._last_zmp = np.array(s.last_zmp, dtype=float)
+        self._pushes = [_Push(b, np.array(f, dtype=float), int(n)) for b, f, n in s.pushes]
+        self._events = list(s.events)
+        self._active_contacts = set(s.active_contacts)
+        self._fallen = bool(s.fallen)
+        self.control_enabled = bool(s.control_enabled)
+
+    # ------------------------------------------------------------------ internals
+    def _targets(self, r: TaskReferences) -> TaskTargets:
+        """Validate the references and turn them into WBC targets at the current time."""
+        if not isinstance(r, TaskReferences):
+            raise ValueError(f"step: expected TaskReferences, got {type(r).__name__}")
+        cfg = self.config
+        m = self._measurement
+        vecs = {name: _vec(f"TaskReferences.{name}", getattr(r, name), 3) for name in TaskReferences._VECTORS}
+        for name in TaskReferences._SCALARS:
+            y = _scalar(f"TaskReferences.{name}", getattr(r, name))
+            if abs(y) > 1.0e3:
+                raise ValueError(f"TaskReferences.{name}: |yaw| = {abs(y):.3g} rad is absurd (limit 1e3 rad)")
+        for name, current in (("com_pos", m.com_pos), ("lfoot_pos", m.lfoot_pos), ("rfoot_pos", m.rfoot_pos)):
+            d = float(np.linalg.norm(vecs[name] - current))
+            if d > cfg.max_reference_offset:
+                raise ValueError(
+                    f"TaskReferences.{name} = {vecs[name].tolist()} is {d:.3g} m from the measured "
+                    f"{current.tolist()} (limit PlantConfig.max_reference_offset = {cfg.max_reference_offset} m)"
+                )
+        for name in ("com_vel", "lfoot_vel", "rfoot_vel"):
+            v = float(np.linalg.norm(vecs[name]))
+            if v > cfg.max_reference_velocity:
+                raise ValueError(
+                    f"TaskReferences.{name}: |v| = {v:.3g} m/s exceeds "
+                    f"PlantConfig.max_reference_velocity = {cfg.max_reference_velocity} m/s"
+                )
+        a = float(np.linalg.norm(vecs["com_acc"]))
+        if a > cfg.max_reference_acceleration:
+            raise ValueError(
+                f"TaskReferences.com_acc: |a| = {a:.3g} m/s^2 exceeds "
+                f"PlantConfig.max_reference_acceleration = {cfg.max_reference_acceleration} m/s^2"
+            )
+        T = cfg.control_period
+        acc = vecs["com_acc"]
+        torso = rotz(float(r.torso_yaw))
+        return TaskTargets(
+            com_pos=vecs["com_pos"] - T * vecs["com_vel"] + 0.5 * T * T * acc,
+            com_vel=vecs["com_vel"] - 0.5 * T * acc,
+            lfoot_pos=vecs["lfoot_pos"] - T * vecs["lfoot_vel"],
+            lfoot_vel=vecs["lfoot_vel"],
+            lfoot_rot=rotz(float(r.lfoot_yaw)),
+            rfoot_pos=vecs["rfoot_pos"] - T * vecs["rfoot_vel"],
+            rfoot_vel=vecs["rfoot_vel"],
+            rfoot_rot=rotz(float(r.rfoot_yaw)),
+            torso_rot=torso,
+            base_rot=torso,
+        )
+
+    def _apply_pushes(self) -> None:
+        self._skel.clearExternalForces()
+        if not self._pushes:
+            return
+        total: dict[str, np.ndarray] = {}
+        for p in self._pushes:
+            total[p.body] = total.get(p.body, np.zeros(3)) + p.force
+            p.remaining_steps -= 1
+        for name, f in total.items():
+            bn = self._skel.getBodyNode(name)
+            bn.setExtForce(f, bn.getLocalCOM(), False, True)
+        self._pushes = [p for p in self._pushes if p.remaining_steps > 0]
+
+    def _simulate_period(self) -> None:
+        n = self.config.steps_per_period
+        acc = np.zeros(7)  # sum f_z, sum (x f_z - z f_x), sum (y f_z - z f_y), fz_left, fz_right, (unused)
+        grf = np.zeros(3)
+        self._skel.setCommands(self._commands)
+        for _ in range(n):
+            self._apply_pushes()
+            self._world.step(False)
+            self._step_count += 1
+            self._process_contacts(acc, grf)
+        self._skel.clearExternalForces()
+        acc /= n
+        self._last_grf = grf / n
+        thr = self.config.contact_threshold
+        if acc[0] > thr:
+            self._last_zmp = np.array([acc[1] / acc[0], acc[2] / acc[0]])
+        self._contact = (bool(acc[3] > thr), bool(acc[4] > thr))
+        self._measurement = self._measure()
+        self._check_fall()
+
+    def _process_contacts(self, acc: np.ndarray, grf: np.ndarray) -> None:
+        """Accumulate ZMP sums / foot forces of the last DART step and detect contact events."""
+        res = self._world.getLastCollisionResult()
+        roles = self._shape_roles
+        now: set[tuple[str, str]] = set()
+        t = float(self._world.getTime())
+        for i in range(res.getNumContacts()):
+            c = res.getContact(i)
+            r1 = roles.get(c.collisionObject1.getShapeFrame().getName())
+            r2 = roles.get(c.collisionObject2.getShapeFrame().getName())
+            if r1 is None or r2 is None:
+                continue
+            if r1[0] == _SOLE and r2[0] == _SOLE:
+                self._onset(now, ("sole_sole", ""), "sole_sole_contact", t, c.point, "left-right")
+                continue
+            if r1[0] == _SOLE:
+                sole, env, f = r1, r2, np.asarray(c.force)
+            elif r2[0] == _SOLE:
+                sole, env, f = r2, r1, -np.asarray(c.force)
+            else:
+                continue
+            p = np.asarray(c.point)
+            acc[0] += f[2]
+            acc[1] += p[0] * f[2] - p[2] * f[0]
+            acc[2] += p[1] * f[2] - p[2] * f[1]
+            acc[3 if sole[1] == "left" else 4] += f[2]
+            grf += f
+            if env[0] == _OBSTACLE:
+                key = (sole[1], f"obstacle_{env[1]}")
+                self._onset(now, key, "obstacle_contact", t, p, f"{sole[1]} sole - obstacle {env[1]}")
+        self._active_contacts = now
+
+    def _onset(self, now: set, key: tuple[str, str], kind: str, t: float, point, detail: str) -> None:
+        if key not in now and key not in self._active_contacts:
+            self._events.append(PlantEvent(kind, t, tuple(float(x) for x in point), detail))
+        now.add(key)
+
+    def _measure(self) -> Measurement:
+        skel = self._skel
+        lT = self._lsole.getWorldTransform()
+        rT = self._rsole.getWorldTransform()
+        bT = self._base.getWorldTransform()
+        return Measurement(
+            time=float(self._world.getTime()),
+            com_pos=np.array(skel.getCOM()),
+            com_vel=np.array(skel.getCOMLinearVelocity()),
+            zmp=self._last_zmp.copy(),
+            lfoot_pos=np.array(lT.translation()),
+            rfoot_pos=np.array(rT.translation()),
+            lfoot_yaw=yaw_of(lT.rotation()),
+            rfoot_yaw=yaw_of(rT.rotation()),
+            contact_left=self._contact[0],
+            contact_right=self._contact[1],
+            base_pos=np.array(bT.translation()),
+            base_rpy=rpy_of(bT.rotation()),
+        )
+
+    def torso_tilt(self) -> float:
+        """Angle between the torso z axis and the vertical [rad]."""
+        R = self._torso.getWorldTransform().rotation()
+        return math.acos(max(-1.0, min(1.0, float(R[2, 2]))))
+
+    def _check_fall(self) -> None:
+        if self._fallen:
+            return
+        cfg = self.config
+        m = self._measurement
+        tilt = self.torso_tilt()
+        why = ""
+        if m.base_pos[2] < cfg.fall_base_height:
+            why = f"base height {m.base_pos[2]:.3f} m < {cfg.fall_base_height} m"
+        elif tilt > math.radians(cfg.fall_tilt_deg):
+            why = f"torso tilt {math.degrees(tilt):.1f} deg > {cfg.fall_tilt_deg} deg"
+        if why:
+            self._fallen = True
+            self._events.append(PlantEvent("fall", m.time, tuple(float(x) for x in m.base_pos), why))

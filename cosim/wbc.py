@@ -1,0 +1,235 @@
+"""Velocity-level whole-body control (WBC) for a floating-base humanoid in DART.
+
+@system WholeBodyController
+    inputs:
+        skeleton state (read from DART)  q (n,), v (n,), n = 6 + n_j
+        TaskTargets (world frame, at the current time t):
+            com_pos, com_vel          (3,)  [m], [m/s]
+            lfoot_pos, lfoot_vel      (3,)  [m], [m/s]   sole frame origin
+            lfoot_rot                 (3,3) [-]          desired sole orientation
+            rfoot_pos, rfoot_vel, rfoot_rot              likewise
+            torso_rot, base_rot       (3,3) [-]          desired orientations
+    outputs:
+        joint velocity commands  qdot_j (n_j,) [rad/s], for DART VELOCITY actuators
+    parameters:
+        WBCGains (feedback gains [1/s], task weights [-], damping [-])
+    state: none (a pure function of the skeleton state and the targets)
+
+Math
+----
+Let v = (v_b, qdot_j) be the generalised velocity (6 floating-base + n_j joint
+velocities, DART ordering).  Each task i has a world-frame Jacobian J_i (m_i x n)
+and a desired task velocity with proportional feedback on the task error:
+
+    feet (6D)    xdot_f* = [ k_f log(R_f* R_f^T) ;  v_f* + k_f (p_f* - p_f) ]
+    CoM (3D)     cdot*   = c_dot* + k_c (c* - c)
+    torso (3D)   w_t*    = k_t log(R_t* R_t^T)       (angular rows only)
+    base  (3D)   w_b*    = k_b log(R_b* R_b^T)
+    posture      qdot_j* = k_p (q_j0 - q_j)           (regularisation)
+
+``log`` is the SO(3) logarithm (rotation vector of the orientation error, in the
+world frame, matching the angular rows of DART world Jacobians).  The command is
+the solution of the weighted least-squares problem
+
+    min_v  sum_i w_i || J_i v - xdot_i* ||^2 + w_p || S v - qdot_j* ||^2 + eps ||v||^2
+
+(S selects the joint velocities), i.e. of the small linear system
+
+    (A^T A + w_p S^T S + eps I) v = A^T b + w_p S^T qdot_j*,
+    A = [sqrt(w_i) J_i]_i,  b = [sqrt(w_i) xdot_i*]_i.
+
+The feet have the largest weight, so that a stance foot is (almost) not asked to
+move; the floating-base part v_b of the solution is discarded: the base motion
+results from DART's contact dynamics.  The joint part is uniformly scaled down if
+any joint would exceed its velocity limit (this keeps the direction of the
+task-space motion).  With the command held over a control period T, the error
+dynamics of each task are e_{k+1} = (1 - k T) e_k, so gains must satisfy k < 2/T
+(k <= 1/T for no overshoot).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+__all__ = [
+    "WBCGains",
+    "TaskTargets",
+    "WholeBodyController",
+    "rotz",
+    "so3_log",
+    "yaw_of",
+    "rpy_of",
+]
+
+
+@dataclass(frozen=True)
+class WBCGains:
+    """Feedback gains [1/s] and weights [-] of the whole-body controller.
+
+    Gains multiply the task errors (m or rad) to give a corrective velocity.
+    Set every ``k_*`` to 0 for pure feed-forward tracking.
+    """
+
+    k_foot: float = 20.0
+    k_com: float = 20.0
+    k_torso: float = 10.0
+    k_base: float = 10.0
+    k_posture: float = 2.0
+    w_foot: float = 100.0
+    w_com: float = 10.0
+    w_torso: float = 1.0
+    w_base: float = 0.3
+    w_posture: float = 0.01
+    damping: float = 1.0e-6
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0.0:
+                raise ValueError(f"WBCGains.{f.name}: must be a finite number >= 0, got {v!r}")
+        if self.w_foot <= 0.0:
+            raise ValueError("WBCGains.w_foot: must be > 0 (the feet task keeps the stance foot still)")
+        if self.damping <= 0.0 and self.w_posture <= 0.0:
+            raise ValueError("WBCGains: damping or w_posture must be > 0 (otherwise the system can be singular)")
+
+
+@dataclass
+class TaskTargets:
+    """Desired task-space quantities at the current time, world frame, SI units."""
+
+    com_pos: np.ndarray
+    com_vel: np.ndarray
+    lfoot_pos: np.ndarray
+    lfoot_vel: np.ndarray
+    lfoot_rot: np.ndarray
+    rfoot_pos: np.ndarray
+    rfoot_vel: np.ndarray
+    rfoot_rot: np.ndarray
+    torso_rot: np.ndarray
+    base_rot: np.ndarray
+
+
+# --------------------------------------------------------------------------- SO(3) helpers
+def rotz(yaw: float) -> np.ndarray:
+    """Rotation matrix about z by ``yaw`` [rad]."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def so3_log(R: np.ndarray) -> np.ndarray:
+    """Rotation vector [rad] (axis * angle) of the rotation matrix ``R``."""
+    cos_a = max(-1.0, min(1.0, 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)))
+    w = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    angle = math.acos(cos_a)
+    if angle < 1.0e-6:
+        return 0.5 * w
+    if angle > math.pi - 1.0e-4:
+        # near pi: axis from the diagonal (sign fixed by the small skew part)
+        axis = np.sqrt(np.maximum((np.diag(R) + 1.0) * 0.5, 0.0))
+        k = int(np.argmax(axis))
+        for i in range(3):
+            if i != k:
+                axis[i] = math.copysign(axis[i], R[k, i] + R[i, k])
+        if w[k] < 0.0:
+            axis = -axis
+        return angle * axis / np.linalg.norm(axis)
+    return (angle / (2.0 * math.sin(angle))) * w
+
+
+def yaw_of(R: np.ndarray) -> float:
+    """Yaw [rad] (ZYX convention) of a rotation matrix."""
+    return math.atan2(R[1, 0], R[0, 0])
+
+
+def rpy_of(R: np.ndarray) -> np.ndarray:
+    """(roll, pitch, yaw) [rad] with R = Rz(yaw) Ry(pitch) Rx(roll)."""
+    pitch = math.asin(max(-1.0, min(1.0, -R[2, 0])))
+    return np.array([math.atan2(R[2, 1], R[2, 2]), pitch, math.atan2(R[1, 0], R[0, 0])])
+
+
+# --------------------------------------------------------------------------- controller
+class WholeBodyController:
+    """Weighted least-squares velocity-level WBC (see the module docstring).
+
+    Args:
+        skeleton: the DART skeleton (floating base first, 6 DoFs).
+        gains: feedback gains and weights.
+        lfoot, rfoot, torso: DART body nodes of the two sole frames and the torso.
+        posture: joint reference for the posture task (n_j,) [rad].
+        velocity_limits: joint velocity limits (n_j,) [rad/s] (positive).
+    """
+
+    def __init__(
+        self,
+        skeleton,
+        gains: WBCGains,
+        lfoot,
+        rfoot,
+        torso,
+        posture: np.ndarray,
+        velocity_limits: np.ndarray,
+    ) -> None:
+        self._skel = skeleton
+        self.gains = gains
+        self._lfoot = lfoot
+        self._rfoot = rfoot
+        self._torso = torso
+        self._base = skeleton.getRootBodyNode()
+        self._n = int(skeleton.getNumDofs())
+        self._nj = self._n - 6
+        posture = np.asarray(posture, dtype=float)
+        if posture.shape != (self._nj,):
+            raise ValueError(f"posture: expected shape ({self._nj},), got {posture.shape}")
+        vlim = np.asarray(velocity_limits, dtype=float)
+        if vlim.shape != (self._nj,) or not np.all(vlim > 0.0):
+            raise ValueError(f"velocity_limits: expected {self._nj} positive values")
+        self._posture = posture.copy()
+        self._vlim = vlim.copy()
+        self._zero3 = np.zeros(3)
+        g = gains
+        # constant part of the normal matrix: posture regularisation + damping
+        reg = np.full(self._n, g.damping)
+        reg[6:] += g.w_posture
+        self._reg = np.diag(reg)
+        self._sw = np.sqrt(np.array([g.w_foot] * 12 + [g.w_com] * 3 + [g.w_torso] * 3 + [g.w_base] * 3))
+
+    def desired_task_velocities(self, t: TaskTargets) -> tuple[np.ndarray, np.ndarray]:
+        """Task Jacobian A (21 x n, unweighted) and desired task velocities b (21,)."""
+        g = self.gains
+        skel = self._skel
+        rows = []
+        rhs = []
+        for node, pos, vel, rot in (
+            (self._lfoot, t.lfoot_pos, t.lfoot_vel, t.lfoot_rot),
+            (self._rfoot, t.rfoot_pos, t.rfoot_vel, t.rfoot_rot),
+        ):
+            T = node.getWorldTransform()
+            rows.append(skel.getWorldJacobian(node, self._zero3))
+            rhs.append(g.k_foot * so3_log(rot @ T.rotation().T))
+            rhs.append(vel + g.k_foot * (pos - T.translation()))
+        rows.append(skel.getCOMLinearJacobian())
+        rhs.append(t.com_vel + g.k_com * (t.com_pos - skel.getCOM()))
+        for node, rot, k in ((self._torso, t.torso_rot, g.k_torso), (self._base, t.base_rot, g.k_base)):
+            rows.append(skel.getWorldJacobian(node, self._zero3)[:3])
+            rhs.append(k * so3_log(rot @ node.getWorldTransform().rotation().T))
+        return np.vstack(rows), np.concatenate(rhs)
+
+    def compute(self, targets: TaskTargets) -> np.ndarray:
+        """Joint velocity commands (n_j,) [rad/s] for the current skeleton state."""
+        A, b = self.desired_task_velocities(targets)
+        A = A * self._sw[:, None]
+        b = b * self._sw
+        q_j = self._skel.getPositions()[6:]
+        qdot_post = self.gains.k_posture * (self._posture - q_j)
+        H = A.T @ A + self._reg
+        rhs = A.T @ b
+        rhs[6:] += self.gains.w_posture * qdot_post
+        v = np.linalg.solve(H, rhs)
+        qdot = v[6:]
+        ratio = float(np.max(np.abs(qdot) / self._vlim))
+        if ratio > 1.0:
+            qdot = qdot / ratio
+        return qdot
