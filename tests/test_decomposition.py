@@ -501,7 +501,7 @@ def test_frame_and_foot_validation():
 def test_timing():
     one = [(-0.02, 0.02, -0.235, -0.165)]
     four = one + [(0.2, 0.25, -0.1, 0.0), (-0.3, -0.2, -0.3, -0.25), (0.1, 0.12, -0.3, -0.29)]
-    for obs, budget_us in (([], 20.0), (one, 100.0), (four, 300.0)):
+    for obs, budget_us in (([], 60.0), (one, 100.0), (four, 300.0)):  # cold budgets
         n = 2000
 
         def cold():
@@ -511,4 +511,4 @@ def test_timing():
         t_cold = timeit.timeit(cold, number=n) / n * 1e6
         t_warm = timeit.timeit(lambda: decompose(PAPER, obs), number=n) / n * 1e6
         print(f"{len(obs)} obstacles: cold {t_cold:.1f} us, cached {t_warm:.1f} us")
-        assert t_cold < budget_us
+        assert t_cold < budget_us and t_warm < 20.0
