@@ -60,6 +60,33 @@ class ControllerState:
 
 
 @dataclass
+class Iteration:
+    """Everything known before the QP at ``t_k``: models, sub-regions, F^k, selection."""
+
+    t_k: float
+    n: int  # 0-based index of the running step (n_steps after the plan)
+    phase: str
+    stance_foot: str
+    stance: np.ndarray  # f^0 (2,) [m]
+    decision: np.ndarray  # indices into p of the decision footsteps
+    models: tuple[AxisModel, AxisModel]
+    com_pos: np.ndarray
+    com_vel: np.ndarray
+    zmp: np.ndarray
+    dcm: np.ndarray  # (x_u, y_u) [m]
+    axis_feasibility: tuple[AxisFeasibility, AxisFeasibility]
+    regions: list[ConvexRegion]  # first-footstep displacement regions, support frame
+    region_feasibility: list[FeasibilityRegion]  # F^k(K_nu)
+    selection: Selection | None
+
+    def fk(self, index: int | None) -> FeasibilityRegion:
+        """F^k with sub-region ``index`` for the first footstep (``None``/no footstep: none)."""
+        if index is None or not len(self.decision):
+            return feasibility_region(*self.axis_feasibility, None)
+        return self.region_feasibility[index]
+
+
+@dataclass
 class MPCOutput:
     """References and diagnostics of one iteration (SI units; see docs/architecture.md)."""
 
@@ -242,15 +269,14 @@ class ISMPC:
         st.warm_key = key
 
     # -- the iteration -----------------------------------------------------
-    def step(
+    def prepare(
         self,
         com_pos: Sequence[float],
         com_vel: Sequence[float],
         zmp: Sequence[float] | None = None,
         obstacles: Sequence[Obstacle] = (),
-    ) -> MPCOutput:
-        """One IS-MPC iteration from the measured state (see the module docstring)."""
-        t_start = time.perf_counter()
+    ) -> Iteration:
+        """Steps 1-4 of the iteration at the current time, without changing the state."""
         pr, plan, st = self.params, self.plan, self.state
         c = np.asarray(com_pos, dtype=float).reshape(-1)
         cv = np.asarray(com_vel, dtype=float).reshape(-1)
@@ -262,10 +288,8 @@ class ISMPC:
         for name, v in (("com_pos", c), ("com_vel", cv), ("zmp", z)):
             if not np.all(np.isfinite(v)):
                 raise ValueError(f"{name}: must be finite, got {v.tolist()}")
-
         t_k = self.time
         n = plan.step_index_at(t_k)
-        phase = plan.phase_at(t_k)
         N = plan.n_steps
         if n < N:
             stance_foot = plan.steps[n].stance_foot
@@ -273,71 +297,90 @@ class ISMPC:
         else:
             stance_foot = plan.support_foot_at(t_k)
             stance_idx = plan.final_index[stance_foot]
-        stance = st.landed[:, stance_idx]
+        stance = st.landed[:, stance_idx].copy()
         decision = self._decision(n, t_k) if n < N else np.zeros(0, dtype=int)
         F = len(decision)
         lo, hi = self._kin_boxes(n, F)
         times = t_k + self._offsets
-        models = [
+        models = tuple(
             AxisModel.build(
                 pr, plan.anchor_weights, plan.ramp_starts, plan.ramp_durations, t_k,
                 st.landed[a], self._cand[a, decision], decision, stance[a], lo[a], hi[a], z[a],
                 (pr.footprint_x if a == 0 else pr.footprint_y) / 2, times,
             )
             for a in (0, 1)
-        ]
+        )
         u = dcm(c[:2], cv[:2], pr.eta)
-
-        # sub-regions, feasibility check, selection
         fx, fy = AxisFeasibility.from_model(models[0]), AxisFeasibility.from_model(models[1])
         if F:
-            rel_regions = self._first_step_regions(stance, stance_foot, obstacles)
-            feas = [feasibility_region(fx, fy, r) for r in rel_regions]
-            sel: Selection | None = select_region([r.priority for r in rel_regions], [f.margin(u) for f in feas])
-            used = sel.index
-            region = rel_regions[used]
-            feas_used = feas[used]
+            regions = self._first_step_regions(stance, stance_foot, obstacles)
+            feas = [feasibility_region(fx, fy, r) for r in regions]
+            sel = select_region([r.priority for r in regions], [f.margin(u) for f in feas]) if regions else None
         else:
-            rel_regions, feas, sel, used, region = [], [], None, None, None
-            feas_used = feasibility_region(fx, fy, None)
-        margin = feas_used.margin(u)
+            regions, feas, sel = [], [], None
+        return Iteration(t_k, n, plan.phase_at(t_k), stance_foot, stance, decision, models, c, cv, z, u,
+                         (fx, fy), regions, feas, sel)
 
-        key = (n, F)
-        self._shift_warm(key)
+    def solve(self, it: Iteration, region_index: int | None, relaxed: bool = False
+              ) -> tuple[np.ndarray | None, np.ndarray | None, QPSolution]:
+        """The QP (6) of ``it`` with sub-region ``region_index`` for the first footstep."""
+        region = it.regions[region_index] if region_index is not None else None
+        return self._solve(it.models[0], it.models[1], it.dcm, region, relaxed)
+
+    def step(
+        self,
+        com_pos: Sequence[float],
+        com_vel: Sequence[float],
+        zmp: Sequence[float] | None = None,
+        obstacles: Sequence[Obstacle] = (),
+    ) -> MPCOutput:
+        """One IS-MPC iteration from the measured state (see the module docstring)."""
+        t_start = time.perf_counter()
+        pr, st = self.params, self.state
+        it = self.prepare(com_pos, com_vel, zmp, obstacles)
+        sel, F = it.selection, len(it.decision)
+        used = sel.index if sel is not None else None
+        if F and used is None:  # every sub-region is blocked: fall back to K-bar, relaxed
+            it.regions = canonical_to_support_frame([kbar(pr)], it.stance_foot)
+            it.region_feasibility = [feasibility_region(*it.axis_feasibility, it.regions[0])]
+            used = 0
+        feas_used = it.region_feasibility[used] if used is not None else feasibility_region(
+            *it.axis_feasibility, None)
+        self._shift_warm((it.n, F))
         status = "optimal"
         vx = vy = None
         if sel is None or sel.feasible:
-            vx, vy, sol = self._solve(models[0], models[1], u, region, relaxed=False)
+            vx, vy, _ = self.solve(it, used, relaxed=False)
         if vx is None:
             status = "infeasible"
-            vx, vy, sol = self._solve(models[0], models[1], u, region, relaxed=True)
+            vx, vy, _ = self.solve(it, used, relaxed=True)
             if vx is None:
                 status = "failed"
-        C = pr.C
+        C, d = pr.C, it.decision
         if vx is None:
             zd = np.zeros(2)
-            steps_xy = np.column_stack([self._cand[0, decision], self._cand[1, decision]])
+            steps_xy = np.column_stack([self._cand[0, d], self._cand[1, d]])
         else:
             zd = np.array([vx[0], vy[0]])
             steps_xy = np.column_stack([vx[C : C + F], vy[C : C + F]])
 
         # CoM / ZMP references: LIP integrated one sample from the measured state
+        c, cv, z = it.com_pos, it.com_vel, it.zmp
         com_ref, vel_ref, zmp_ref = np.empty(3), np.zeros(3), np.empty(2)
         com_ref[2] = pr.com_height
         for a in (0, 1):
-            x_next = self._A @ np.array([c[a], cv[a], z[a]]) + self._B * zd[a]
-            com_ref[a], vel_ref[a], zmp_ref[a] = x_next
+            com_ref[a], vel_ref[a], zmp_ref[a] = self._A @ np.array([c[a], cv[a], z[a]]) + self._B * zd[a]
         acc_ref = np.zeros(3)
         acc_ref[:2] = lip_acceleration(com_ref[:2], zmp_ref, pr.eta)
+        mx, my = it.models
+        centre = np.array([mx.m_known[0] + mx.Md[0] @ steps_xy[:, 0], my.m_known[0] + my.Md[0] @ steps_xy[:, 1]])
 
-        self._update_feet(n, t_k, phase, stance, steps_xy)
-        centre = np.array([models[0].m_known[0] + (models[0].Md[0] @ steps_xy[:, 0] if F else 0.0),
-                           models[1].m_known[0] + (models[1].Md[0] @ steps_xy[:, 1] if F else 0.0)])
+        self._update_feet(it.n, it.t_k, it.phase, it.stance, steps_xy)
         st.zmp = zmp_ref.copy()
         st.k += 1
-        world_regions = [r.transformed(stance, 0.0) for r in rel_regions]
-        out = MPCOutput(
-            time=t_k,
+        N = self.plan.n_steps
+        return MPCOutput(
+            time=it.t_k,
             com_pos_ref=com_ref,
             com_vel_ref=vel_ref,
             com_acc_ref=acc_ref,
@@ -349,23 +392,22 @@ class ISMPC:
             rfoot_pos_ref=st.feet_pos["right"].copy(),
             rfoot_vel_ref=st.feet_vel["right"].copy(),
             rfoot_yaw_ref=0.0,
-            support_foot=stance_foot,
-            phase=phase,
-            step_index=min(n + 1, N) if N else 0,
-            dcm=u,
+            support_foot=it.stance_foot,
+            phase=it.phase,
+            step_index=min(it.n + 1, N),
+            dcm=it.dcm,
             footsteps=steps_xy,
             status=status,
             solve_time_s=time.perf_counter() - t_start,
-            regions=world_regions,
-            region_feasibility=feas,
+            regions=[r.transformed(it.stance, 0.0) for r in it.regions],
+            region_feasibility=it.region_feasibility,
             selected_index=(sel.index if sel is not None and sel.feasible else None),
             used_index=used,
             feasible_count=sel.feasible_count if sel is not None else 0,
             feasibility=feas_used,
-            margin=margin,
+            margin=feas_used.margin(it.dcm),
             zmp_box_centre=centre,
         )
-        return out
 
     def _update_feet(self, n: int, t_k: float, phase: str, stance: np.ndarray, steps_xy: np.ndarray) -> None:
         """Advance the feet references to t_k + delta; record touch-downs."""

@@ -1,0 +1,133 @@
+"""Proposition 1: the QP (6) is solvable iff the DCM lies in the closed-form F^k(K).
+
+Checked against the solver (daqp, and piqp as an independent oracle) over random
+states, instants of the gait cycle and region sizes, and against an LP that
+minimises / maximises x_u over the QP's constraint set.
+
+Numerical band: states whose DCM is within ``BAND`` of the boundary of F^k are
+not classified (solver tolerances are ~1e-6 on constraints; the stability
+constraint's coefficients are ~1e-2, so a 1e-4 m band is comfortably above).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import event, given
+from hypothesis import strategies as st
+from scipy.optimize import linprog
+
+from ismpc_core import ConvexRegion, ISMPCParams
+from ismpc_core.feasibility import feasibility_region
+
+from helpers import box_centre, mpc_at
+
+BAND = 1e-4  # m
+
+params_st = st.builds(
+    lambda kx, ky, fp, ds: ISMPCParams(kar_x=kx, kar_y=ky, footprint_x=fp, footprint_y=fp,
+                                       double_support_duration=ds),
+    st.floats(0.2, 0.6), st.floats(0.06, 0.3), st.floats(0.04, 0.12), st.sampled_from([0.2, 0.3, 0.5]),
+)
+
+
+def _random_iteration(params, k, off, vel, zoff, mode="standard"):
+    mpc = mpc_at(params, k, mode=mode)
+    c = box_centre(mpc)
+    com = np.array([c[0] + off[0], c[1] + off[1], params.com_height])
+    zmp = c + np.asarray(zoff)
+    return mpc, mpc.prepare(com, [vel[0], vel[1], 0.0], zmp)
+
+
+state_st = dict(
+    k=st.integers(0, 899),
+    off=st.tuples(st.floats(-0.15, 0.15), st.floats(-0.15, 0.15)),
+    vel=st.tuples(st.floats(-0.8, 0.8), st.floats(-0.8, 0.8)),
+    zoff=st.tuples(st.floats(-0.06, 0.06), st.floats(-0.06, 0.06)),
+)
+
+
+@given(params=params_st, **state_st)
+def test_proposition_1_closed_form_agrees_with_solver(params, k, off, vel, zoff):
+    mpc, it = _random_iteration(params, k, off, vel, zoff)
+    idx = 0 if it.regions else None
+    margin = it.fk(idx).margin(it.dcm)
+    if abs(margin) < BAND:
+        event("in the numerical band")
+        return
+    vx, vy, sol = mpc.solve(it, idx)
+    solvable = vx is not None
+    event(f"phase={it.phase} feasible={margin > 0}")
+    assert solvable == (margin > 0), f"margin {margin:.2e} m, solver {sol.status} (flag {sol.exitflag})"
+
+
+@given(params=params_st, **state_st)
+def test_proposition_1_against_an_independent_solver(params, k, off, vel, zoff):
+    mpc, it = _random_iteration(params, k, off, vel, zoff)
+    mpc.solver = "piqp"
+    idx = 0 if it.regions else None
+    margin = it.fk(idx).margin(it.dcm)
+    if abs(margin) < 1e-3:  # piqp's interior-point tolerances are looser
+        return
+    vx, _, _ = mpc.solve(it, idx)
+    assert (vx is not None) == (margin > 0)
+
+
+def _lp_range(mpc, it, axis, first_bounds):
+    """min and max of x_u over the QP's constraint set (ZMP + kinematic), by HiGHS."""
+    m = it.models[axis]
+    prob = mpc._qp.build(m, 0.0, first_bounds)
+    A, lb, ub = prob.A[1:], prob.lb[1:], prob.ub[1:]
+    A_ub = np.vstack([A, -A])
+    b_ub = np.concatenate([ub, -lb])
+    obj = np.concatenate([m.g, m.tD])
+    const = m.alpha * m.z0 + m.t_known
+    out = []
+    for sign in (1.0, -1.0):
+        r = linprog(sign * obj, A_ub=A_ub, b_ub=b_ub, bounds=(None, None), method="highs")
+        assert r.status == 0, r.message
+        out.append(const + sign * r.fun)
+    return out
+
+
+@given(params=params_st, k=state_st["k"], zoff=state_st["zoff"])
+def test_feasibility_bounds_equal_lp_extremes(params, k, zoff):
+    mpc, it = _random_iteration(params, k, (0.0, 0.0), (0.0, 0.0), zoff)
+    idx = 0 if it.regions else None
+    fk = it.fk(idx).bounds
+    x0, x1, y0, y1 = it.regions[0].bounds if it.regions else (0, 0, 0, 0)
+    for axis, b in ((0, (x0, x1)), (1, (y0, y1))):
+        lo, hi = _lp_range(mpc, it, axis, b if it.regions else None)
+        assert lo == pytest.approx(fk[2 * axis], abs=1e-7)
+        assert hi == pytest.approx(fk[2 * axis + 1], abs=1e-7)
+
+
+@given(
+    k=st.integers(0, 899),
+    frac=st.floats(-0.3, 1.3),
+    direction=st.floats(0, 2 * np.pi),
+    cut=st.floats(0.2, 0.8),
+)
+def test_polygonal_region_feasibility_agrees_with_coupled_qp(k, frac, direction, cut):
+    """A convex polygon (K-bar with a corner cut off) couples x and y; F^k is then a polygon."""
+    params = ISMPCParams()
+    mpc, it = _random_iteration(params, k, (0.0, 0.0), (0.0, 0.0), (0.0, 0.0))
+    if not len(it.decision):
+        return
+    x0, x1, y0, y1 = it.regions[0].bounds
+    poly = ConvexRegion(np.array([[x0, y0], [x1, y0], [x1, y0 + cut * (y1 - y0)],
+                                  [x0 + cut * (x1 - x0), y1], [x0, y1]]), "piece", 1)
+    assert not poly.is_box
+    fk = feasibility_region(*it.axis_feasibility, poly)
+    # put the DCM along a ray from the polygon's centroid, inside or outside
+    c = fk.vertices.mean(axis=0)
+    d = np.array([np.cos(direction), np.sin(direction)])
+    t_max = min(t for t in np.linspace(0, 1, 2001) if fk.margin(c + t * d) < 0) if fk.margin(c + d) < 0 else 1.0
+    u = c + frac * t_max * d
+    margin = fk.margin(u)
+    if abs(margin) < BAND:
+        return
+    it.regions = [poly]
+    it.dcm = u
+    vx, _, _ = mpc.solve(it, 0)
+    assert (vx is not None) == (margin > 0)
