@@ -26,6 +26,26 @@ from .stability import stability_row
 from .zmp_constraint import centre_rows
 
 
+@dataclass(frozen=True)
+class HorizonTiming:
+    """The axis-independent part of the model at ``t_k``: centre rows and stability row."""
+
+    M: np.ndarray  # (C, n_p): mc(t_k + i delta) = M p, i = 1..C
+    alpha: float
+    g: np.ndarray  # (C,)
+    t_row: np.ndarray  # (n_p,)
+
+    @classmethod
+    def at(
+        cls, params: ISMPCParams, anchor_weights: np.ndarray, ramp_starts: np.ndarray,
+        ramp_durations: np.ndarray, t_k: float,
+    ) -> "HorizonTiming":
+        times = t_k + params.sampling_time * np.arange(1, params.C + 1)
+        M = centre_rows(anchor_weights, ramp_starts, ramp_durations, times)
+        alpha, g, t_row = stability_row(params, anchor_weights, ramp_starts, ramp_durations, t_k)
+        return cls(M, float(alpha), g, t_row)
+
+
 @dataclass
 class AxisModel:
     """Linear data of one axis at one time step (SI units)."""
@@ -56,10 +76,7 @@ class AxisModel:
     def build(
         cls,
         params: ISMPCParams,
-        anchor_weights: np.ndarray,
-        ramp_starts: np.ndarray,
-        ramp_durations: np.ndarray,
-        t_k: float,
+        timing: "HorizonTiming",
         p: np.ndarray,
         fhat: np.ndarray,
         decision: np.ndarray,
@@ -68,12 +85,10 @@ class AxisModel:
         kin_hi: np.ndarray,
         z0: float,
         half_box: float,
-        times: np.ndarray,
     ) -> "AxisModel":
         """``p``: footstep vector (entries at ``decision`` are ignored), ``fhat``: the
-        candidates of the decision footsteps, ``times``: t_k + i delta, i = 1..C [s]."""
-        M = centre_rows(anchor_weights, ramp_starts, ramp_durations, times)
-        alpha, g, t_row = stability_row(params, anchor_weights, ramp_starts, ramp_durations, t_k)
+        candidates of the decision footsteps; ``timing``: the axis-independent part."""
+        M, alpha, g, t_row = timing.M, timing.alpha, timing.g, timing.t_row
         known = np.ones(len(p), dtype=bool)
         known[decision] = False
         pk = np.where(known, p, 0.0)

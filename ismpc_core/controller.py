@@ -30,7 +30,7 @@ from typing import Literal, Sequence
 
 import numpy as np
 
-from .axis_model import AxisModel
+from .axis_model import AxisModel, HorizonTiming
 from .decomposition import Obstacle, canonical_to_support_frame, decompose_for_support, kbar
 from .feasibility import AxisFeasibility, FeasibilityRegion, feasibility_region
 from .lip import discrete_lip, dcm, lip_acceleration
@@ -109,7 +109,8 @@ class MPCOutput:
     footsteps: np.ndarray  # (F, 2) predicted footsteps [m]
     status: str  # "optimal" | "infeasible" | "failed"
     solve_time_s: float
-    regions: list[ConvexRegion]  # first-footstep sub-regions, world frame (footstep positions)
+    support_regions: list[ConvexRegion]  # first-footstep displacement sub-regions, support frame
+    stance: np.ndarray  # support foot f^0 (2,) [m]
     region_feasibility: list[FeasibilityRegion]
     selected_index: int | None  # None when no sub-region is feasible
     used_index: int | None  # the sub-region in the QP (selected or least infeasible)
@@ -119,12 +120,17 @@ class MPCOutput:
     zmp_box_centre: np.ndarray  # (2,) centre of the current ZMP box [m]
 
     @property
+    def regions(self) -> list[ConvexRegion]:
+        """The sub-regions in the world frame (positions of the first footstep) [m]."""
+        return [r.translated(self.stance) for r in self.support_regions]
+
+    @property
     def next_footstep(self) -> np.ndarray:
         return self.footsteps[0] if len(self.footsteps) else np.full(2, np.nan)
 
     @property
     def selected_kind(self) -> str:
-        return self.regions[self.selected_index].kind if self.selected_index is not None else "none"
+        return self.support_regions[self.selected_index].kind if self.selected_index is not None else "none"
 
 
 class ISMPC:
@@ -165,7 +171,6 @@ class ISMPC:
         self._A, self._B = discrete_lip(params.eta, params.sampling_time)
         self._qp = AxisQPBuilder(params.C, params.sampling_time, params.footstep_weight, params.fallback_slack_weight)
         self._cand = np.vstack([plan.candidate_vector(0), plan.candidate_vector(1)])
-        self._offsets = params.sampling_time * np.arange(1, params.C + 1)
         self.state = self.initial_state()
 
     # -- state -------------------------------------------------------------
@@ -301,12 +306,11 @@ class ISMPC:
         decision = self._decision(n, t_k) if n < N else np.zeros(0, dtype=int)
         F = len(decision)
         lo, hi = self._kin_boxes(n, F)
-        times = t_k + self._offsets
+        timing = HorizonTiming.at(pr, plan.anchor_weights, plan.ramp_starts, plan.ramp_durations, t_k)
         models = tuple(
             AxisModel.build(
-                pr, plan.anchor_weights, plan.ramp_starts, plan.ramp_durations, t_k,
-                st.landed[a], self._cand[a, decision], decision, stance[a], lo[a], hi[a], z[a],
-                (pr.footprint_x if a == 0 else pr.footprint_y) / 2, times,
+                pr, timing, st.landed[a], self._cand[a, decision], decision, stance[a], lo[a], hi[a], z[a],
+                (pr.footprint_x if a == 0 else pr.footprint_y) / 2,
             )
             for a in (0, 1)
         )
@@ -399,7 +403,8 @@ class ISMPC:
             footsteps=steps_xy,
             status=status,
             solve_time_s=time.perf_counter() - t_start,
-            regions=[r.transformed(it.stance, 0.0) for r in it.regions],
+            support_regions=it.regions,
+            stance=it.stance,
             region_feasibility=it.region_feasibility,
             selected_index=(sel.index if sel is not None and sel.feasible else None),
             used_index=used,

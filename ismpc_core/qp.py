@@ -109,6 +109,18 @@ class AxisQPBuilder:
         self.beta = beta
         self.slack_weight = slack_weight
         self.dL = delta * np.tril(np.ones((C, C)))
+        self._hessians: dict[tuple[int, bool], np.ndarray] = {}
+
+    def _hessian(self, F: int, relaxed: bool) -> np.ndarray:
+        key = (F, relaxed)
+        H = self._hessians.get(key)
+        if H is None:
+            h = np.ones(self.C + F + (1 if relaxed else 0))
+            h[self.C : self.C + F] = self.beta
+            if relaxed:
+                h[-1] = self.slack_weight
+            H = self._hessians[key] = np.diag(h)
+        return H
 
     def build(self, m: AxisModel, x_u: float, first: tuple[float, float] | None, relaxed: bool = False) -> QPProblem:
         """QP of one axis. ``first``: bounds of ``f_1 - f_0`` (None: left for a coupling row)."""
@@ -141,13 +153,9 @@ class AxisQPBuilder:
             A[r, C + j - 1] = -1.0
             lb[r], ub[r] = m.kin_lo[j], m.kin_hi[j]
             r += 1
-        h = np.ones(n)
-        h[C : C + F] = self.beta
         q = np.zeros(n)
         q[C : C + F] = -self.beta * m.fhat
-        if relaxed:
-            h[-1] = self.slack_weight
-        return QPProblem(np.diag(h), q, A, lb, ub, 1)
+        return QPProblem(self._hessian(F, relaxed), q, A, lb, ub, 1)
 
     def build_coupled(
         self, mx: AxisModel, my: AxisModel, u: np.ndarray, region: ConvexRegion, relaxed: bool = False

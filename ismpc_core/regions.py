@@ -14,6 +14,7 @@ right support foot (y -> -y).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -136,7 +137,7 @@ class ConvexRegion:
         v = self.vertices
         return float(v[:, 0].min()), float(v[:, 0].max()), float(v[:, 1].min()), float(v[:, 1].max())
 
-    @property
+    @cached_property
     def is_box(self) -> bool:
         """True for an axis-aligned rectangle (x and y decouple in the QP)."""
         if len(self.vertices) != 4:
@@ -162,6 +163,17 @@ class ConvexRegion:
     def mirrored(self) -> "ConvexRegion":
         """Region for the other support foot: y -> -y."""
         return ConvexRegion(self.vertices * np.array([1.0, -1.0]), self.kind, self.priority)
+
+    def translated(self, offset: np.ndarray) -> "ConvexRegion":
+        """The same region moved by ``offset`` [m] (no hull recomputation)."""
+        off = np.asarray(offset, dtype=float)
+        r = object.__new__(ConvexRegion)
+        object.__setattr__(r, "vertices", self.vertices + off)
+        object.__setattr__(r, "kind", self.kind)
+        object.__setattr__(r, "priority", self.priority)
+        object.__setattr__(r, "_A", self._A)
+        object.__setattr__(r, "_b", self._b + self._A @ off)
+        return r
 
     def transformed(self, origin: np.ndarray, yaw: float) -> "ConvexRegion":
         """Vertices mapped by p -> origin + R(yaw) p (e.g. support frame -> world)."""

@@ -4,7 +4,9 @@ Feasibility check (9): sub-region ``nu`` is feasible iff the DCM lies in
 ``F^k(K_nu)``, i.e. its signed margin is >= 0. Selection: keep the feasible
 sub-regions of maximum priority, then take the one whose ``F^k`` boundary is
 farthest from the DCM (max-min distance). Ties go to the lowest index (the
-decomposition's order is deterministic). When no sub-region is feasible, the
+decomposition's order is deterministic); margins closer than ``TIE_TOL`` count
+as ties, so that the choice does not hinge on rounding (e.g. after a
+translation of the whole problem). When no sub-region is feasible, the
 *least infeasible* one (largest signed margin, all priorities) is returned for
 the relaxed QP and the selection is flagged infeasible.
 """
@@ -15,6 +17,14 @@ from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
+
+
+TIE_TOL = 1e-9  # m
+
+
+def _first_best(values: np.ndarray) -> int:
+    """Lowest index whose value is within TIE_TOL of the maximum."""
+    return int(np.flatnonzero(values >= values.max() - TIE_TOL)[0])
 
 
 @dataclass(frozen=True)
@@ -39,5 +49,5 @@ def select_region(priorities: Sequence[int], margins: Sequence[float]) -> Select
     if mask.any():
         top = pr[mask].max()
         cand = np.where(mask & (pr == top), m, -np.inf)
-        return Selection(int(np.argmax(cand)), True, mask, m)
-    return Selection(int(np.argmax(m)), False, mask, m)
+        return Selection(_first_best(cand), True, mask, m)
+    return Selection(_first_best(m), False, mask, m)

@@ -97,7 +97,8 @@ def test_priority_and_robustness_of_the_selection(k, off, vel, obstacles_rel):
     feasible = m >= 0
     assert not np.any(pr[feasible] > pr[sel.index])  # priority
     top = feasible & (pr == pr[sel.index])
-    assert m[sel.index] == m[top].max()  # max-min distance to the boundary of F^k
+    assert m[sel.index] >= m[top].max() - 1e-9  # max-min distance to the boundary of F^k
+    assert sel.index == np.flatnonzero(top & (m >= m[top].max() - 1e-9))[0]  # deterministic tie-break
 
 
 @given(**scenario, shift=st.tuples(st.floats(-5, 5), st.floats(-5, 5)))
