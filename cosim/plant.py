@@ -58,8 +58,12 @@ threshold.
 Events
 ------
 ``obstacle_contact`` (a sole touches an obstacle box) and ``sole_sole_contact``
-(the two sole boxes touch) are recorded at the onset of the contact, with the
-world time and the contact point; ``fall`` is recorded once, when the base
+(the two sole boxes touch) are recorded at the onset of the contact (after
+``PlantConfig.contact_event_gap`` without it), with the world time and the
+contact point.  Sole-sole contact is detected only: the soles do not collide
+with each other in the physics (both are driven by velocity-controlled legs of
+the same skeleton; a self-contact cannot be resolved by the contact solver and
+makes DART diverge). ``fall`` is recorded once, when the base
 height drops below ``PlantConfig.fall_base_height`` or the torso tilt exceeds
 ``PlantConfig.fall_tilt_deg``; ``plant.fallen`` then stays True.  Stepping after
 a fall is allowed (the caller decides when to stop).
@@ -163,6 +167,8 @@ class PlantConfig:
         sole_bodies: names of the (left, right) sole frames.
         torso_body: name of the torso body.
         ground_size: side of the square ground box [m].
+        contact_event_gap: an obstacle / sole-sole contact is a new event only
+            after this long without that contact [s] (contacts flicker).
     """
 
     urdf_path: str | Path | None = None
@@ -181,12 +187,15 @@ class PlantConfig:
     sole_bodies: tuple[str, str] = ("l_sole", "r_sole")
     torso_body: str = "torso"
     ground_size: float = 20.0
+    contact_event_gap: float = 0.1
 
     def __post_init__(self) -> None:
         positive = (
             "control_period internal_dt fall_base_height fall_tilt_deg contact_threshold "
             "max_reference_offset max_reference_velocity max_reference_acceleration ground_size"
         ).split()
+        if not isinstance(self.contact_event_gap, (int, float)) or not self.contact_event_gap >= 0.0:
+            raise ValueError(f"PlantConfig.contact_event_gap: must be >= 0, got {self.contact_event_gap!r}")
         for name in positive + ["friction"]:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
@@ -329,7 +338,7 @@ class PlantState:
     last_zmp: np.ndarray
     pushes: tuple[tuple[str, tuple[float, float, float], int], ...]
     events: tuple[PlantEvent, ...]
-    active_contacts: frozenset
+    active_contacts: tuple[tuple[tuple[str, str], float], ...]
     fallen: bool
     control_enabled: bool
 
@@ -367,6 +376,7 @@ class HRP4Plant:
         self._build_obstacles()
         self._skel = self._load_robot()
         self._world.addSkeleton(self._skel)
+        self._build_sole_groups()
         self._mass = float(self._skel.getMass())
         self._pose_robot()
         q = self._skel.getPositions()
@@ -375,10 +385,12 @@ class HRP4Plant:
         self._wbc = WholeBodyController(
             self._skel, self.config.gains, self._lsole, self._rsole, self._torso, q[6:], vlim
         )
-        self._commands = np.zeros(self._skel.getNumDofs())
+        # one row of DART commands per internal step (floating base: 0)
+        self._commands = np.zeros((self.config.steps_per_period, self._skel.getNumDofs()))
         self._pushes: list[_Push] = []
         self._events: list[PlantEvent] = []
-        self._active_contacts: set[tuple[str, str]] = set()
+        # last time [s] each (sole, obstacle) / sole-sole contact was seen
+        self._active_contacts: dict[tuple[str, str], float] = {}
         self._fallen = False
         self._step_count = 0
         self.control_enabled = bool(self.config.control_enabled)
@@ -463,13 +475,32 @@ class HRP4Plant:
                 self._sole_boxes.append((bn, sn))
         if {r[1] for r in self._shape_roles.values() if r[0] == _SOLE} != {"left", "right"}:
             raise ValueError(f"{path}: both sole frames {cfg.sole_bodies} need a collision shape")
-        skel.enableSelfCollisionCheck()  # only the soles collide: detects sole-sole contact
-        skel.disableAdjacentBodyCheck()
         for j in range(1, skel.getNumJoints()):
             joint = skel.getJoint(j)
             if joint.getNumDofs() > 0:
                 joint.setActuatorType(dart.dynamics.ActuatorType.VELOCITY)
         return skel
+
+    def _build_sole_groups(self) -> None:
+        """Collision groups of the left / right sole boxes, for sole-sole contact *detection*.
+
+        The robot's self-collision is off in the physics: both soles are moved by
+        velocity-controlled legs of the same skeleton, so the contact solver could
+        only push the base (which moves both feet alike) and a deep sole-sole
+        penetration makes DART diverge.  Sole-sole contact is an event only.
+        """
+        detector = self._world.getConstraintSolver().getCollisionDetector()
+        groups = {}
+        for side in ("left", "right"):
+            g = detector.createCollisionGroup()
+            for _bn, sn in self._sole_boxes:
+                if self._shape_roles[sn.getName()][1] == side:
+                    g.addShapeFrame(sn)
+            groups[side] = g
+        self._sole_groups = (groups["left"], groups["right"])
+        self._sole_option = dart.collision.CollisionOption()
+        self._sole_option.maxNumContacts = 1
+        self._sole_result = dart.collision.CollisionResult()
 
     def _pose_robot(self) -> None:
         """Initial joint angles, then lift the base so that the lowest sole point is at z = 0."""
@@ -569,16 +600,18 @@ class HRP4Plant:
 
         ``refs`` are the desired values at the end of the period; the controller
         shifts them back to the current time with their velocity (and CoM
-        acceleration), p(t_k) = p(t_k+T) - T v + T^2/2 a, and uses the mean
-        velocity over the period, v - T a / 2, as feed-forward.
+        acceleration), p(t_k) = p(t_k+T) - T v + T^2/2 a, for the feedback terms,
+        and ramps the CoM feed-forward velocity over the DART steps of the period
+        so that it ends at v (see ``cosim.wbc``).
 
         Raises:
             ValueError: a reference that is not finite or has an absurd magnitude
                 (see ``PlantConfig.max_reference_*``); DART is not touched then.
         """
         targets = self._targets(refs)
+        n = self.config.steps_per_period
         if self.control_enabled:
-            self._commands[6:] = self._wbc.compute(targets)
+            self._commands[:, 6:] = self._wbc.compute(targets, n, self.config.internal_dt)
         else:
             self._commands[:] = 0.0
         self._simulate_period()
@@ -595,7 +628,7 @@ class HRP4Plant:
             last_zmp=self._last_zmp.copy(),
             pushes=tuple((p.body, tuple(float(x) for x in p.force), p.remaining_steps) for p in self._pushes),
             events=tuple(self._events),
-            active_contacts=frozenset(self._active_contacts),
+            active_contacts=tuple(self._active_contacts.items()),
             fallen=self._fallen,
             control_enabled=self.control_enabled,
         )
@@ -616,7 +649,7 @@ class HRP4Plant:
         self._last_zmp = np.array(s.last_zmp, dtype=float)
         self._pushes = [_Push(b, np.array(f, dtype=float), int(n)) for b, f, n in s.pushes]
         self._events = list(s.events)
-        self._active_contacts = set(s.active_contacts)
+        self._active_contacts = dict(s.active_contacts)
         self._fallen = bool(s.fallen)
         self.control_enabled = bool(s.control_enabled)
 
@@ -657,7 +690,8 @@ class HRP4Plant:
         torso = rotz(float(r.torso_yaw))
         return TaskTargets(
             com_pos=vecs["com_pos"] - T * vecs["com_vel"] + 0.5 * T * T * acc,
-            com_vel=vecs["com_vel"] - 0.5 * T * acc,
+            com_vel=vecs["com_vel"],
+            com_acc=acc,
             lfoot_pos=vecs["lfoot_pos"] - T * vecs["lfoot_vel"],
             lfoot_vel=vecs["lfoot_vel"],
             lfoot_rot=rotz(float(r.lfoot_yaw)),
@@ -666,6 +700,8 @@ class HRP4Plant:
             rfoot_rot=rotz(float(r.rfoot_yaw)),
             torso_rot=torso,
             base_rot=torso,
+            lfoot_stance=bool(m.contact_left and not np.any(vecs["lfoot_vel"])),
+            rfoot_stance=bool(m.contact_right and not np.any(vecs["rfoot_vel"])),
         )
 
     def _apply_pushes(self) -> None:
@@ -685,13 +721,14 @@ class HRP4Plant:
         n = self.config.steps_per_period
         acc = np.zeros(7)  # sum f_z, sum (x f_z - z f_x), sum (y f_z - z f_y), fz_left, fz_right, (unused)
         grf = np.zeros(3)
-        self._skel.setCommands(self._commands)
-        for _ in range(n):
+        for i in range(n):
+            self._skel.setCommands(self._commands[i])
             self._apply_pushes()
             self._world.step(False)
             self._step_count += 1
             self._process_contacts(acc, grf)
         self._skel.clearExternalForces()
+        self._check_diverged()
         acc /= n
         self._last_grf = grf / n
         thr = self.config.contact_threshold
@@ -713,9 +750,6 @@ class HRP4Plant:
             r2 = roles.get(c.collisionObject2.getShapeFrame().getName())
             if r1 is None or r2 is None:
                 continue
-            if r1[0] == _SOLE and r2[0] == _SOLE:
-                self._onset(now, ("sole_sole", ""), "sole_sole_contact", t, c.point, "left-right")
-                continue
             if r1[0] == _SOLE:
                 sole, env, f = r1, r2, np.asarray(c.force)
             elif r2[0] == _SOLE:
@@ -731,10 +765,19 @@ class HRP4Plant:
             if env[0] == _OBSTACLE:
                 key = (sole[1], f"obstacle_{env[1]}")
                 self._onset(now, key, "obstacle_contact", t, p, f"{sole[1]} sole - obstacle {env[1]}")
-        self._active_contacts = now
+        res = self._sole_result
+        res.clear()
+        if self._sole_groups[0].collide(self._sole_groups[1], self._sole_option, res) and res.getNumContacts():
+            self._onset(now, ("sole_sole", ""), "sole_sole_contact", t, res.getContact(0).point, "left-right")
+        for key in now:
+            self._active_contacts[key] = t
 
     def _onset(self, now: set, key: tuple[str, str], kind: str, t: float, point, detail: str) -> None:
-        if key not in now and key not in self._active_contacts:
+        """Record an event when a contact starts after ``contact_event_gap`` s without it."""
+        if key in now:
+            return
+        last = self._active_contacts.get(key)
+        if last is None or t - last > self.config.contact_event_gap + 1e-9:
             self._events.append(PlantEvent(kind, t, tuple(float(x) for x in point), detail))
         now.add(key)
 
@@ -756,6 +799,20 @@ class HRP4Plant:
             contact_right=self._contact[1],
             base_pos=np.array(bT.translation()),
             base_rpy=rpy_of(bT.rotation()),
+        )
+
+    def _check_diverged(self) -> None:
+        """Raise if DART produced non-finite or absurd states (recording a fall first)."""
+        q = self._skel.getPositions()
+        v = self._skel.getVelocities()
+        if np.all(np.isfinite(q)) and np.all(np.isfinite(v)) and float(np.max(np.abs(v))) < 1.0e3:
+            return
+        if not self._fallen:
+            self._fallen = True
+            self._events.append(PlantEvent("fall", self.time, (math.nan,) * 3, "simulation diverged"))
+        raise RuntimeError(
+            f"DART simulation diverged at t = {self.time:.3f} s (non-finite or > 1e3 velocities); "
+            "stop stepping, or restore_state() a saved state"
         )
 
     def torso_tilt(self) -> float:

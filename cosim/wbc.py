@@ -4,13 +4,15 @@
     inputs:
         skeleton state (read from DART)  q (n,), v (n,), n = 6 + n_j
         TaskTargets (world frame, at the current time t):
-            com_pos, com_vel          (3,)  [m], [m/s]
+            com_pos, com_vel, com_acc (3,)  [m], [m/s], [m/s^2]
             lfoot_pos, lfoot_vel      (3,)  [m], [m/s]   sole frame origin
             lfoot_rot                 (3,3) [-]          desired sole orientation
             rfoot_pos, rfoot_vel, rfoot_rot              likewise
             torso_rot, base_rot       (3,3) [-]          desired orientations
+        substeps n, substep duration dt [s]   (the control period is T = n dt)
     outputs:
-        joint velocity commands  qdot_j (n_j,) [rad/s], for DART VELOCITY actuators
+        joint velocity commands  qdot_j (n, n_j) [rad/s], one row per DART step,
+        for DART VELOCITY actuators
     parameters:
         WBCGains (feedback gains [1/s], task weights [-], damping [-])
     state: none (a pure function of the skeleton state and the targets)
@@ -22,6 +24,8 @@ velocities, DART ordering).  Each task i has a world-frame Jacobian J_i (m_i x n
 and a desired task velocity with proportional feedback on the task error:
 
     feet (6D)    xdot_f* = [ k_f log(R_f* R_f^T) ;  v_f* + k_f (p_f* - p_f) ]
+                 (k_f = k_stance_foot, default 0, for a stance foot: in contact
+                 and v_f* = 0; it cannot move, so feedback would move the base)
     CoM (3D)     cdot*   = c_dot* + k_c (c* - c)
     torso (3D)   w_t*    = k_t log(R_t* R_t^T)       (angular rows only)
     base  (3D)   w_b*    = k_b log(R_b* R_b^T)
@@ -45,6 +49,17 @@ any joint would exceed its velocity limit (this keeps the direction of the
 task-space motion).  With the command held over a control period T, the error
 dynamics of each task are e_{k+1} = (1 - k T) e_k, so gains must satisfy k < 2/T
 (k <= 1/T for no overshoot).
+
+CoM acceleration feed-forward
+-----------------------------
+The references describe the end of the period (``com_vel`` is the velocity
+wanted at t + T).  With DART velocity actuators a command is reached within one
+DART step, so the period is split in its n DART steps and step i = 1..n gets the
+CoM feed-forward velocity v* - (n - i) dt a*: the CoM velocity then ends the
+period at v* (instead of lagging by T a*/2 with a constant command, which the
+gait generator would see as a persistent loss of DCM).  The system is linear in
+the right-hand side, so this costs one extra right-hand side in the same solve:
+qdot_i = qdot(b) - (n - i) dt qdot(b_a), b_a = a* in the CoM rows, 0 elsewhere.
 """
 
 from __future__ import annotations
@@ -74,6 +89,9 @@ class WBCGains:
     """
 
     k_foot: float = 20.0
+    #: feedback gain of a foot that is in contact with zero reference velocity (a
+    #: stance foot cannot move: feedback there only moves the base, i.e. the CoM)
+    k_stance_foot: float = 0.0
     k_com: float = 20.0
     k_torso: float = 10.0
     k_base: float = 10.0
@@ -102,6 +120,7 @@ class TaskTargets:
 
     com_pos: np.ndarray
     com_vel: np.ndarray
+    com_acc: np.ndarray
     lfoot_pos: np.ndarray
     lfoot_vel: np.ndarray
     lfoot_rot: np.ndarray
@@ -110,6 +129,8 @@ class TaskTargets:
     rfoot_rot: np.ndarray
     torso_rot: np.ndarray
     base_rot: np.ndarray
+    lfoot_stance: bool = False
+    rfoot_stance: bool = False
 
 
 # --------------------------------------------------------------------------- SO(3) helpers
@@ -202,14 +223,15 @@ class WholeBodyController:
         skel = self._skel
         rows = []
         rhs = []
-        for node, pos, vel, rot in (
-            (self._lfoot, t.lfoot_pos, t.lfoot_vel, t.lfoot_rot),
-            (self._rfoot, t.rfoot_pos, t.rfoot_vel, t.rfoot_rot),
+        for node, pos, vel, rot, stance in (
+            (self._lfoot, t.lfoot_pos, t.lfoot_vel, t.lfoot_rot, t.lfoot_stance),
+            (self._rfoot, t.rfoot_pos, t.rfoot_vel, t.rfoot_rot, t.rfoot_stance),
         ):
             T = node.getWorldTransform()
+            k = g.k_stance_foot if stance else g.k_foot
             rows.append(skel.getWorldJacobian(node, self._zero3))
-            rhs.append(g.k_foot * so3_log(rot @ T.rotation().T))
-            rhs.append(vel + g.k_foot * (pos - T.translation()))
+            rhs.append(k * so3_log(rot @ T.rotation().T))
+            rhs.append(vel + k * (pos - T.translation()))
         rows.append(skel.getCOMLinearJacobian())
         rhs.append(t.com_vel + g.k_com * (t.com_pos - skel.getCOM()))
         for node, rot, k in ((self._torso, t.torso_rot, g.k_torso), (self._base, t.base_rot, g.k_base)):
@@ -217,18 +239,23 @@ class WholeBodyController:
             rhs.append(k * so3_log(rot @ node.getWorldTransform().rotation().T))
         return np.vstack(rows), np.concatenate(rhs)
 
-    def compute(self, targets: TaskTargets) -> np.ndarray:
-        """Joint velocity commands (n_j,) [rad/s] for the current skeleton state."""
+    def compute(self, targets: TaskTargets, substeps: int = 1, dt: float = 0.0) -> np.ndarray:
+        """Joint velocity commands (substeps, n_j) [rad/s] for the current skeleton state.
+
+        Row i (0-based) is for DART step i + 1 of the period; see the module docstring.
+        """
         A, b = self.desired_task_velocities(targets)
         A = A * self._sw[:, None]
-        b = b * self._sw
+        B = np.zeros((b.size, 2))
+        B[:, 0] = b * self._sw
+        B[12:15, 1] = targets.com_acc * self._sw[12:15]
         q_j = self._skel.getPositions()[6:]
-        qdot_post = self.gains.k_posture * (self._posture - q_j)
         H = A.T @ A + self._reg
-        rhs = A.T @ b
-        rhs[6:] += self.gains.w_posture * qdot_post
-        v = np.linalg.solve(H, rhs)
-        qdot = v[6:]
+        rhs = A.T @ B
+        rhs[6:, 0] += self.gains.w_posture * self.gains.k_posture * (self._posture - q_j)
+        sol = np.linalg.solve(H, rhs)[6:]
+        lag = (substeps - 1 - np.arange(substeps)) * dt  # (n - i) dt for i = 1..n
+        qdot = sol[:, 0][None, :] - lag[:, None] * sol[:, 1][None, :]
         ratio = float(np.max(np.abs(qdot) / self._vlim))
         if ratio > 1.0:
             qdot = qdot / ratio
