@@ -1,0 +1,137 @@
+"""Build the NonConvexISMPC FMI 2.0 co-simulation FMU with pythonfmu.
+
+Usage::
+
+    python build_fmu.py [--out DIR] [--no-validate] [--doc-table]
+
+writes ``DIR/NonConvexISMPC.fmu`` (default ``dist/``). The FMU's resources hold
+the slave module ``nonconvex_ismpc_fmu_slave.py`` and a copy of ``ismpc_core/``
+renamed ``nonconvex_ismpc_core`` (the library uses relative imports only, which
+is checked here), so a host needs only the third-party packages listed in
+docs/fmu.md. ``--doc-table`` prints the variable tables of docs/fmu.md from
+the built model description.
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import zipfile
+from pathlib import Path
+from xml.etree import ElementTree
+
+ROOT = Path(__file__).resolve().parent
+SLAVE = ROOT / "fmu_src" / "nonconvex_ismpc_fmu_slave.py"
+LIBRARY = ROOT / "ismpc_core"
+PACKAGE = "nonconvex_ismpc_core"  # product-unique name of the library inside the FMU
+MODEL = "NonConvexISMPC"
+DOCS = ROOT / "docs" / "fmu.md"
+
+_ABSOLUTE_IMPORT = re.compile(r"^\s*(from|import)\s+ismpc_core\b", re.MULTILINE)
+
+
+def stage(dest: Path) -> Path:
+    """Copy the slave and the renamed library into ``dest``; returns the slave's path there."""
+    for f in sorted(LIBRARY.rglob("*.py")):
+        if _ABSOLUTE_IMPORT.search(f.read_text(encoding="utf-8")):
+            raise SystemExit(
+                f"build_fmu: {f.relative_to(ROOT)} imports ismpc_core absolutely; the FMU renames the package "
+                f"to {PACKAGE}, so the library must use relative imports"
+            )
+    shutil.copytree(LIBRARY, dest / PACKAGE, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+    shutil.copy2(SLAVE, dest / SLAVE.name)
+    return dest / SLAVE.name
+
+
+def build(out_dir: Path) -> Path:
+    """Build ``out_dir/NonConvexISMPC.fmu`` and return its path."""
+    from pythonfmu import FmuBuilder
+
+    sys.dont_write_bytecode = True  # keep __pycache__ out of the staging folder
+    out_dir.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="nonconvex_ismpc_fmu_") as tmp:
+        staging = Path(tmp) / "src"
+        staging.mkdir()
+        slave = stage(staging)
+        docs = Path(tmp) / "documentation"
+        docs.mkdir()
+        if DOCS.exists():
+            shutil.copy2(DOCS, docs / DOCS.name)
+        fmu = FmuBuilder.build_FMU(
+            slave,
+            dest=out_dir,
+            project_files=[staging / PACKAGE],
+            documentation_folder=docs,
+            canGetAndSetFMUstate=True,
+            canSerializeFMUstate=True,
+        )
+    fmu = Path(fmu)
+    if fmu.name != f"{MODEL}.fmu":
+        raise SystemExit(f"build_fmu: expected {MODEL}.fmu, pythonfmu wrote {fmu.name}")
+    check_contents(fmu)
+    return fmu
+
+
+def check_contents(fmu: Path) -> None:
+    """The archive carries the renamed library and no stray ``ismpc_core`` package."""
+    names = zipfile.ZipFile(fmu).namelist()
+    needed = [f"resources/{SLAVE.name}", f"resources/{PACKAGE}/__init__.py", f"resources/{PACKAGE}/controller.py",
+              "resources/slavemodule.txt", f"binaries/linux64/{MODEL}.so", "modelDescription.xml"]
+    missing = [n for n in needed if n not in names]
+    if missing:
+        raise SystemExit(f"build_fmu: {fmu} lacks {missing}")
+    stray = [n for n in names if n.startswith("resources/ismpc_core/") or "__pycache__" in n]
+    if stray:
+        raise SystemExit(f"build_fmu: {fmu} contains {stray[:3]}")
+
+
+def validate(fmu: Path) -> list[str]:
+    from fmpy.validation import validate_fmu
+
+    return list(validate_fmu(str(fmu)))
+
+
+def doc_table(fmu: Path) -> str:
+    """Markdown tables (parameters, inputs, outputs) from the model description."""
+    root = ElementTree.fromstring(zipfile.ZipFile(fmu).read("modelDescription.xml"))
+    rows: dict[str, list[str]] = {"parameter": [], "input": [], "output": []}
+    for sv in root.iter("ScalarVariable"):
+        typ = next(iter(sv))
+        unit = typ.get("unit", "-")
+        start = typ.get("start", "")
+        if typ.tag == "String":
+            start = f'"{start}"'
+        rows[sv.get("causality")].append(
+            f"| `{sv.get('name')}` | {typ.tag} | {unit} | {start} | {sv.get('description')} |")
+    head = "| name | type | unit | start | meaning |\n|---|---|---|---|---|"
+    titles = {"parameter": "Parameters", "input": "Inputs", "output": "Outputs"}
+    return "\n\n".join(f"### {titles[c]}\n\n{head}\n" + "\n".join(r) for c, r in rows.items())
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("out", nargs="?", default=None, help="output folder (default dist/)")
+    ap.add_argument("--out", "-o", dest="out_opt", default=None, help="output folder (default dist/)")
+    ap.add_argument("--no-validate", action="store_true", help="skip `fmpy validate`")
+    ap.add_argument("--doc-table", action="store_true", help="print the docs/fmu.md variable tables")
+    args = ap.parse_args(argv)
+    out = Path(args.out_opt or args.out or ROOT / "dist")
+    fmu = build(out)
+    print(f"built {fmu}")
+    if not args.no_validate:
+        problems = validate(fmu)
+        if problems:
+            print("fmpy validate found problems:\n" + "\n".join(problems), file=sys.stderr)
+            return 1
+        print("fmpy validate: no problems found")
+    if args.doc_table:
+        print(doc_table(fmu))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,677 @@
+"""The non-convex IS-MPC gait generator as an FMI 2.0 co-simulation slave (pythonfmu 0.7).
+
+This module is copied into the FMU's ``resources/`` next to a renamed copy of
+the library, ``nonconvex_ismpc_core`` (see ``build_fmu.py``): both names are
+product-unique, so several Python FMUs (and the host's own ``ismpc_core``) can
+share one interpreter. All the math lives in the library; this file only maps
+FMI variables to :class:`ISMPC` calls. The interface table is docs/fmu.md.
+
+Error handling and pythonfmu 0.7: a Python exception escaping any FMI callback
+becomes ``fmi2Fatal``, and ``do_step`` returning ``False`` becomes
+``fmi2Discard`` -- there is no way to return ``fmi2Error`` from Python. So no
+callback here raises: a rejected ``doStep`` returns ``fmi2Discard`` with a log
+message naming the variable; an invalid parameter set is logged (status error)
+at ``fmi2ExitInitializationMode`` and every later ``doStep`` is discarded with
+the same message. Messages reach the host only with ``loggingOn = fmi2True``.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+import pickle
+import time
+import urllib.parse
+import urllib.request
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Sequence
+from xml.etree.ElementTree import Element, SubElement
+
+import numpy as np  # imported here so that a host without numpy fails at instantiation
+from pythonfmu import Boolean, DefaultExperiment, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real, String
+from pythonfmu.enums import Fmi2Status
+
+from nonconvex_ismpc_core import ISMPC, KIND_CODES, FootstepPlan, ISMPCParams, MPCOutput, Obstacle
+
+#: Version of the FMU state layout (bumped when the pickled snapshot changes).
+STATE_VERSION = 1
+N_OBSTACLES = 4
+
+#: Units used by the interface (FMI 2.0 ``UnitDefinitions``): name -> SI base-unit exponents.
+UNITS: dict[str, dict[str, str]] = {
+    "m": {"m": "1"},
+    "m/s": {"m": "1", "s": "-1"},
+    "m/s2": {"m": "1", "s": "-2"},
+    "s": {"s": "1"},
+    "rad": {"rad": "1"},
+    "1": {},
+}
+
+QP_STATUS_CODES = {"optimal": 0, "infeasible": 1, "failed": 2}
+FOOT_CODES = {"left": 1, "right": 2}
+PHASE_CODES = {"double": 0, "single": 1}
+
+
+class InputError(ValueError):
+    """An input, parameter or plan file that cannot be used; ``str`` names the variable."""
+
+
+# ---------------------------------------------------------------------------
+# Interface declarations
+# ---------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Port:
+    """One FMI variable: ``kind`` is float (Real), int (Integer), bool (Boolean) or str (String)."""
+
+    name: str
+    kind: type
+    unit: str  # SI unit of a Real, "" for other types
+    description: str
+
+
+@dataclass(frozen=True)
+class OutputGroup:
+    """Outputs computed together by one pure function of a :class:`StepResult`."""
+
+    calc: Callable[["StepResult"], Sequence[float | int]]
+    ports: tuple[Port, ...]
+
+
+@dataclass(frozen=True)
+class StepResult:
+    """What one ``doStep`` produced: the last MPC iteration and the total MPC time."""
+
+    last: MPCOutput
+    solve_time: float  # [s] wall time of all MPC iterations of the doStep
+
+
+class RealWithUnit(Real):
+    """pythonfmu ``Real`` that also writes the ``unit`` attribute."""
+
+    def __init__(self, name: str, unit: str, **kwargs: Any) -> None:
+        super().__init__(name, **kwargs)
+        self.unit = unit
+
+    def to_xml(self) -> Element:
+        node = super().to_xml()
+        node.find("Real").set("unit", self.unit)
+        return node
+
+
+# ---------------------------------------------------------------------------
+# Context: everything that changes during a run (the FMU state)
+# ---------------------------------------------------------------------------
+@dataclass
+class Context:
+    parameters: dict[str, Any]
+    inputs: dict[str, Any]
+    outputs: dict[str, float | int]
+    footsteps: list[tuple[float, float, str]] | None = None  # parsed plan_file (None: straight walk)
+    feet: tuple[tuple[float, float], tuple[float, float]] | None = None  # initial (left, right) [m]
+    start_time: float = 0.0  # [s] from fmi2SetupExperiment
+    k: int = 0  # MPC iterations done since the start
+    initialized: bool = False
+    error: str | None = None  # set when the instance cannot step any more (until fmi2Reset)
+    qp_status: int = 0  # last reported, to log changes only
+
+
+# ---------------------------------------------------------------------------
+# Pure functions: parameters -> library objects, inputs -> MPC arguments, MPC output -> outputs
+# ---------------------------------------------------------------------------
+PARAM_FIELDS = (
+    "com_height gravity footprint_x footprint_y sampling_time control_horizon preview_horizon "
+    "step_duration double_support_duration initial_double_support_duration kar_x kar_y "
+    "lateral_displacement crossing_x crossing_y foot_length foot_width obstacle_margin "
+    "min_region_size footstep_weight step_height fallback_slack_weight"
+).split()
+
+
+def ismpc_params(p: dict[str, Any]) -> ISMPCParams:
+    """ISMPCParams from the FMU parameters (its ValueError names the field = the FMU parameter)."""
+    values = {name: float(p[name]) for name in PARAM_FIELDS}
+    return ISMPCParams(tail=str(p["tail"]), **values)
+
+
+def initial_feet(p: dict[str, Any]) -> tuple[tuple[float, float], tuple[float, float]]:
+    feet = []
+    for foot in ("left", "right"):
+        xy = []
+        for axis in ("x", "y"):
+            name = f"initial_{foot}_foot_{axis}"
+            v = float(p[name])
+            if not math.isfinite(v):
+                raise InputError(f"{name}: must be finite [m], got {v!r}")
+            xy.append(v)
+        feet.append((xy[0], xy[1]))
+    return feet[0], feet[1]
+
+
+def _plan_path(value: str) -> Path:
+    if value.startswith("file:"):
+        return Path(urllib.request.url2pathname(urllib.parse.urlparse(value).path))
+    return Path(value)
+
+
+def read_plan_file(
+    value: str, feet: tuple[tuple[float, float], tuple[float, float]]
+) -> tuple[list[tuple[float, float, str]], tuple[tuple[float, float], tuple[float, float]]]:
+    """Footsteps ``(x, y, foot)`` and initial feet from a JSON plan file (format: docs/fmu.md)."""
+    path = _plan_path(value)
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise InputError(f"plan_file: cannot read {str(path)!r}: {exc.strerror or exc}") from None
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise InputError(f"plan_file: {str(path)!r} is not valid JSON: {exc}") from None
+    if isinstance(doc, dict):
+        unknown = set(doc) - {"footsteps", "left_foot", "right_foot"}
+        if unknown or "footsteps" not in doc:
+            raise InputError(
+                f"plan_file: an object needs the key 'footsteps' (optional 'left_foot', 'right_foot'), "
+                f"got keys {sorted(doc)}"
+            )
+        new_feet = []
+        for i, foot in enumerate(("left_foot", "right_foot")):
+            xy = doc.get(foot, feet[i])
+            if (
+                not isinstance(xy, (list, tuple))
+                or len(xy) != 2
+                or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in xy)
+            ):
+                raise InputError(f"plan_file: {foot} must be [x, y] with two finite numbers [m], got {xy!r}")
+            new_feet.append((float(xy[0]), float(xy[1])))
+        feet = (new_feet[0], new_feet[1])
+        doc = doc["footsteps"]
+    if not isinstance(doc, list):
+        raise InputError("plan_file: expected a JSON list of footsteps or an object with 'footsteps'")
+    steps = []
+    for i, fs in enumerate(doc, start=1):
+        if not isinstance(fs, dict) or not {"x", "y", "foot"} <= set(fs) or set(fs) - {"x", "y", "foot", "yaw"}:
+            raise InputError(f"plan_file: footstep {i} must be an object with keys x, y, foot (and optional yaw), got {fs!r}")
+        for key in ("x", "y", "yaw"):
+            v = fs.get(key, 0.0)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise InputError(f"plan_file: footstep {i}: {key} must be a finite number, got {v!r}")
+        if fs.get("yaw", 0.0) != 0:
+            raise InputError(f"plan_file: footstep {i}: yaw must be 0 rad (orientations are not supported yet)")
+        if fs["foot"] not in ("left", "right"):
+            raise InputError(f"plan_file: footstep {i}: foot must be 'left' or 'right', got {fs['foot']!r}")
+        steps.append((float(fs["x"]), float(fs["y"]), str(fs["foot"])))
+    return steps, feet
+
+
+def footstep_plan(
+    params: ISMPCParams,
+    p: dict[str, Any],
+    footsteps: list[tuple[float, float, str]] | None,
+    feet: tuple[tuple[float, float], tuple[float, float]],
+) -> FootstepPlan:
+    if footsteps is None:
+        return FootstepPlan.from_walk(
+            params, float(p["stride_x"]), float(p["stride_y"]), int(p["n_steps"]),
+            "right" if p["first_swing_right"] else "left", feet[0], feet[1],
+        )
+    try:
+        return FootstepPlan.from_footsteps(params, footsteps, feet[0], feet[1])
+    except ValueError as exc:
+        raise InputError(f"plan_file: {exc}") from None
+
+
+def build_controller(
+    p: dict[str, Any],
+    footsteps: list[tuple[float, float, str]] | None,
+    feet: tuple[tuple[float, float], tuple[float, float]],
+) -> ISMPC:
+    """The gait generator for a parameter set (raises ValueError naming the variable)."""
+    params = ismpc_params(p)
+    solver = str(p["qp_solver"])
+    if solver != "daqp":
+        import qpsolvers
+
+        if solver not in qpsolvers.available_solvers:
+            raise InputError(f"qp_solver: {solver!r} is not installed (available: daqp, {qpsolvers.available_solvers})")
+    plan = footstep_plan(params, p, footsteps, feet)
+    mode = "nonconvex" if p["nonconvex"] else "standard"
+    return ISMPC(params, plan, mode=mode, solver=solver, crossing=bool(p["crossing_regions"]))
+
+
+def substeps(h: float, delta: float) -> int | None:
+    """Number of MPC samples in a communication step, None unless a positive integer multiple."""
+    if not (math.isfinite(h) and h > 0.0):
+        return None
+    n = h / delta
+    m = round(n)
+    return m if m >= 1 and abs(n - m) <= 1e-6 * max(1.0, n) else None
+
+
+def measured_state(inputs: dict[str, Any], names: tuple[str, ...]) -> list[float]:
+    """The eight measured quantities (CoM position, velocity, ZMP), checked finite."""
+    values = [inputs[n] for n in names]
+    for n, v in zip(names, values):
+        if not math.isfinite(v):
+            raise InputError(f"{n}: must be finite, got {v!r}")
+    return values
+
+
+def obstacles(inputs: dict[str, Any], names: tuple[tuple[str, str, str, str, str], ...]) -> list[Obstacle]:
+    """The active obstacles (inactive ones are ignored whatever their values)."""
+    out = []
+    for active, x, y, sx, sy in names:
+        if not inputs[active]:
+            continue
+        for n in (x, y, sx, sy):
+            if not math.isfinite(inputs[n]):
+                raise InputError(f"{n}: must be finite [m] while {active} is true, got {inputs[n]!r}")
+        for n in (sx, sy):
+            if not inputs[n] > 0.0:
+                raise InputError(f"{n}: must be > 0 [m] while {active} is true, got {inputs[n]!r}")
+        out.append(Obstacle(center=(inputs[x], inputs[y]), size=(inputs[sx], inputs[sy])))
+    return out
+
+
+def com_reference(r: StepResult) -> tuple[float, ...]:
+    o = r.last
+    return (*o.com_pos_ref, *o.com_vel_ref, *o.com_acc_ref)
+
+
+def zmp_reference(r: StepResult) -> tuple[float, ...]:
+    o = r.last
+    return (*o.zmp_ref, *o.zmp_vel_ref)
+
+
+def foot_references(r: StepResult) -> tuple[float, ...]:
+    o = r.last
+    return (*o.lfoot_pos_ref, o.lfoot_yaw_ref, *o.lfoot_vel_ref, *o.rfoot_pos_ref, o.rfoot_yaw_ref, *o.rfoot_vel_ref)
+
+
+def gait_phase(r: StepResult) -> tuple[int, ...]:
+    o = r.last
+    return FOOT_CODES[o.support_foot], PHASE_CODES[o.phase], int(o.step_index)
+
+
+def next_footstep(r: StepResult) -> tuple[float, ...]:
+    """First predicted footstep; without one (plan over), the midpoint of the feet references."""
+    o = r.last
+    if len(o.footsteps):
+        return float(o.footsteps[0, 0]), float(o.footsteps[0, 1])
+    return 0.5 * (o.lfoot_pos_ref[0] + o.rfoot_pos_ref[0]), 0.5 * (o.lfoot_pos_ref[1] + o.rfoot_pos_ref[1])
+
+
+def dcm(r: StepResult) -> tuple[float, ...]:
+    return float(r.last.dcm[0]), float(r.last.dcm[1])
+
+
+def region_selection(r: StepResult) -> tuple[int, ...]:
+    o = r.last
+    if o.selected_index is None:
+        return len(o.regions), int(o.feasible_count), 0, KIND_CODES["none"]
+    return len(o.regions), int(o.feasible_count), o.selected_index + 1, o.regions[o.selected_index].kind_code
+
+
+def feasibility(r: StepResult) -> tuple[float, ...]:
+    return (*r.last.feasibility.bounds, float(r.last.margin))
+
+
+def qp_status(r: StepResult) -> tuple[int, ...]:
+    return (QP_STATUS_CODES[r.last.status],)
+
+
+def solve_time(r: StepResult) -> tuple[float, ...]:
+    return (r.solve_time,)
+
+
+def rest_outputs(params: ISMPCParams, plan: FootstepPlan) -> dict[str, float | int]:
+    """Outputs before the first doStep: the robot standing on the initial feet."""
+    lf, rf = plan.left_foot, plan.right_foot
+    mx, my = 0.5 * (lf[0] + rf[0]), 0.5 * (lf[1] + rf[1])
+    nxt = plan.steps[0].target if plan.steps else (mx, my)
+    out: dict[str, float | int] = {n: 0.0 for n in ALL_REAL_OUTPUTS}
+    out.update(com_ref_x=mx, com_ref_y=my, com_ref_z=params.com_height, zmp_ref_x=mx, zmp_ref_y=my,
+               lfoot_ref_x=lf[0], lfoot_ref_y=lf[1], rfoot_ref_x=rf[0], rfoot_ref_y=rf[1],
+               next_footstep_x=nxt[0], next_footstep_y=nxt[1], dcm_x=mx, dcm_y=my,
+               feas_xu_min=mx, feas_xu_max=mx, feas_yu_min=my, feas_yu_max=my)
+    out.update(support_foot=FOOT_CODES[plan.support_foot_at(0.0)], phase=PHASE_CODES["double"], step_index=0,
+               region_count=0, feasible_count=0, selected_region=0, selected_region_kind=KIND_CODES["none"],
+               qp_status=QP_STATUS_CODES["optimal"])
+    return out
+
+
+def _xyz(prefix: str, unit: str, what: str, axes: str = "xyz") -> list[Port]:
+    return [Port(f"{prefix}{a}", float, unit, f"{what} {a[-1]} [{unit}]") for a in axes.split()]
+
+
+# The output table: each group's function returns the values of its ports, in order.
+OUTPUT_GROUPS: tuple[OutputGroup, ...] = (
+    OutputGroup(com_reference, tuple(
+        _xyz("com_ref_", "m", "CoM position reference at t+h,", "x y z")
+        + _xyz("com_ref_", "m/s", "CoM velocity reference at t+h,", "vx vy vz")
+        + _xyz("com_ref_", "m/s2", "CoM acceleration reference at t+h (LIP: eta^2 (c - z)),", "ax ay az"))),
+    OutputGroup(zmp_reference, tuple(
+        _xyz("zmp_ref_", "m", "ZMP reference at t+h,", "x y")
+        + _xyz("zmp_ref_", "m/s", "ZMP velocity (the MPC input, constant over the last sample),", "vx vy"))),
+    OutputGroup(foot_references, tuple(
+        _xyz("lfoot_ref_", "m", "left sole position reference at t+h,", "x y z")
+        + [Port("lfoot_ref_yaw", float, "rad", "left sole yaw reference at t+h [rad] (0: orientations not supported yet)")]
+        + _xyz("lfoot_ref_", "m/s", "left sole velocity reference at t+h,", "vx vy vz")
+        + _xyz("rfoot_ref_", "m", "right sole position reference at t+h,", "x y z")
+        + [Port("rfoot_ref_yaw", float, "rad", "right sole yaw reference at t+h [rad] (0: orientations not supported yet)")]
+        + _xyz("rfoot_ref_", "m/s", "right sole velocity reference at t+h,", "vx vy vz"))),
+    OutputGroup(gait_phase, (
+        Port("support_foot", int, "", "support (stance) foot of the running step: 1 left, 2 right"),
+        Port("phase", int, "", "gait phase at t: 0 double support, 1 single support"),
+        Port("step_index", int, "", "1-based number of the running step (0 before the first doStep, n_steps after the plan)"),
+    )),
+    OutputGroup(next_footstep, tuple(_xyz(
+        "next_footstep_", "m", "first predicted footstep (feet-reference midpoint when none is left),", "x y"))),
+    OutputGroup(dcm, tuple(_xyz("dcm_", "m", "measured DCM x_u = x_c + xdot_c / eta (input of the feasibility check),", "x y"))),
+    OutputGroup(region_selection, (
+        Port("region_count", int, "", "number of first-footstep sub-regions considered"),
+        Port("feasible_count", int, "", "number of feasible sub-regions (DCM inside F^k)"),
+        Port("selected_region", int, "", "selected sub-region, 1-based (0: none feasible, fallback QP)"),
+        Port("selected_region_kind", int, "", "kind of the selected sub-region: 0 none, 1 K1, 2 K2, 3 K3, 4 K1f, 5 K1b, 6 K1l, 7 K1r, 8 piece"),
+    )),
+    OutputGroup(feasibility, (
+        Port("feas_xu_min", float, "m", "F^k of the sub-region in the QP (selected, or least infeasible): x_u lower bound [m]"),
+        Port("feas_xu_max", float, "m", "F^k of the sub-region in the QP: x_u upper bound [m]"),
+        Port("feas_yu_min", float, "m", "F^k of the sub-region in the QP: y_u lower bound [m]"),
+        Port("feas_yu_max", float, "m", "F^k of the sub-region in the QP: y_u upper bound [m]"),
+        Port("feas_margin", float, "m", "signed distance of the DCM to the boundary of that F^k, > 0 inside [m]"),
+    )),
+    OutputGroup(qp_status, (Port("qp_status", int, "", "QP status: 0 optimal, 1 infeasible (relaxed fallback QP in use), 2 solver failure"),)),
+    OutputGroup(solve_time, (Port("solve_time", float, "s", "wall time of the MPC iterations of the last doStep [s] (not reproducible)"),)),
+)
+ALL_REAL_OUTPUTS = tuple(p.name for g in OUTPUT_GROUPS for p in g.ports if p.kind is float)
+
+
+def outputs_of(result: StepResult) -> dict[str, float | int]:
+    out: dict[str, float | int] = {}
+    for group in OUTPUT_GROUPS:
+        for port, value in zip(group.ports, group.calc(result)):
+            out[port.name] = value
+    return out
+
+
+def first_non_finite(outputs: dict[str, float | int]) -> str | None:
+    for name, v in outputs.items():
+        if not math.isfinite(v):
+            return name
+    return None
+
+
+# ---------------------------------------------------------------------------
+# The system
+# ---------------------------------------------------------------------------
+class NonConvexISMPC(Fmi2Slave):
+    """Non-convex IS-MPC humanoid gait generator (one MPC iteration per sampling_time).
+
+    @system
+    name: NonConvexISMPC
+    parameters:
+    - IS-MPC settings (ISMPCParams field names, paper defaults), mode (nonconvex,
+      crossing_regions, qp_solver), plan (stride_x, stride_y, n_steps,
+      first_swing_right, plan_file), initial feet (initial_{left,right}_foot_{x,y})
+    input_ports:
+    - com_x, com_y, com_z [m], com_vx, com_vy, com_vz [m/s] (measured CoM)
+    - zmp_x, zmp_y [m] (measured ZMP)
+    - obstacleN_active, obstacleN_x, obstacleN_y, obstacleN_size_x, obstacleN_size_y, N = 1..4
+    output_ports:
+    - com_ref_{x,y,z,vx,vy,vz,ax,ay,az}, zmp_ref_{x,y,vx,vy}
+    - lfoot_ref_{x,y,z,yaw,vx,vy,vz}, rfoot_ref_{x,y,z,yaw,vx,vy,vz}
+    - support_foot, phase, step_index, next_footstep_{x,y}, dcm_{x,y}
+    - region_count, feasible_count, selected_region, selected_region_kind
+    - feas_{xu_min,xu_max,yu_min,yu_max}, feas_margin, qp_status, solve_time
+    @endsystem
+
+    A ``doStep(t, h)`` with ``h = m * sampling_time`` runs ``m`` MPC iterations:
+    the first from the inputs present at ``t``, the next ones from the previous
+    iteration's references (the MPC's own LIP prediction); the outputs are the
+    references for ``t + h``.
+    """
+
+    author = "nonconvex-ismpc project"
+    description = "Non-convex IS-MPC humanoid gait generation (feasibility-driven sub-region selection)"
+    version = "0.1.0"
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=14.0, step_size=0.01)
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        d = ISMPCParams()
+        self._ctx = Context(parameters={}, inputs={}, outputs={})
+        self._mpc: ISMPC | None = None
+
+        # -- parameters (fixed: read once, at fmi2ExitInitializationMode) --
+        P = self._declare_parameter
+        P(Port("com_height", float, "m", "constant CoM height z_c"), d.com_height)
+        P(Port("gravity", float, "m/s2", "gravity g"), d.gravity)
+        P(Port("footprint_x", float, "m", "ZMP box size d_z along x (moving constraint)"), d.footprint_x)
+        P(Port("footprint_y", float, "m", "ZMP box size d_z along y"), d.footprint_y)
+        P(Port("sampling_time", float, "s", "MPC sampling time delta = the communication step"), d.sampling_time)
+        P(Port("control_horizon", float, "s", "control horizon T_c (multiple of sampling_time)"), d.control_horizon)
+        P(Port("preview_horizon", float, "s", "preview horizon T_p (>= control_horizon)"), d.preview_horizon)
+        P(Port("step_duration", float, "s", "step duration T_s"), d.step_duration)
+        P(Port("double_support_duration", float, "s", "double-support duration T_ds (< step_duration)"), d.double_support_duration)
+        P(Port("initial_double_support_duration", float, "s", "duration of the first double support (ZMP from the feet midpoint)"),
+          d.initial_double_support_duration)
+        P(Port("kar_x", float, "m", "kinematic box K-bar size d_a along x"), d.kar_x)
+        P(Port("kar_y", float, "m", "kinematic box K-bar size d_a along y"), d.kar_y)
+        P(Port("lateral_displacement", float, "m", "lateral displacement ell of K-bar"), d.lateral_displacement)
+        P(Port("crossing_x", float, "m", "size along x of the crossing regions K2 (front) / K3 (back)"), d.crossing_x)
+        P(Port("crossing_y", float, "m", "size along y of the crossing regions K2 / K3"), d.crossing_y)
+        P(Port("foot_length", float, "m", "sole length (obstacle inflation, crossing swing)"), d.foot_length)
+        P(Port("foot_width", float, "m", "sole width"), d.foot_width)
+        P(Port("obstacle_margin", float, "m", "clearance added around an inflated obstacle"), d.obstacle_margin)
+        P(Port("min_region_size", float, "m", "sub-regions thinner than this are dropped"), d.min_region_size)
+        P(Port("footstep_weight", float, "1", "footstep tracking weight beta"), d.footstep_weight)
+        P(Port("fallback_slack_weight", float, "1", "weight of the stability-constraint slack in the fallback QP"),
+          d.fallback_slack_weight)
+        P(Port("step_height", float, "m", "swing-foot apex height"), d.step_height)
+        P(Port("tail", str, "", "stability-constraint tail: anticipative, truncated or periodic"), d.tail)
+        P(Port("nonconvex", bool, "", "true: non-convex IS-MPC (KAR decomposition); false: standard IS-MPC (K-bar only)"), True)
+        P(Port("crossing_regions", bool, "", "in non-convex mode, include the crossing regions K2, K3"), True)
+        P(Port("qp_solver", str, "", "QP solver: daqp (default, direct) or a qpsolvers backend name"), "daqp")
+        P(Port("stride_x", float, "m", "straight walk: forward stride per step"), 0.2)
+        P(Port("stride_y", float, "m", "straight walk: lateral stride per step (added to +-ell)"), 0.0)
+        P(Port("n_steps", int, "", "straight walk: number of steps (>= 0)"), 12)
+        P(Port("first_swing_right", bool, "", "straight walk: the right foot swings first"), True)
+        P(Port("plan_file", str, "", "optional JSON footstep plan (path or file: URI); empty: straight walk"), "")
+        for foot in ("left", "right"):
+            for axis, v in (("x", 0.0), ("y", (1.0 if foot == "left" else -1.0) * d.lateral_displacement / 2)):
+                P(Port(f"initial_{foot}_foot_{axis}", float, "m", f"initial {foot} sole position {axis}"), v)
+
+        # -- inputs (the measured state at the communication point) --
+        U = self._declare_input
+        self._state_inputs = ("com_x", "com_y", "com_z", "com_vx", "com_vy", "com_vz", "zmp_x", "zmp_y")
+        U(Port("com_x", float, "m", "measured CoM position x"), 0.0)
+        U(Port("com_y", float, "m", "measured CoM position y"), 0.0)
+        U(Port("com_z", float, "m", "measured CoM height (checked finite; the LIP uses com_height)"), d.com_height)
+        U(Port("com_vx", float, "m/s", "measured CoM velocity x"), 0.0)
+        U(Port("com_vy", float, "m/s", "measured CoM velocity y"), 0.0)
+        U(Port("com_vz", float, "m/s", "measured CoM velocity z (checked finite, unused)"), 0.0)
+        U(Port("zmp_x", float, "m", "measured ZMP x"), 0.0)
+        U(Port("zmp_y", float, "m", "measured ZMP y"), 0.0)
+        names = []
+        for n in range(1, N_OBSTACLES + 1):
+            o = f"obstacle{n}_"
+            U(Port(o + "active", bool, "", f"obstacle {n} detected (its other inputs are ignored when false)"), False)
+            U(Port(o + "x", float, "m", f"obstacle {n} centre x (world frame)"), 0.0)
+            U(Port(o + "y", float, "m", f"obstacle {n} centre y (world frame)"), 0.0)
+            U(Port(o + "size_x", float, "m", f"obstacle {n} size along x (> 0 when active)"), 0.04)
+            U(Port(o + "size_y", float, "m", f"obstacle {n} size along y (> 0 when active)"), 0.07)
+            names.append(tuple(o + s for s in ("active", "x", "y", "size_x", "size_y")))
+        self._obstacle_inputs: tuple[tuple[str, str, str, str, str], ...] = tuple(names)
+
+        # -- outputs (references for t + h and diagnostics of the last iteration) --
+        for group in OUTPUT_GROUPS:
+            for port in group.ports:
+                self._declare_output(port)
+        p = self._ctx.parameters
+        self._ctx.outputs = rest_outputs(d, footstep_plan(d, p, None, initial_feet(p)))
+
+    # -- declarations --------------------------------------------------------
+    def _variable(self, port: Port, **kwargs: Any) -> Any:
+        cls = {bool: Boolean, int: Integer, str: String}
+        if port.kind is float:
+            return RealWithUnit(port.name, port.unit, description=port.description, **kwargs)
+        return cls[port.kind](port.name, description=port.description, **kwargs)
+
+    def _declare_parameter(self, port: Port, default: Any) -> None:
+        self._ctx.parameters[port.name] = port.kind(default)
+        self.register_variable(self._variable(
+            port, causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
+            getter=lambda n=port.name: self._ctx.parameters[n],
+            setter=lambda v, n=port.name: self._set_parameter(n, v),
+        ), nested=False)
+
+    def _declare_input(self, port: Port, default: Any) -> None:
+        self._ctx.inputs[port.name] = port.kind(default)
+        variability = Fmi2Variability.continuous if port.kind is float else Fmi2Variability.discrete
+        self.register_variable(self._variable(
+            port, causality=Fmi2Causality.input, variability=variability,
+            getter=lambda n=port.name: self._ctx.inputs[n],
+            setter=lambda v, n=port.name: self._ctx.inputs.__setitem__(n, v),
+        ), nested=False)
+
+    def _declare_output(self, port: Port) -> None:
+        variability = Fmi2Variability.continuous if port.kind is float else Fmi2Variability.discrete
+        self.register_variable(self._variable(
+            port, causality=Fmi2Causality.output, variability=variability, initial=Fmi2Initial.exact,
+            getter=lambda n=port.name: self._ctx.outputs[n],
+            setter=lambda v, n=port.name: self._reject(f"{n}: is an output and cannot be set", Fmi2Status.error),
+        ), nested=False)
+
+    def _set_parameter(self, name: str, value: Any) -> None:
+        if self._ctx.initialized:
+            self._reject(f"{name}: parameters are fixed after initialization (value ignored; use fmi2Reset)",
+                         Fmi2Status.warning)
+            return
+        self._ctx.parameters[name] = value
+
+    def _reject(self, message: str, status: Fmi2Status = Fmi2Status.error) -> bool:
+        self.log(message, status)
+        return False
+
+    def to_xml(self, model_options: dict[str, str] = {}) -> Element:  # noqa: B006 (pythonfmu's signature)
+        """The model description, plus the unit definitions pythonfmu does not write."""
+        root = super().to_xml(model_options)
+        units = Element("UnitDefinitions")
+        for name, exponents in UNITS.items():
+            SubElement(SubElement(units, "Unit", {"name": name}), "BaseUnit", exponents)
+        root.insert(list(root).index(root.find("CoSimulation")) + 1, units)
+        return root
+
+    # -- FMI life cycle ----------------------------------------------------
+    def setup_experiment(self, start_time: float, stop_time: float | None = None, tolerance: float | None = None) -> None:
+        self._ctx.start_time = float(start_time)
+
+    def exit_initialization_mode(self) -> None:
+        ctx = self._ctx
+        try:
+            feet = initial_feet(ctx.parameters)
+            footsteps = None
+            if ctx.parameters["plan_file"]:
+                footsteps, feet = read_plan_file(str(ctx.parameters["plan_file"]), feet)
+            mpc = build_controller(ctx.parameters, footsteps, feet)
+        except ValueError as exc:  # ISMPCParams / FootstepPlan / InputError: the message names the variable
+            ctx.error = f"initialization failed: {exc}"
+        except Exception as exc:  # never let an exception reach pythonfmu (fmi2Fatal)
+            ctx.error = f"initialization failed: {type(exc).__name__}: {exc}"
+        else:
+            self._mpc = mpc
+            ctx.footsteps, ctx.feet = footsteps, feet
+            ctx.outputs = rest_outputs(mpc.params, mpc.plan)
+            ctx.initialized = True
+        if ctx.error:
+            self._reject(ctx.error + " (every doStep will be discarded; fix it and call fmi2Reset)")
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        try:
+            return self._do_step(current_time, step_size)
+        except Exception as exc:  # an exception would become fmi2Fatal: report and stop stepping instead
+            self._ctx.error = f"doStep: internal error {type(exc).__name__}: {exc}"
+            return self._reject(self._ctx.error + " (the instance needs fmi2Reset)")
+
+    def _do_step(self, current_time: float, step_size: float) -> bool:
+        ctx, mpc = self._ctx, self._mpc
+        if ctx.error:
+            return self._reject(ctx.error)
+        if mpc is None:
+            return self._reject("doStep: called before fmi2ExitInitializationMode")
+        delta = mpc.params.sampling_time
+        m = substeps(step_size, delta)
+        if m is None:
+            return self._reject(
+                f"doStep: communicationStepSize={step_size!r} s is not a positive integer multiple of "
+                f"sampling_time={delta!r} s (step rejected, state unchanged)")
+        expected = ctx.start_time + ctx.k * delta
+        if abs(current_time - expected) > 1e-6 * delta + 1e-12 * abs(expected):
+            return self._reject(
+                f"doStep: currentCommunicationPoint={current_time!r} s does not match the FMU time "
+                f"{expected!r} s (step rejected, state unchanged)")
+        try:
+            s = measured_state(ctx.inputs, self._state_inputs)
+            obs = obstacles(ctx.inputs, self._obstacle_inputs)
+        except InputError as exc:
+            return self._reject(f"{exc} (step rejected, state unchanged)", Fmi2Status.discard)
+        com, vel, zmp = s[0:3], s[3:6], s[6:8]
+        t0 = time.perf_counter()
+        for _ in range(m):
+            out = mpc.step(com, vel, zmp, obs)
+            com, vel, zmp = out.com_pos_ref, out.com_vel_ref, out.zmp_ref
+        outputs = outputs_of(StepResult(out, time.perf_counter() - t0))
+        bad = first_non_finite(outputs)
+        if bad is not None:
+            ctx.error = f"doStep: output {bad} is not finite at t={current_time!r} s"
+            return self._reject(ctx.error + " (the instance needs fmi2Reset)")
+        ctx.outputs = outputs
+        ctx.k += m
+        status = outputs["qp_status"]
+        if status != ctx.qp_status:
+            ctx.qp_status = status
+            word = {0: "optimal again", 1: "infeasible: the relaxed fallback QP is in use", 2: "solver failure"}[status]
+            self.log(f"qp_status: {status} ({word}) at t={current_time + step_size:.6g} s",
+                     Fmi2Status.ok if status == 0 else Fmi2Status.warning)
+        return True
+
+    # -- FMU state ---------------------------------------------------------
+    def _get_fmu_state(self) -> dict[str, Any]:
+        return {
+            "version": STATE_VERSION,
+            "context": copy.deepcopy(self._ctx),
+            "controller": self._mpc.get_state() if self._mpc is not None else None,
+        }
+
+    def _set_fmu_state(self, state: dict[str, Any]) -> None:
+        try:
+            if not isinstance(state, dict) or state.get("version") != STATE_VERSION:
+                reason = state.get("error") if isinstance(state, dict) else None
+                self.log(f"fmi2SetFMUstate: not a state of this FMU ({reason or 'wrong layout'}); state unchanged",
+                         Fmi2Status.error)
+                return
+            ctx: Context = copy.deepcopy(state["context"])
+            old = self._ctx
+            if state["controller"] is None:
+                mpc = None
+            elif (self._mpc is not None and old.initialized and ctx.parameters == old.parameters
+                  and ctx.footsteps == old.footsteps and ctx.feet == old.feet):
+                mpc = self._mpc
+            else:
+                mpc = build_controller(ctx.parameters, ctx.footsteps, ctx.feet)
+            if mpc is not None:
+                mpc.set_state(state["controller"])
+            self._ctx, self._mpc = ctx, mpc
+        except Exception as exc:  # never raise into pythonfmu
+            self.log(f"fmi2SetFMUstate: cannot restore ({type(exc).__name__}: {exc}); state unchanged", Fmi2Status.error)
+
+    @staticmethod
+    def _fmu_state_to_bytes(state: dict[str, Any]) -> bytes:
+        return pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL)
+
+    @staticmethod
+    def _fmu_state_from_bytes(data: bytes) -> dict[str, Any]:
+        try:
+            state = pickle.loads(data)
+        except Exception as exc:
+            return {"version": None, "error": f"cannot deserialize: {type(exc).__name__}: {exc}"}
+        return state if isinstance(state, dict) else {"version": None, "error": "unexpected object"}
