@@ -40,42 +40,35 @@ def _walk_times(mode, obstacles=(), repeat=3):
 
 
 def _selection_overhead(obstacles, repeat=3):
-    """Time of prepare() pieces: the standard iteration vs the non-convex additions, side by side."""
+    """Non-convex additions (decomposition + F^k per sub-region + selection), timed inside the real
+    iterations of a non-convex walk, against the standard iterations of the same walk run side by
+    side; and brute-force enumeration (one QP per sub-region) at the same instants."""
     p = ISMPCParams()
     plan = FootstepPlan.from_walk(p, stride_x=0.2, n_steps=12, first_swing="left")
-    ref = ISMPC(p, plan, mode="nonconvex")
-    run = simulate_lip(ref, plan.end_time, obstacles=obstacles)
-    states = [(o.com_pos_ref, o.com_vel_ref, o.zmp_ref) for o in run.outputs]
-    std = ISMPC(p, plan, mode="standard")
-    ncv = ISMPC(p, plan, mode="nonconvex")
     t_std, t_add, t_brute, n_regions = [], [], [], []
-    from ismpc_core.feasibility import feasibility_region
-    from ismpc_core.selection import select_region
-
     for _ in range(repeat):
-        for k, (c, v, z) in enumerate(states[:-1]):
-            std.state.k = ncv.state.k = k + 1
-            t0 = time.perf_counter()
-            it = std.prepare(c, v, z)
-            std.solve(it, 0 if it.regions else None)
-            t1 = time.perf_counter()
-            t_std.append(t1 - t0)
-            if not len(it.decision):
+        std = ISMPC(p, plan, mode="standard")
+        ncv = ISMPC(p, plan, mode="nonconvex")
+        probe = ISMPC(p, plan, mode="nonconvex")
+
+        runs = []
+        for mpc in (std, ncv):
+            runs.append(simulate_lip(mpc, plan.end_time, obstacles=obstacles if mpc is ncv else ()))
+        t_std += [o.solve_time_s for o in runs[0].outputs if len(o.footsteps)]
+        t_add += [o.selection_time_s for o in runs[1].outputs if len(o.footsteps)]
+        # brute force at the states of the non-convex run
+        for k, (o, c) in enumerate(zip(runs[1].outputs, runs[1].com)):
+            if not len(o.footsteps) or k % 5:
                 continue
-            # non-convex additions: decomposition + F^k per sub-region + selection
+            probe.state.k = k
+            prev = runs[1].outputs[k - 1] if k else o
+            it = probe.prepare([*prev.com_pos_ref[:2], p.com_height], [*prev.com_vel_ref[:2], 0.0],
+                               prev.zmp_ref, obstacles)
             t0 = time.perf_counter()
-            regions = ncv._first_step_regions(it.stance, it.stance_foot, obstacles)
-            feas = [feasibility_region(*it.axis_feasibility, r) for r in regions]
-            select_region([r.priority for r in regions], [f.margin(it.dcm) for f in feas])
-            t1 = time.perf_counter()
-            t_add.append(t1 - t0)
-            # brute force: one QP per sub-region
-            it.regions = regions
-            t0 = time.perf_counter()
-            for i in range(len(regions)):
-                ncv.solve(it, i)
+            for i in range(len(it.regions)):
+                probe.solve(it, i)
             t_brute.append(time.perf_counter() - t0)
-            n_regions.append(len(regions))
+            n_regions.append(len(it.regions))
     med = lambda a: float(np.median(a))  # noqa: E731
     return {
         "standard_iteration_ms": round(1e3 * med(t_std), 4),

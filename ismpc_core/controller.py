@@ -78,6 +78,7 @@ class Iteration:
     regions: list[ConvexRegion]  # first-footstep displacement regions, support frame
     region_feasibility: list[FeasibilityRegion]  # F^k(K_nu)
     selection: Selection | None
+    selection_time_s: float = 0.0  # decomposition + feasibility check + selection [s]
 
     def fk(self, index: int | None) -> FeasibilityRegion:
         """F^k with sub-region ``index`` for the first footstep (``None``/no footstep: none)."""
@@ -108,7 +109,8 @@ class MPCOutput:
     dcm: np.ndarray
     footsteps: np.ndarray  # (F, 2) predicted footsteps [m]
     status: str  # "optimal" | "infeasible" | "failed"
-    solve_time_s: float
+    solve_time_s: float  # the whole iteration [s]
+    selection_time_s: float  # decomposition + feasibility check + selection [s]
     support_regions: list[ConvexRegion]  # first-footstep displacement sub-regions, support frame
     stance: np.ndarray  # support foot f^0 (2,) [m]
     region_feasibility: list[FeasibilityRegion]
@@ -171,6 +173,8 @@ class ISMPC:
         self._A, self._B = discrete_lip(params.eta, params.sampling_time)
         self._qp = AxisQPBuilder(params.C, params.sampling_time, params.footstep_weight, params.fallback_slack_weight)
         self._cand = np.vstack([plan.candidate_vector(0), plan.candidate_vector(1)])
+        self._regions_key: tuple | None = None
+        self._regions: list[ConvexRegion] = []
         self.state = self.initial_state()
 
     # -- state -------------------------------------------------------------
@@ -216,11 +220,17 @@ class ISMPC:
         self, stance: np.ndarray, stance_foot: str, obstacles: Sequence[Obstacle]
     ) -> list[ConvexRegion]:
         """Sub-regions of ``f^1 - f^0`` (support frame): K-bar alone, or the decomposed KAR."""
+        key = (float(stance[0]), float(stance[1]), stance_foot, tuple(obstacles))
+        if key == self._regions_key:  # a derived cache: the same inputs give the same regions
+            return self._regions
         if self.mode == "standard":
-            return canonical_to_support_frame([kbar(self.params)], stance_foot)
-        return decompose_for_support(
-            self.params, obstacles, (float(stance[0]), float(stance[1])), 0.0, stance_foot, crossing=self.crossing
-        )
+            regions = canonical_to_support_frame([kbar(self.params)], stance_foot)
+        else:
+            regions = decompose_for_support(
+                self.params, obstacles, key[:2], 0.0, stance_foot, crossing=self.crossing
+            )
+        self._regions_key, self._regions = key, regions
+        return regions
 
     def _solve(
         self, mx: AxisModel, my: AxisModel, u: np.ndarray, region: ConvexRegion | None, relaxed: bool
@@ -316,6 +326,7 @@ class ISMPC:
         )
         u = dcm(c[:2], cv[:2], pr.eta)
         fx, fy = AxisFeasibility.from_model(models[0]), AxisFeasibility.from_model(models[1])
+        t_sel = time.perf_counter()
         if F:
             regions = self._first_step_regions(stance, stance_foot, obstacles)
             feas = [feasibility_region(fx, fy, r) for r in regions]
@@ -323,7 +334,7 @@ class ISMPC:
         else:
             regions, feas, sel = [], [], None
         return Iteration(t_k, n, plan.phase_at(t_k), stance_foot, stance, decision, models, c, cv, z, u,
-                         (fx, fy), regions, feas, sel)
+                         (fx, fy), regions, feas, sel, time.perf_counter() - t_sel)
 
     def solve(self, it: Iteration, region_index: int | None, relaxed: bool = False
               ) -> tuple[np.ndarray | None, np.ndarray | None, QPSolution]:
@@ -403,6 +414,7 @@ class ISMPC:
             footsteps=steps_xy,
             status=status,
             solve_time_s=time.perf_counter() - t_start,
+            selection_time_s=it.selection_time_s,
             support_regions=it.regions,
             stance=it.stance,
             region_feasibility=it.region_feasibility,

@@ -60,15 +60,24 @@ class AxisFeasibility:
 class FeasibilityRegion:
     """F^k(K) in the (x_u, y_u) plane: a convex polygon (a rectangle for box K)."""
 
-    vertices: np.ndarray  # (n, 2) CCW [m]
     bounds: tuple[float, float, float, float]  # (xu_min, xu_max, yu_min, yu_max) [m]
     is_box: bool
+    polygon: np.ndarray | None = None  # (n, 2) CCW vertices when not a box [m]
+
+    @property
+    def vertices(self) -> np.ndarray:
+        """(n, 2) counter-clockwise vertices [m]."""
+        if self.polygon is not None:
+            return self.polygon
+        x0, x1, y0, y1 = self.bounds
+        return np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]])
 
     def margin(self, u: np.ndarray) -> float:
         """Signed distance of the DCM ``u`` to the boundary, > 0 inside [m] (Sect. IV-C)."""
         if self.is_box:
             x0, x1, y0, y1 = self.bounds
-            return float(min(u[0] - x0, x1 - u[0], u[1] - y0, y1 - u[1]))
+            ux, uy = float(u[0]), float(u[1])
+            return min(ux - x0, x1 - ux, uy - y0, y1 - uy)
         A, b = halfspaces(self.vertices)
         return float(np.min(b - A @ np.asarray(u, float)))
 
@@ -77,8 +86,7 @@ class FeasibilityRegion:
 
 
 def _box_region(x0: float, x1: float, y0: float, y1: float) -> FeasibilityRegion:
-    v = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]])
-    return FeasibilityRegion(v, (x0, x1, y0, y1), True)
+    return FeasibilityRegion((x0, x1, y0, y1), True)
 
 
 def feasibility_region(
@@ -89,12 +97,16 @@ def feasibility_region(
         return _box_region(fx.base_min, fx.base_max, fy.base_min, fy.base_max)
     if region.is_box:
         kx0, kx1, ky0, ky1 = region.bounds
-        ax = sorted((fx.c1 * kx0, fx.c1 * kx1))
-        ay = sorted((fy.c1 * ky0, fy.c1 * ky1))
-        return _box_region(fx.base_min + ax[0], fx.base_max + ax[1], fy.base_min + ay[0], fy.base_max + ay[1])
+        ax0, ax1 = fx.c1 * kx0, fx.c1 * kx1
+        ay0, ay1 = fy.c1 * ky0, fy.c1 * ky1
+        if ax0 > ax1:
+            ax0, ax1 = ax1, ax0
+        if ay0 > ay1:
+            ay0, ay1 = ay1, ay0
+        return _box_region(fx.base_min + ax0, fx.base_max + ax1, fy.base_min + ay0, fy.base_max + ay1)
     scaled = region.vertices * np.array([fx.c1, fy.c1]) + np.array([fx.base_min, fy.base_min])
     wx, wy = fx.base_max - fx.base_min, fy.base_max - fy.base_min
     corners = np.array([[0.0, 0.0], [wx, 0.0], [wx, wy], [0.0, wy]])
     hull = convex_hull((scaled[:, None, :] + corners[None, :, :]).reshape(-1, 2))
     b = (float(hull[:, 0].min()), float(hull[:, 0].max()), float(hull[:, 1].min()), float(hull[:, 1].max()))
-    return FeasibilityRegion(hull, b, False)
+    return FeasibilityRegion(b, False, hull)

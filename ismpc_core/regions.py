@@ -131,7 +131,7 @@ class ConvexRegion:
     def b(self) -> np.ndarray:
         return self._b
 
-    @property
+    @cached_property
     def bounds(self) -> tuple[float, float, float, float]:
         """(x_min, x_max, y_min, y_max) [m]."""
         v = self.vertices

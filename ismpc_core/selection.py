@@ -22,32 +22,42 @@ import numpy as np
 TIE_TOL = 1e-9  # m
 
 
-def _first_best(values: np.ndarray) -> int:
+def _first_best(values: list[float]) -> int:
     """Lowest index whose value is within TIE_TOL of the maximum."""
-    return int(np.flatnonzero(values >= values.max() - TIE_TOL)[0])
+    best = max(values)
+    return next(i for i, v in enumerate(values) if v >= best - TIE_TOL)
 
 
 @dataclass(frozen=True)
 class Selection:
     index: int  # sub-region used by the QP (the selected or, if none is feasible, the least infeasible)
     feasible: bool  # False: no sub-region is feasible, ``index`` is the fallback
-    feasible_mask: np.ndarray
-    margins: np.ndarray  # signed margin of the DCM in each F^k(K_nu) [m]
+    margin_list: tuple[float, ...]  # signed margin of the DCM in each F^k(K_nu) [m]
+
+    @property
+    def margins(self) -> np.ndarray:
+        return np.array(self.margin_list)
+
+    @property
+    def feasible_mask(self) -> np.ndarray:
+        return self.margins >= 0.0
 
     @property
     def feasible_count(self) -> int:
-        return int(self.feasible_mask.sum())
+        return sum(1 for v in self.margin_list if v >= 0.0)
 
 
 def select_region(priorities: Sequence[int], margins: Sequence[float]) -> Selection:
     """Apply the paper's rule to per-sub-region priorities and signed margins."""
-    m = np.asarray(margins, dtype=float)
-    pr = np.asarray(priorities)
-    if m.size == 0:
+    m = [float(v) for v in margins]
+    pr = list(priorities)
+    if not m:
         raise ValueError("select_region: no sub-region given (the decomposition is empty)")
-    mask = m >= 0.0
-    if mask.any():
-        top = pr[mask].max()
-        cand = np.where(mask & (pr == top), m, -np.inf)
-        return Selection(_first_best(cand), True, mask, m)
-    return Selection(_first_best(m), False, mask, m)
+    if len(pr) != len(m):
+        raise ValueError(f"select_region: {len(pr)} priorities for {len(m)} margins")
+    feasible = [v >= 0.0 for v in m]
+    if any(feasible):
+        top = max(p for p, f in zip(pr, feasible) if f)
+        cand = [v if (f and p == top) else -np.inf for v, f, p in zip(m, feasible, pr)]
+        return Selection(_first_best(cand), True, tuple(m))
+    return Selection(_first_best(m), False, tuple(m))

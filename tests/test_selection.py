@@ -188,6 +188,11 @@ def test_lateral_push_recovered_by_a_crossing_step_only_in_nonconvex_mode(mode):
     stance = mpc.state.landed[:, plan.stance_index[3]]  # the left foot
     assert crossing[1] > stance[1] - P.foot_width  # laterally inside the stance band: a crossing
     assert abs(crossing[0] - stance[0]) >= P.foot_length - 1e-6  # in front of / behind, no overlap
+    # the swing foot is routed around the stance sole: the soles never overlap during the step
+    for o in run.outputs:
+        if o.step_index == 4 and o.phase == "single":
+            d = np.abs(o.rfoot_pos_ref[:2] - o.lfoot_pos_ref[:2])
+            assert d[0] >= P.foot_length - 1e-6 or d[1] >= P.foot_width - 1e-6, o.time
     assert np.linalg.norm(run.outputs[-1].dcm - run.zmp[-1]) < 0.01
 
 
