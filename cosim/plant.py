@@ -598,11 +598,17 @@ class HRP4Plant:
     def step(self, refs: TaskReferences) -> Measurement:
         """Advance one control period under the whole-body controller; return the new measurement.
 
-        ``refs`` are the desired values at the end of the period; the controller
-        shifts them back to the current time with their velocity (and CoM
-        acceleration), p(t_k) = p(t_k+T) - T v + T^2/2 a, for the feedback terms,
-        and ramps the CoM feed-forward velocity over the DART steps of the period
-        so that it ends at v (see ``cosim.wbc``).
+        ``refs`` are the desired values at the end of the period.  The feedback
+        terms compare the current positions with the references shifted back to
+        the current time, p - T v + T^2/2 a (feet: p - T v); the CoM feed-forward
+        velocity is ramped over the n DART steps of the period, v - (n - i) dt a
+        for step i = 1..n (see ``cosim.wbc``), so that the measured CoM velocity
+        at the end of the period is v.  When the references come from a gait
+        generator that starts from the measured state (c_ref = c + T c_dot +
+        T^2/2 a, v = c_dot + T a) the feedback error is then zero and the CoM
+        ends the period at v exactly, dt^2 a (n - 1)... about 5 um ahead of
+        c_ref (DART's semi-implicit Euler integrates positions with the new
+        velocities), which the next reference absorbs.
 
         Raises:
             ValueError: a reference that is not finite or has an absurd magnitude
@@ -688,8 +694,10 @@ class HRP4Plant:
         T = cfg.control_period
         acc = vecs["com_acc"]
         torso = rotz(float(r.torso_yaw))
+        # the reference shifted back to the current time (constant acceleration)
+        com_now = vecs["com_pos"] - T * vecs["com_vel"] + 0.5 * T * T * acc
         return TaskTargets(
-            com_pos=vecs["com_pos"] - T * vecs["com_vel"] + 0.5 * T * T * acc,
+            com_pos=com_now,
             com_vel=vecs["com_vel"],
             com_acc=acc,
             lfoot_pos=vecs["lfoot_pos"] - T * vecs["lfoot_vel"],

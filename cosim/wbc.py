@@ -100,7 +100,7 @@ class WBCGains:
     w_com: float = 10.0
     w_torso: float = 1.0
     w_base: float = 0.3
-    w_posture: float = 0.01
+    w_posture: float = 1.0e-4
     damping: float = 1.0e-6
 
     def __post_init__(self) -> None:

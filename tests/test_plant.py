@@ -378,18 +378,32 @@ def test_sole_sole_contact_event():
 
 # --------------------------------------------------------------------------- walking with ismpc_core
 def test_walks_10s_on_ismpc_references():
+    """Closed loop: the IS-MPC gets the measured CoM position / velocity every 10 ms.
+
+    ``zmp=None``: the MPC uses its own predicted ZMP (see the report / module notes:
+    the measured multi-body ZMP differs from the LIP one by a few cm).
+    """
     ismpc = pytest.importorskip("ismpc_core")
     plant = HRP4Plant()
     m = plant.measure()
     params = ismpc.ISMPCParams(com_height=float(m.com_pos[2]))
     plan = ismpc.FootstepPlan.from_walk(
-        params, stride_x=0.1, stride_y=0.0, n_steps=12, first_swing="right",
+        params, stride_x=0.2, stride_y=0.0, n_steps=12, first_swing="right",
         left_foot=tuple(m.lfoot_pos[:2]), right_foot=tuple(m.rfoot_pos[:2]),
     )  # fmt: skip
     mpc = ismpc.ISMPC(params, plan)
+    com_err = 0.0
+    single_support = 0
     for _ in range(1000):
-        out = mpc.step(m.com_pos, m.com_vel, m.zmp)
-        m = plant.step(TaskReferences.from_mpc_output(out))
+        out = mpc.step(m.com_pos, m.com_vel, None)
+        refs = TaskReferences.from_mpc_output(out)
+        m = plant.step(refs)
         assert not plant.fallen, f"fell at t = {m.time:.2f} s: {plant.events}"
+        com_err = max(com_err, float(np.linalg.norm(m.com_pos - refs.com_pos)))
+        single_support += m.contact_left != m.contact_right
+    print(f"walk: x = {m.com_pos[0]:.3f} m, max CoM tracking error {com_err * 1e3:.2f} mm")
     assert m.time == pytest.approx(10.0)
-    assert m.com_pos[0] > 0.5, "the robot should have walked forward"
+    assert m.com_pos[0] > 1.2, "the robot should have walked forward"
+    assert com_err < 0.005
+    assert single_support > 300
+    assert not [e for e in plant.events if e.kind == "sole_sole_contact"]
