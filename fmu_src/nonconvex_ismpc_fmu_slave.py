@@ -29,7 +29,8 @@ from pathlib import Path
 from typing import Any, Callable, Sequence
 from xml.etree.ElementTree import Element, SubElement
 
-import numpy as np  # imported here so that a host without numpy fails at instantiation
+import daqp  # noqa: F401  (the default QP solver; imported here so that a host without it fails at instantiation)
+import numpy as np  # noqa: F401  (likewise)
 from pythonfmu import Boolean, DefaultExperiment, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Status
 
@@ -96,7 +97,10 @@ class RealWithUnit(Real):
 
     def to_xml(self) -> Element:
         node = super().to_xml()
-        node.find("Real").set("unit", self.unit)
+        real = node.find("Real")
+        if self.start is not None:  # shortest round-trip form (pythonfmu writes %.16g: 0.07000000000000001)
+            real.set("start", repr(float(self.start)))
+        real.set("unit", self.unit)
         return node
 
 
@@ -228,8 +232,10 @@ def build_controller(
     params = ismpc_params(p)
     solver = str(p["qp_solver"])
     if solver != "daqp":
-        import qpsolvers
-
+        try:
+            import qpsolvers
+        except ImportError:
+            raise InputError(f"qp_solver: {solver!r} needs the qpsolvers package, which is not installed") from None
         if solver not in qpsolvers.available_solvers:
             raise InputError(f"qp_solver: {solver!r} is not installed (available: daqp, {qpsolvers.available_solvers})")
     plan = footstep_plan(params, p, footsteps, feet)
@@ -305,9 +311,9 @@ def dcm(r: StepResult) -> tuple[float, ...]:
 
 def region_selection(r: StepResult) -> tuple[int, ...]:
     o = r.last
-    if o.selected_index is None:
-        return len(o.regions), int(o.feasible_count), 0, KIND_CODES["none"]
-    return len(o.regions), int(o.feasible_count), o.selected_index + 1, o.regions[o.selected_index].kind_code
+    n = len(o.region_feasibility)  # one F^k per sub-region (avoids building the world-frame regions)
+    selected = 0 if o.selected_index is None else o.selected_index + 1
+    return n, int(o.feasible_count), selected, KIND_CODES.get(o.selected_kind, KIND_CODES["piece"])
 
 
 def feasibility(r: StepResult) -> tuple[float, ...]:
@@ -370,7 +376,8 @@ OUTPUT_GROUPS: tuple[OutputGroup, ...] = (
         Port("region_count", int, "", "number of first-footstep sub-regions considered"),
         Port("feasible_count", int, "", "number of feasible sub-regions (DCM inside F^k)"),
         Port("selected_region", int, "", "selected sub-region, 1-based (0: none feasible, fallback QP)"),
-        Port("selected_region_kind", int, "", "kind of the selected sub-region: 0 none, 1 K1, 2 K2, 3 K3, 4 K1f, 5 K1b, 6 K1l, 7 K1r, 8 piece"),
+        Port("selected_region_kind", int, "", "kind of the selected sub-region: "
+             + ", ".join(f"{code} {kind}" for kind, code in sorted(KIND_CODES.items(), key=lambda kv: kv[1]))),
     )),
     OutputGroup(feasibility, (
         Port("feas_xu_min", float, "m", "F^k of the sub-region in the QP (selected, or least infeasible): x_u lower bound [m]"),

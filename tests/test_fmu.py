@@ -1,0 +1,540 @@
+"""The NonConvexISMPC FMU (docs/fmu.md): build, fmpy validate, closed loop on an ideal LIP
+through fmpy (manual stepping and simulate_fmu) against the library, libcosimpy against
+fmpy, FMU state save/restore/serialize, bad inputs and parameters, random input sequences.
+
+The FMU is built once per module (``python build_fmu.py`` into a tmp folder). pythonfmu
+runs the slave in this process's interpreter, under the product-unique module names
+``nonconvex_ismpc_fmu_slave`` / ``nonconvex_ismpc_core``.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+fmpy = pytest.importorskip("fmpy")
+from fmpy import extract, read_model_description  # noqa: E402
+from fmpy.fmi1 import FMICallException  # noqa: E402
+from fmpy.fmi2 import (  # noqa: E402
+    FMU2Slave,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+)
+
+from ismpc_core import ISMPC, FootstepPlan, ISMPCParams  # noqa: E402
+from ismpc_core.lip import discrete_lip  # noqa: E402
+from ismpc_core.lip_sim import simulate_lip  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+P = ISMPCParams()
+DELTA = P.sampling_time
+N_STEPS = 12
+PLAN = FootstepPlan.from_walk(P, 0.2, 0.0, N_STEPS, "right", (0.0, 0.1), (0.0, -0.1))
+N_SAMPLES = int(round((PLAN.end_time + 1.0) / DELTA))
+STATE_INPUTS = ("com_x", "com_y", "com_z", "com_vx", "com_vy", "com_vz", "zmp_x", "zmp_y")
+FMI_DISCARD = 2
+#: outputs that are not a function of the inputs (wall-clock time)
+NON_REPRODUCIBLE = {"solve_time"}
+
+
+# ---------------------------------------------------------------------------
+# fixtures and a small host
+# ---------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def fmu_path(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("fmu")
+    subprocess.run([sys.executable, str(ROOT / "build_fmu.py"), "--out", str(out), "--no-validate"],
+                   check=True, cwd=ROOT, capture_output=True)
+    return out / "NonConvexISMPC.fmu"
+
+
+@pytest.fixture(scope="module")
+def md(fmu_path):
+    return read_model_description(str(fmu_path))
+
+
+@pytest.fixture(scope="module")
+def unzipped(fmu_path, tmp_path_factory) -> str:
+    return extract(str(fmu_path), unzipdir=str(tmp_path_factory.mktemp("unzipped")))
+
+
+class Host:
+    """One FMU instance driven through fmpy's FMU2Slave, by variable name, with captured log."""
+
+    def __init__(self, md, unzipdir: str, name: str = "ismpc") -> None:
+        self.md = md
+        self.vars = {v.name: v for v in md.modelVariables}
+        self.messages: list[tuple[int, str]] = []
+        self._cb = fmi2CallbackFunctions()
+        self._cb.logger = fmi2CallbackLoggerTYPE(self._log)
+        self._cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(fmpy.calloc)
+        self._cb.freeMemory = fmi2CallbackFreeMemoryTYPE(fmpy.free)
+        from fmpy.logging import addLoggerProxy
+
+        addLoggerProxy(ctypes.byref(self._cb))
+        self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir,
+                             modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+        self.fmu.instantiate(callbacks=self._cb, loggingOn=True)
+        self.outputs = [v.name for v in md.modelVariables if v.causality == "output"]
+        self.real_out = [v for v in self.outputs if self.vars[v].type == "Real"]
+        self.int_out = [v for v in self.outputs if self.vars[v].type == "Integer"]
+        self._vr_real_out = [self.vars[n].valueReference for n in self.real_out]
+        self._vr_int_out = [self.vars[n].valueReference for n in self.int_out]
+        self._vr_state = [self.vars[n].valueReference for n in STATE_INPUTS]
+
+    def _log(self, env, instance, status, category, message) -> None:
+        self.messages.append((status, message.decode()))
+
+    def log_text(self) -> str:
+        return "\n".join(m for _, m in self.messages)
+
+    def set(self, **values) -> None:
+        for name, v in values.items():
+            var = self.vars[name]
+            vr = [var.valueReference]
+            {"Real": self.fmu.setReal, "Integer": self.fmu.setInteger, "Boolean": self.fmu.setBoolean,
+             "String": self.fmu.setString}[var.type](vr, [v])
+
+    def initialize(self, **parameters) -> None:
+        self.fmu.setupExperiment(startTime=0.0)
+        self.fmu.enterInitializationMode()
+        self.set(**parameters)
+        self.fmu.exitInitializationMode()
+
+    def set_state(self, s) -> None:
+        self.fmu.setReal(self._vr_state, list(map(float, s)))
+
+    def read(self) -> dict[str, float]:
+        out = dict(zip(self.real_out, self.fmu.getReal(self._vr_real_out)))
+        out.update(zip(self.int_out, self.fmu.getInteger(self._vr_int_out)))
+        return out
+
+    def free(self) -> None:
+        self.fmu.terminate()
+        self.fmu.freeInstance()
+
+
+def lip_inputs(x: np.ndarray, y: np.ndarray) -> list[float]:
+    """The measured state of the ideal LIP, as simulate_lip feeds it to ISMPC.step."""
+    return [x[0], y[0], P.com_height, x[1], y[1], 0.0, x[2], y[2]]
+
+
+def fmu_walk(host: Host, n: int) -> tuple[list[list[float]], list[dict[str, float]]]:
+    """Closed loop FMU + ideal LIP (exact discretisation) for ``n`` samples: (inputs, outputs)."""
+    A, B = discrete_lip(P.eta, DELTA)
+    x = np.array([0.0, 0.0, 0.0])  # start at the feet midpoint, at rest (as simulate_lip)
+    y = np.array([0.0, 0.0, 0.0])
+    inputs, outputs = [], []
+    for k in range(n):
+        u = lip_inputs(x, y)
+        host.set_state(u)
+        host.fmu.doStep(k * DELTA, DELTA)
+        o = host.read()
+        x = A @ x + B * o["zmp_ref_vx"]
+        y = A @ y + B * o["zmp_ref_vy"]
+        inputs.append(u)
+        outputs.append(o)
+    return inputs, outputs
+
+
+def library_next_footsteps(run) -> np.ndarray:
+    """next_footstep as the FMU defines it (feet-reference midpoint when no footstep is left)."""
+    rows = []
+    for o in run.outputs:
+        if len(o.footsteps):
+            rows.append(o.footsteps[0])
+        else:
+            rows.append(0.5 * (o.lfoot_pos_ref[:2] + o.rfoot_pos_ref[:2]))
+    return np.array(rows)
+
+
+def library_outputs(o) -> dict[str, float]:
+    """A few FMU outputs computed from an MPCOutput of the in-process library."""
+    d = {}
+    for prefix, v in (("com_ref_", o.com_pos_ref), ("com_ref_v", o.com_vel_ref), ("com_ref_a", o.com_acc_ref),
+                      ("lfoot_ref_", o.lfoot_pos_ref), ("rfoot_ref_", o.rfoot_pos_ref),
+                      ("lfoot_ref_v", o.lfoot_vel_ref), ("rfoot_ref_v", o.rfoot_vel_ref)):
+        d.update({prefix + a: float(c) for a, c in zip("xyz", v)})
+    d.update(zmp_ref_x=o.zmp_ref[0], zmp_ref_y=o.zmp_ref[1], dcm_x=o.dcm[0], dcm_y=o.dcm[1],
+             feas_margin=o.margin, step_index=o.step_index, support_foot={"left": 1, "right": 2}[o.support_foot],
+             phase={"double": 0, "single": 1}[o.phase], qp_status={"optimal": 0, "infeasible": 1, "failed": 2}[o.status])
+    d.update(zip(("feas_xu_min", "feas_xu_max", "feas_yu_min", "feas_yu_max"), o.feasibility.bounds))
+    return d
+
+
+def max_diff(a: list[dict], b: list[dict], names) -> float:
+    return max(abs(x[n] - y[n]) for x, y in zip(a, b) for n in names)
+
+
+@pytest.fixture(scope="module")
+def library_run():
+    mpc = ISMPC(P, PLAN, mode="nonconvex")
+    run = simulate_lip(mpc, N_SAMPLES * DELTA)
+    return mpc, run
+
+
+@pytest.fixture(scope="module")
+def fmpy_walk(md, unzipped):
+    host = Host(md, unzipped)
+    host.initialize()
+    inputs, outputs = fmu_walk(host, N_SAMPLES)
+    host.free()
+    return inputs, outputs
+
+
+# ---------------------------------------------------------------------------
+# build and model description
+# ---------------------------------------------------------------------------
+def test_fmpy_validate_reports_no_problems(fmu_path):
+    from fmpy.validation import validate_fmu
+
+    assert validate_fmu(str(fmu_path)) == []
+
+
+def test_model_description_contract(md):
+    assert md.fmiVersion == "2.0" and md.coSimulation.modelIdentifier == "NonConvexISMPC"
+    assert md.defaultExperiment.stepSize == "0.01" or float(md.defaultExperiment.stepSize) == 0.01
+    assert md.coSimulation.canGetAndSetFMUstate and md.coSimulation.canSerializeFMUstate
+    units = {u.name for u in md.unitDefinitions}
+    for v in md.modelVariables:
+        assert v.description, v.name
+        if v.type == "Real":
+            assert v.unit in units, v.name
+        if v.causality == "output":
+            assert v.initial == "exact" and v.start is not None, v.name
+            if v.type != "Real":
+                assert v.variability == "discrete", v.name
+    names = {v.name for v in md.modelVariables}
+    contract = ["com_height", "gravity", "footprint_x", "footprint_y", "sampling_time", "control_horizon",
+                "preview_horizon", "step_duration", "double_support_duration", "kar_x", "kar_y",
+                "lateral_displacement", "crossing_x", "crossing_y", "foot_length", "foot_width", "obstacle_margin",
+                "footstep_weight", "step_height", "nonconvex", "stride_x", "stride_y", "n_steps",
+                "first_swing_right", "plan_file", "initial_left_foot_x", "initial_left_foot_y",
+                "initial_right_foot_x", "initial_right_foot_y", *STATE_INPUTS,
+                *[f"obstacle{n}_{s}" for n in range(1, 5) for s in ("active", "x", "y", "size_x", "size_y")],
+                *[f"com_ref_{a}" for a in ("x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az")],
+                "zmp_ref_x", "zmp_ref_y",
+                *[f"{f}foot_ref_{a}" for f in "lr" for a in ("x", "y", "z", "yaw", "vx", "vy", "vz")],
+                "support_foot", "phase", "step_index", "next_footstep_x", "next_footstep_y", "dcm_x", "dcm_y",
+                "region_count", "feasible_count", "selected_region", "selected_region_kind", "feas_xu_min",
+                "feas_xu_max", "feas_yu_min", "feas_yu_max", "feas_margin", "qp_status", "solve_time"]
+    assert not set(contract) - names
+    defaults = {v.name: v.start for v in md.modelVariables if v.causality == "parameter"}
+    assert float(defaults["com_height"]) == P.com_height and defaults["nonconvex"] == "true"
+
+
+def test_fmu_carries_the_library_under_a_unique_name(fmu_path):
+    import zipfile
+
+    names = zipfile.ZipFile(fmu_path).namelist()
+    assert "resources/nonconvex_ismpc_fmu_slave.py" in names
+    assert "resources/nonconvex_ismpc_core/controller.py" in names
+    assert not [n for n in names if n.startswith("resources/ismpc_core")]
+    assert zipfile.ZipFile(fmu_path).read("resources/slavemodule.txt").decode().strip() == "nonconvex_ismpc_fmu_slave"
+
+
+def test_docs_table_lists_every_variable_with_its_unit(md):
+    text = (ROOT / "docs" / "fmu.md").read_text()
+    for v in md.modelVariables:
+        unit = v.unit if v.type == "Real" else "-"
+        assert f"| `{v.name}` | {v.type} | {unit} |" in text, v.name
+
+
+# ---------------------------------------------------------------------------
+# closed loop on the ideal LIP: FMU == library
+# ---------------------------------------------------------------------------
+def test_fmpy_walk_matches_the_library(fmpy_walk, library_run):
+    _, outputs = fmpy_walk
+    mpc, run = library_run
+    assert len(outputs) == len(run.outputs) == N_SAMPLES
+    fmu_next = np.array([[o["next_footstep_x"], o["next_footstep_y"]] for o in outputs])
+    assert np.max(np.abs(fmu_next - library_next_footsteps(run))) <= 1e-9
+    lib = [library_outputs(o) for o in run.outputs]
+    assert max_diff(outputs, lib, lib[0].keys()) <= 1e-9
+    # landed footsteps: the swing foot's reference at each touch-down sample
+    for n, s in enumerate(PLAN.steps):
+        k = int(round(s.t_end / DELTA)) - 1
+        foot = "lfoot" if s.swing_foot == "left" else "rfoot"
+        landed = np.array([outputs[k][f"{foot}_ref_x"], outputs[k][f"{foot}_ref_y"]])
+        assert np.max(np.abs(landed - mpc.state.landed[:, 2 + n])) <= 1e-9, n
+    assert {o["qp_status"] for o in outputs} == {0}
+    assert all(math.isfinite(v) for o in outputs for v in o.values())
+
+
+def test_simulate_fmu_closed_loop_equals_manual_stepping(md, unzipped, fmpy_walk):
+    from fmpy import simulate_fmu
+
+    _, manual = fmpy_walk
+    n = 400
+    host = Host(md, unzipped, "sim")
+    A, B = discrete_lip(P.eta, DELTA)
+    lip = {"x": np.zeros(3), "y": np.zeros(3)}
+
+    def step_finished(t, recorder) -> bool:
+        o = host.read()
+        lip["x"] = A @ lip["x"] + B * o["zmp_ref_vx"]
+        lip["y"] = A @ lip["y"] + B * o["zmp_ref_vy"]
+        host.set_state(lip_inputs(lip["x"], lip["y"]))
+        return True
+
+    res = simulate_fmu(unzipped, fmu_instance=host.fmu, stop_time=n * DELTA, output_interval=DELTA,
+                       step_finished=step_finished, output=host.real_out + host.int_out, model_description=md,
+                       terminate=False)
+    host.free()
+    assert len(res) == n + 1
+    rows = [{name: float(r[name]) for name in host.real_out + host.int_out} for r in res[1:]]
+    names = [v for v in host.real_out + host.int_out if v not in NON_REPRODUCIBLE]
+    assert max_diff(rows, manual[:n], names) <= 1e-12
+
+
+def test_a_multiple_step_size_substeps_on_the_mpc_prediction(md, unzipped):
+    """doStep(t, 3 delta) == three doStep(delta) fed with the FMU's own (ideal LIP) references."""
+    a, b = Host(md, unzipped, "a"), Host(md, unzipped, "b")
+    a.initialize()
+    b.initialize()
+    for j in range(40):
+        t = 3 * j * DELTA
+        a.fmu.doStep(t, 3 * DELTA)
+        for i in range(3):
+            b.fmu.doStep(t + i * DELTA, DELTA)
+            o = b.read()
+            b.set(com_x=o["com_ref_x"], com_y=o["com_ref_y"], com_z=o["com_ref_z"], com_vx=o["com_ref_vx"],
+                  com_vy=o["com_ref_vy"], com_vz=o["com_ref_vz"], zmp_x=o["zmp_ref_x"], zmp_y=o["zmp_ref_y"])
+        oa, ob = a.read(), b.read()
+        names = [v for v in oa if v not in NON_REPRODUCIBLE]
+        assert max(abs(oa[n] - ob[n]) for n in names) <= 1e-12, t
+        a.set(**{k: ob[f"{r}"] for k, r in (("com_x", "com_ref_x"), ("com_y", "com_ref_y"), ("com_vx", "com_ref_vx"),
+                                               ("com_vy", "com_ref_vy"), ("zmp_x", "zmp_ref_x"), ("zmp_y", "zmp_ref_y"))})
+    a.free()
+    b.free()
+
+
+# ---------------------------------------------------------------------------
+# libcosimpy: an independent host, same inputs -> same outputs
+# ---------------------------------------------------------------------------
+def test_libcosimpy_replay_equals_fmpy(fmu_path, md, fmpy_walk):
+    pytest.importorskip("libcosimpy")
+    from libcosimpy.CosimEnums import CosimVariableType
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimManipulator import CosimManipulator
+    from libcosimpy.CosimObserver import CosimObserver
+    from libcosimpy.CosimSlave import CosimLocalSlave
+
+    inputs, outputs = fmpy_walk
+    n = len(inputs)
+    vars_ = {v.name: v for v in md.modelVariables}
+    real_out = [v.name for v in md.modelVariables if v.causality == "output" and v.type == "Real"
+                and v.name not in NON_REPRODUCIBLE]
+    int_out = [v.name for v in md.modelVariables if v.causality == "output" and v.type == "Integer"]
+    ns = int(round(DELTA * 1e9))
+    ex = CosimExecution.from_step_size(step_size=ns)
+    idx = ex.add_local_slave(CosimLocalSlave(fmu_path=str(fmu_path), instance_name="ismpc"))
+    manip = CosimManipulator.create_override()
+    obs = CosimObserver.create_last_value()
+    assert ex.add_manipulator(manip) and ex.add_observer(obs)
+    vr_in = [vars_[s].valueReference for s in STATE_INPUTS]
+    vr_r = [vars_[s].valueReference for s in real_out]
+    vr_i = [vars_[s].valueReference for s in int_out]
+    worst = 0.0
+    for k in range(n):
+        assert manip.slave_real_values(idx, vr_in, inputs[k])
+        assert ex.step(), k
+        got = dict(zip(real_out, obs.last_real_values(idx, vr_r)))
+        got.update(zip(int_out, obs.last_integer_values(idx, vr_i)))
+        worst = max(worst, max(abs(got[m] - outputs[k][m]) for m in real_out + int_out))
+    assert ex.status().current_time == n * ns
+    assert worst <= 1e-12
+    del CosimVariableType
+
+
+# ---------------------------------------------------------------------------
+# FMU state
+# ---------------------------------------------------------------------------
+def _replay(host: Host, inputs, k0: int, n: int, **extra) -> list[dict]:
+    out = []
+    for k in range(k0, k0 + n):
+        host.set_state(inputs[k])
+        host.set(**extra)
+        host.fmu.doStep(k * DELTA, DELTA)
+        out.append(host.read())
+    return out
+
+
+def test_state_save_restore_and_serialize_reproduce_the_run(md, unzipped, fmpy_walk):
+    inputs, _ = fmpy_walk
+    obstacle = dict(obstacle1_active=True, obstacle1_x=0.75, obstacle1_y=-0.1, obstacle1_size_x=0.04,
+                    obstacle1_size_y=0.07)
+    host = Host(md, unzipped)
+    host.initialize()
+    k0, n = 330, 150  # save in the single support of step 3, run across a touch-down
+    _replay(host, inputs, 0, k0, **obstacle)
+    state = host.fmu.getFMUState()
+    blob = host.fmu.serializeFMUState(state)
+    first = _replay(host, inputs, k0, n, **obstacle)
+    host.fmu.setFMUState(state)
+    again = _replay(host, inputs, k0, n, **obstacle)
+    names = [v for v in first[0] if v not in NON_REPRODUCIBLE]
+    assert max_diff(first, again, names) == 0.0
+    assert any(o["region_count"] > 3 for o in first)  # the obstacle was decomposed around
+    host.fmu.freeFMUState(state)
+    host.free()
+    # a fresh instance (other parameters before the restore) continues from the serialized state
+    other = Host(md, unzipped, "other")
+    other.initialize(nonconvex=False, n_steps=3)
+    restored = other.fmu.deserializeFMUState(blob)
+    other.fmu.setFMUState(restored)
+    other.fmu.freeFMUState(restored)
+    third = _replay(other, inputs, k0, n, **obstacle)
+    assert max_diff(first, third, names) == 0.0
+    other.free()
+
+
+# ---------------------------------------------------------------------------
+# bad input never crashes the host
+# ---------------------------------------------------------------------------
+def _expect_discard(host: Host, t: float, h: float, *words: str) -> None:
+    host.messages.clear()
+    with pytest.raises(FMICallException) as exc:
+        host.fmu.doStep(t, h)
+    assert exc.value.status == FMI_DISCARD
+    for w in words:
+        assert w in host.log_text(), (w, host.log_text())
+
+
+def test_bad_inputs_are_discarded_naming_the_variable_and_leave_the_state_unchanged(md, unzipped, fmpy_walk):
+    inputs, reference = fmpy_walk
+    host = Host(md, unzipped)
+    host.initialize()
+    _replay(host, inputs, 0, 100)
+    t = 100 * DELTA
+    for name, value in (("com_vx", math.nan), ("zmp_y", math.inf), ("com_z", -math.inf)):
+        host.set_state(inputs[100])
+        host.set(**{name: value})
+        _expect_discard(host, t, DELTA, name)
+    host.set_state(inputs[100])
+    host.set(obstacle2_active=True, obstacle2_x=0.5, obstacle2_y=0.0, obstacle2_size_x=-0.04)
+    _expect_discard(host, t, DELTA, "obstacle2_size_x")
+    host.set(obstacle2_size_x=0.04, obstacle2_y=math.nan)
+    _expect_discard(host, t, DELTA, "obstacle2_y")
+    host.set(obstacle2_active=False)  # an inactive obstacle's values are ignored
+    for h in (0.015, 0.0, -0.01, math.nan):
+        _expect_discard(host, t, h, "communicationStepSize", "sampling_time")
+    _expect_discard(host, t + DELTA, DELTA, "currentCommunicationPoint")
+    rest = _replay(host, inputs, 100, 50)  # nothing of the above changed the state
+    names = [v for v in rest[0] if v not in NON_REPRODUCIBLE]
+    assert max_diff(rest, reference[100:150], names) <= 1e-12
+    host.free()
+
+
+@pytest.mark.parametrize("parameters, word", [
+    ({"com_height": -0.75}, "com_height"),
+    ({"double_support_duration": 1.0}, "double_support_duration"),
+    ({"control_horizon": 1.005}, "control_horizon"),
+    ({"n_steps": -2}, "n_steps"),
+    ({"initial_left_foot_y": math.nan}, "initial_left_foot_y"),
+    ({"tail": "sideways"}, "tail"),
+    ({"qp_solver": "no_such_solver"}, "qp_solver"),
+    ({"plan_file": "/nonexistent/plan.json"}, "plan_file"),
+])
+def test_invalid_parameters_fail_every_step_and_a_new_instance_works(md, unzipped, parameters, word):
+    host = Host(md, unzipped, "bad")
+    host.initialize(**parameters)  # pythonfmu cannot fail exitInitializationMode without fmi2Fatal
+    assert word in host.log_text()
+    _expect_discard(host, 0.0, DELTA, word, "initialization failed")
+    host.free()
+    good = Host(md, unzipped, "good")
+    good.initialize()
+    good.fmu.doStep(0.0, DELTA)
+    assert good.read()["qp_status"] == 0
+    good.free()
+
+
+def test_reset_gives_a_fresh_instance(md, unzipped):
+    host = Host(md, unzipped)
+    host.initialize(com_height=-1.0)
+    _expect_discard(host, 0.0, DELTA, "com_height")
+    host.fmu.reset()
+    host.initialize()
+    host.fmu.doStep(0.0, DELTA)
+    host.free()
+
+
+def test_plan_file_footsteps_match_the_library(md, unzipped, tmp_path):
+    steps = [(0.15, -0.1, "right"), (0.3, 0.12, "left"), (0.45, -0.08, "right"), (0.5, 0.1, "left")]
+    path = tmp_path / "plan.json"
+    path.write_text(json.dumps({"left_foot": [0.0, 0.1], "right_foot": [0.0, -0.1],
+                                "footsteps": [{"x": x, "y": y, "foot": f} for x, y, f in steps]}))
+    plan = FootstepPlan.from_footsteps(P, steps, (0.0, 0.1), (0.0, -0.1))
+    n = int(round((plan.end_time + 0.5) / DELTA))
+    run = simulate_lip(ISMPC(P, plan, mode="nonconvex"), n * DELTA)
+    host = Host(md, unzipped)
+    host.initialize(plan_file=str(path))
+    _, outputs = fmu_walk(host, n)
+    host.free()
+    fmu_next = np.array([[o["next_footstep_x"], o["next_footstep_y"]] for o in outputs])
+    assert np.max(np.abs(fmu_next - library_next_footsteps(run))) <= 1e-9
+    bad = tmp_path / "bad.json"
+    for text, word in (("{not json", "not valid JSON"), ('[{"x": 0.1, "y": -0.1, "foot": "middle"}]', "foot"),
+                       ('[{"x": 0.1, "y": -0.1, "foot": "right"}, {"x": 0.2, "y": -0.1, "foot": "right"}]',
+                        "alternate")):
+        bad.write_text(text)
+        host = Host(md, unzipped, "bad_plan")
+        host.initialize(plan_file=str(bad))
+        _expect_discard(host, 0.0, DELTA, "plan_file", word)
+        host.free()
+
+
+# ---------------------------------------------------------------------------
+# random input sequences: no crash, no NaN on fmi2OK
+# ---------------------------------------------------------------------------
+finite = st.floats(-2.0, 2.0, allow_nan=False)
+weird = st.sampled_from([math.nan, math.inf, -math.inf, 1e6, -1e6, 0.0])
+value = st.one_of(finite, finite, finite, weird)
+step_input = st.fixed_dictionaries({
+    **{n: value for n in STATE_INPUTS},
+    "obstacle1_active": st.booleans(), "obstacle1_x": value, "obstacle1_y": value,
+    "obstacle1_size_x": value, "obstacle1_size_y": value,
+    "h": st.sampled_from([DELTA, DELTA, DELTA, 2 * DELTA, 0.015]),
+})
+
+
+@pytest.fixture(scope="module")
+def random_host(md, unzipped):
+    host = Host(md, unzipped, "random")
+    yield host
+    host.free()
+
+
+@settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture,
+                                                                   HealthCheck.too_slow])
+@given(seq=st.lists(step_input, min_size=1, max_size=25), nonconvex=st.booleans())
+def test_random_input_sequences_never_crash_or_output_nan(random_host, seq, nonconvex):
+    host = random_host
+    host.fmu.reset()
+    host.messages.clear()
+    host.initialize(nonconvex=nonconvex)
+    t = 0.0
+    for u in seq:
+        h = u.pop("h")
+        host.set(**u)
+        try:
+            host.fmu.doStep(t, h)
+        except FMICallException as exc:
+            assert exc.status == FMI_DISCARD
+            assert host.messages, "a discarded step must say why"
+            continue
+        t += h
+        out = host.read()
+        bad = [k for k, v in out.items() if not math.isfinite(v)]
+        assert not bad, bad
