@@ -71,7 +71,6 @@ a fall is allowed (the caller decides when to stop).
 
 from __future__ import annotations
 
-import copy
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, fields
@@ -343,6 +342,15 @@ class PlantState:
     control_enabled: bool
 
 
+def _copy_measurement(m: Measurement) -> Measurement:
+    """Copy of a measurement with its own arrays (cheaper than copy.deepcopy)."""
+    return Measurement(
+        m.time, m.com_pos.copy(), m.com_vel.copy(), m.zmp.copy(), m.lfoot_pos.copy(),
+        m.rfoot_pos.copy(), m.lfoot_yaw, m.rfoot_yaw, m.contact_left, m.contact_right,
+        m.base_pos.copy(), m.base_rpy.copy(),
+    )  # fmt: skip
+
+
 def _mean_angle(a: float, b: float) -> float:
     return a + 0.5 * math.atan2(math.sin(b - a), math.cos(b - a))
 
@@ -372,6 +380,7 @@ class HRP4Plant:
         self._world.setTimeStep(self.config.internal_dt)
         self._world.setGravity(np.array([0.0, 0.0, -9.81]))
         self._shape_roles: dict[str, tuple[str, Any]] = {}
+        self._role_cache: dict[Any, tuple[str, Any] | None] = {}
         self._build_ground()
         self._build_obstacles()
         self._skel = self._load_robot()
@@ -570,12 +579,12 @@ class HRP4Plant:
     @property
     def initial_measurement(self) -> Measurement:
         """The measurement at construction (initial pose)."""
-        return copy.deepcopy(self._initial_measurement)
+        return _copy_measurement(self._initial_measurement)
 
     # ------------------------------------------------------------------ interface
     def measure(self) -> Measurement:
         """Measurement at the current time (the one returned by the last ``step``)."""
-        return copy.deepcopy(self._measurement)
+        return _copy_measurement(self._measurement)
 
     def apply_push(self, force: Sequence[float], duration: float, body: str = "torso") -> None:
         """Apply ``force`` [N] (world frame) at the CoM of ``body`` for ``duration`` [s].
@@ -630,7 +639,7 @@ class HRP4Plant:
             velocities=self._skel.getVelocities().copy(),
             time=float(self._world.getTime()),
             step_count=self._step_count,
-            measurement=copy.deepcopy(self._measurement),
+            measurement=_copy_measurement(self._measurement),
             last_zmp=self._last_zmp.copy(),
             pushes=tuple((p.body, tuple(float(x) for x in p.force), p.remaining_steps) for p in self._pushes),
             events=tuple(self._events),
@@ -651,7 +660,7 @@ class HRP4Plant:
         self._skel.setVelocities(np.array(s.velocities, dtype=float))
         self._world.setTime(float(s.time))
         self._step_count = int(s.step_count)
-        self._measurement = copy.deepcopy(s.measurement)
+        self._measurement = _copy_measurement(s.measurement)
         self._last_zmp = np.array(s.last_zmp, dtype=float)
         self._pushes = [_Push(b, np.array(f, dtype=float), int(n)) for b, f, n in s.pushes]
         self._events = list(s.events)
@@ -749,13 +758,11 @@ class HRP4Plant:
     def _process_contacts(self, acc: np.ndarray, grf: np.ndarray) -> None:
         """Accumulate ZMP sums / foot forces of the last DART step and detect contact events."""
         res = self._world.getLastCollisionResult()
-        roles = self._shape_roles
         now: set[tuple[str, str]] = set()
         t = float(self._world.getTime())
-        for i in range(res.getNumContacts()):
-            c = res.getContact(i)
-            r1 = roles.get(c.collisionObject1.getShapeFrame().getName())
-            r2 = roles.get(c.collisionObject2.getShapeFrame().getName())
+        for c in res.getContacts():
+            r1 = self._role(c.collisionObject1)
+            r2 = self._role(c.collisionObject2)
             if r1 is None or r2 is None:
                 continue
             if r1[0] == _SOLE:
@@ -779,6 +786,19 @@ class HRP4Plant:
             self._onset(now, ("sole_sole", ""), "sole_sole_contact", t, res.getContact(0).point, "left-right")
         for key in now:
             self._active_contacts[key] = t
+
+    def _role(self, obj) -> tuple[str, Any] | None:
+        """Role of a collision object (ground / obstacle / sole), cached by object.
+
+        dartpy returns the same Python object for the same DART collision object,
+        so the (slow) name lookup happens once per object.
+        """
+        try:
+            return self._role_cache[obj]
+        except KeyError:
+            role = self._shape_roles.get(obj.getShapeFrame().getName())
+            self._role_cache[obj] = role
+            return role
 
     def _onset(self, now: set, key: tuple[str, str], kind: str, t: float, point, detail: str) -> None:
         """Record an event when a contact starts after ``contact_event_gap`` s without it."""
