@@ -73,7 +73,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -615,9 +615,9 @@ class HRP4Plant:
         at the end of the period is v.  When the references come from a gait
         generator that starts from the measured state (c_ref = c + T c_dot +
         T^2/2 a, v = c_dot + T a) the feedback error is then zero and the CoM
-        ends the period at v exactly, dt^2 a (n - 1)... about 5 um ahead of
-        c_ref (DART's semi-implicit Euler integrates positions with the new
-        velocities), which the next reference absorbs.
+        ends the period at v exactly and (n/2) dt^2 a ahead of c_ref (about 5 um
+        for a = 0.2 m/s^2: DART's semi-implicit Euler integrates positions with
+        the new velocities), which the next reference absorbs.
 
         Raises:
             ValueError: a reference that is not finite or has an absurd magnitude
