@@ -47,8 +47,23 @@ def stage(dest: Path) -> Path:
     return dest / SLAVE.name
 
 
-def build(out_dir: Path) -> Path:
-    """Build ``out_dir/NonConvexISMPC.fmu`` and return its path."""
+def build(out_dir: str | Path) -> Path:
+    """Build ``out_dir/NonConvexISMPC.fmu`` in a child process and return its path.
+
+    pythonfmu imports the slave (and with it ``nonconvex_ismpc_core``) to write
+    the model description and leaves it in ``sys.modules``; a separate process
+    keeps that out of a caller that may load the FMU afterwards.
+    """
+    out_dir = Path(out_dir).resolve()
+    proc = subprocess.run([sys.executable, str(Path(__file__).resolve()), "--out", str(out_dir), "--no-validate"],
+                          capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise RuntimeError(f"build_fmu failed:\n{proc.stdout}{proc.stderr}")
+    return out_dir / f"{MODEL}.fmu"
+
+
+def build_here(out_dir: Path) -> Path:
+    """Build ``out_dir/NonConvexISMPC.fmu`` in this process and return its path."""
     from pythonfmu import FmuBuilder
 
     sys.dont_write_bytecode = True  # keep __pycache__ out of the staging folder
@@ -120,7 +135,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--doc-table", action="store_true", help="print the docs/fmu.md variable tables")
     args = ap.parse_args(argv)
     out = Path(args.out_opt or args.out or ROOT / "dist")
-    fmu = build(out)
+    fmu = build_here(out)
     print(f"built {fmu}")
     if not args.no_validate:
         problems = validate(fmu)

@@ -111,7 +111,7 @@ class RealWithUnit(Real):
 class Context:
     parameters: dict[str, Any]
     inputs: dict[str, Any]
-    outputs: dict[str, float | int]
+    outputs: list[float | int]  # in OUTPUT_NAMES order
     footsteps: list[tuple[float, float, str]] | None = None  # parsed plan_file (None: straight walk)
     feet: tuple[tuple[float, float], tuple[float, float]] | None = None  # initial (left, right) [m]
     start_time: float = 0.0  # [s] from fmi2SetupExperiment
@@ -255,9 +255,10 @@ def substeps(h: float, delta: float) -> int | None:
 def measured_state(inputs: dict[str, Any], names: tuple[str, ...]) -> list[float]:
     """The eight measured quantities (CoM position, velocity, ZMP), checked finite."""
     values = [inputs[n] for n in names]
-    for n, v in zip(names, values):
-        if not math.isfinite(v):
-            raise InputError(f"{n}: must be finite, got {v!r}")
+    if not math.isfinite(sum(values)):  # fast path; then find the culprit
+        for n, v in zip(names, values):
+            if not math.isfinite(v):
+                raise InputError(f"{n}: must be finite, got {v!r}")
     return values
 
 
@@ -277,19 +278,20 @@ def obstacles(inputs: dict[str, Any], names: tuple[tuple[str, str, str, str, str
     return out
 
 
-def com_reference(r: StepResult) -> tuple[float, ...]:
+def com_reference(r: StepResult) -> list[float]:
     o = r.last
-    return (*o.com_pos_ref, *o.com_vel_ref, *o.com_acc_ref)
+    return o.com_pos_ref.tolist() + o.com_vel_ref.tolist() + o.com_acc_ref.tolist()
 
 
-def zmp_reference(r: StepResult) -> tuple[float, ...]:
+def zmp_reference(r: StepResult) -> list[float]:
     o = r.last
-    return (*o.zmp_ref, *o.zmp_vel_ref)
+    return o.zmp_ref.tolist() + o.zmp_vel_ref.tolist()
 
 
-def foot_references(r: StepResult) -> tuple[float, ...]:
+def foot_references(r: StepResult) -> list[float]:
     o = r.last
-    return (*o.lfoot_pos_ref, o.lfoot_yaw_ref, *o.lfoot_vel_ref, *o.rfoot_pos_ref, o.rfoot_yaw_ref, *o.rfoot_vel_ref)
+    return (o.lfoot_pos_ref.tolist() + [float(o.lfoot_yaw_ref)] + o.lfoot_vel_ref.tolist()
+            + o.rfoot_pos_ref.tolist() + [float(o.rfoot_yaw_ref)] + o.rfoot_vel_ref.tolist())
 
 
 def gait_phase(r: StepResult) -> tuple[int, ...]:
@@ -305,8 +307,8 @@ def next_footstep(r: StepResult) -> tuple[float, ...]:
     return 0.5 * (o.lfoot_pos_ref[0] + o.rfoot_pos_ref[0]), 0.5 * (o.lfoot_pos_ref[1] + o.rfoot_pos_ref[1])
 
 
-def dcm(r: StepResult) -> tuple[float, ...]:
-    return float(r.last.dcm[0]), float(r.last.dcm[1])
+def dcm(r: StepResult) -> list[float]:
+    return r.last.dcm.tolist()
 
 
 def region_selection(r: StepResult) -> tuple[int, ...]:
@@ -316,8 +318,8 @@ def region_selection(r: StepResult) -> tuple[int, ...]:
     return n, int(o.feasible_count), selected, KIND_CODES.get(o.selected_kind, KIND_CODES["piece"])
 
 
-def feasibility(r: StepResult) -> tuple[float, ...]:
-    return (*r.last.feasibility.bounds, float(r.last.margin))
+def feasibility(r: StepResult) -> list[float]:
+    return [*map(float, r.last.feasibility.bounds), float(r.last.margin)]
 
 
 def qp_status(r: StepResult) -> tuple[int, ...]:
@@ -328,7 +330,7 @@ def solve_time(r: StepResult) -> tuple[float, ...]:
     return (r.solve_time,)
 
 
-def rest_outputs(params: ISMPCParams, plan: FootstepPlan) -> dict[str, float | int]:
+def rest_outputs(params: ISMPCParams, plan: FootstepPlan) -> list[float | int]:
     """Outputs before the first doStep: the robot standing on the initial feet."""
     lf, rf = plan.left_foot, plan.right_foot
     mx, my = 0.5 * (lf[0] + rf[0]), 0.5 * (lf[1] + rf[1])
@@ -341,7 +343,7 @@ def rest_outputs(params: ISMPCParams, plan: FootstepPlan) -> dict[str, float | i
     out.update(support_foot=FOOT_CODES[plan.support_foot_at(0.0)], phase=PHASE_CODES["double"], step_index=0,
                region_count=0, feasible_count=0, selected_region=0, selected_region_kind=KIND_CODES["none"],
                qp_status=QP_STATUS_CODES["optimal"])
-    return out
+    return [out[n] for n in OUTPUT_NAMES]
 
 
 def _xyz(prefix: str, unit: str, what: str, axes: str = "xyz") -> list[Port]:
@@ -392,16 +394,23 @@ OUTPUT_GROUPS: tuple[OutputGroup, ...] = (
 ALL_REAL_OUTPUTS = tuple(p.name for g in OUTPUT_GROUPS for p in g.ports if p.kind is float)
 
 
-def outputs_of(result: StepResult) -> dict[str, float | int]:
-    out: dict[str, float | int] = {}
-    for group in OUTPUT_GROUPS:
-        for port, value in zip(group.ports, group.calc(result)):
-            out[port.name] = value
+OUTPUT_NAMES = tuple(p.name for g in OUTPUT_GROUPS for p in g.ports)
+OUTPUT_INDEX = {n: i for i, n in enumerate(OUTPUT_NAMES)}
+_CALCS = tuple(g.calc for g in OUTPUT_GROUPS)
+
+
+def outputs_of(result: StepResult) -> list[float | int]:
+    """All outputs, in OUTPUT_NAMES order (a flat list: cheaper than a dict at 100 Hz)."""
+    out: list[float | int] = []
+    for calc in _CALCS:
+        out += calc(result)
     return out
 
 
-def first_non_finite(outputs: dict[str, float | int]) -> str | None:
-    for name, v in outputs.items():
+def first_non_finite(outputs: list[float | int]) -> str | None:
+    if math.isfinite(sum(outputs)):  # fast path (a NaN or inf anywhere makes the sum non-finite)
+        return None
+    for name, v in zip(OUTPUT_NAMES, outputs):
         if not math.isfinite(v):
             return name
     return None
@@ -445,8 +454,9 @@ class NonConvexISMPC(Fmi2Slave):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
         d = ISMPCParams()
-        self._ctx = Context(parameters={}, inputs={}, outputs={})
+        self._ctx = Context(parameters={}, inputs={}, outputs=[])
         self._mpc: ISMPC | None = None
+        self._getters: dict[type, dict[int, Callable[[], Any]]] = {}
 
         # -- parameters (fixed: read once, at fmi2ExitInitializationMode) --
         P = self._declare_parameter
@@ -544,9 +554,24 @@ class NonConvexISMPC(Fmi2Slave):
         variability = Fmi2Variability.continuous if port.kind is float else Fmi2Variability.discrete
         self.register_variable(self._variable(
             port, causality=Fmi2Causality.output, variability=variability, initial=Fmi2Initial.exact,
-            getter=lambda n=port.name: self._ctx.outputs[n],
+            getter=lambda i=OUTPUT_INDEX[port.name]: self._ctx.outputs[i],
             setter=lambda v, n=port.name: self._reject(f"{n}: is an output and cannot be set", Fmi2Status.error),
         ), nested=False)
+
+    def register_variable(self, var: Any, nested: bool = True) -> None:
+        super().register_variable(var, nested)
+        kind = {Real: float, RealWithUnit: float, Integer: int, Boolean: bool, String: str}[type(var)]
+        self._getters.setdefault(kind, {})[var.value_reference] = var.getter
+
+    # Fast paths of pythonfmu's getters (same results; a value reference of another type raises
+    # KeyError instead of TypeError, which pythonfmu reports as fmi2Fatal either way).
+    def get_real(self, vrs: list[int]) -> list[float]:
+        g = self._getters[float]
+        return [g[vr]() for vr in vrs]
+
+    def get_integer(self, vrs: list[int]) -> list[int]:
+        g = self._getters[int]
+        return [g[vr]() for vr in vrs]
 
     def _set_parameter(self, name: str, value: Any) -> None:
         if self._ctx.initialized:
@@ -633,7 +658,7 @@ class NonConvexISMPC(Fmi2Slave):
             return self._reject(ctx.error + " (the instance needs fmi2Reset)")
         ctx.outputs = outputs
         ctx.k += m
-        status = outputs["qp_status"]
+        status = outputs[OUTPUT_INDEX["qp_status"]]
         if status != ctx.qp_status:
             ctx.qp_status = status
             word = {0: "optimal again", 1: "infeasible: the relaxed fallback QP is in use", 2: "solver failure"}[status]
