@@ -24,7 +24,7 @@ import pickle
 import time
 import urllib.parse
 import urllib.request
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Sequence
 from xml.etree.ElementTree import Element, SubElement
@@ -39,6 +39,8 @@ from nonconvex_ismpc_core import ISMPC, KIND_CODES, FootstepPlan, ISMPCParams, M
 #: Version of the FMU state layout (bumped when the pickled snapshot changes).
 STATE_VERSION = 1
 N_OBSTACLES = 4
+#: Longest communication step, in MPC samples (a huge step size would block the host for hours).
+MAX_SUBSTEPS = 10_000
 
 #: Units used by the interface (FMI 2.0 ``UnitDefinitions``): name -> SI base-unit exponents.
 UNITS: dict[str, dict[str, str]] = {
@@ -244,12 +246,13 @@ def build_controller(
 
 
 def substeps(h: float, delta: float) -> int | None:
-    """Number of MPC samples in a communication step, None unless a positive integer multiple."""
-    if not (math.isfinite(h) and h > 0.0):
+    """Number of MPC samples in a communication step; None unless a positive integer multiple
+    of ``delta`` of at most MAX_SUBSTEPS samples."""
+    if not (math.isfinite(h) and 0.0 < h <= (MAX_SUBSTEPS + 0.5) * delta):
         return None
     n = h / delta
     m = round(n)
-    return m if m >= 1 and abs(n - m) <= 1e-6 * max(1.0, n) else None
+    return m if m >= 1 and abs(n - m) <= 1e-6 * n else None
 
 
 def measured_state(inputs: dict[str, Any], names: tuple[str, ...]) -> list[float]:
@@ -635,7 +638,7 @@ class NonConvexISMPC(Fmi2Slave):
         if m is None:
             return self._reject(
                 f"doStep: communicationStepSize={step_size!r} s is not a positive integer multiple of "
-                f"sampling_time={delta!r} s (step rejected, state unchanged)")
+                f"sampling_time={delta!r} s (at most {MAX_SUBSTEPS} samples; step rejected, state unchanged)")
         expected = ctx.start_time + ctx.k * delta
         if abs(current_time - expected) > 1e-6 * delta + 1e-12 * abs(expected):
             return self._reject(

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
 fmpy = pytest.importorskip("fmpy")
@@ -254,12 +254,14 @@ def test_docs_table_lists_every_variable_with_its_unit(md):
 # ---------------------------------------------------------------------------
 # closed loop on the ideal LIP: FMU == library
 # ---------------------------------------------------------------------------
-def test_fmpy_walk_matches_the_library(fmpy_walk, library_run):
+def test_fmpy_walk_matches_the_library(fmpy_walk, library_run, unzipped):
     _, outputs = fmpy_walk
     mpc, run = library_run
     assert len(outputs) == len(run.outputs) == N_SAMPLES
     fmu_next = np.array([[o["next_footstep_x"], o["next_footstep_y"]] for o in outputs])
-    assert np.max(np.abs(fmu_next - library_next_footsteps(run))) <= 1e-9
+    diff = np.max(np.abs(fmu_next - library_next_footsteps(run)))
+    print(f"fmpy vs library: max |next_footstep difference| = {diff:.3g} m over {N_SAMPLES} samples")
+    assert diff <= 1e-9
     lib = [library_outputs(o) for o in run.outputs]
     assert max_diff(outputs, lib, lib[0].keys()) <= 1e-9
     # landed footsteps: the swing foot's reference at each touch-down sample
@@ -270,6 +272,10 @@ def test_fmpy_walk_matches_the_library(fmpy_walk, library_run):
         assert np.max(np.abs(landed - mpc.state.landed[:, 2 + n])) <= 1e-9, n
     assert {o["qp_status"] for o in outputs} == {0}
     assert all(math.isfinite(v) for o in outputs for v in o.values())
+    # the slave ran the FMU's own copy of the library, not this checkout's ismpc_core
+    fmu_lib = Path(sys.modules["nonconvex_ismpc_core"].__file__).resolve()
+    assert Path(unzipped).resolve() in fmu_lib.parents
+    assert Path(sys.modules["ismpc_core"].__file__).resolve().parent == ROOT / "ismpc_core"
 
 
 def test_simulate_fmu_closed_loop_equals_manual_stepping(md, unzipped, fmpy_walk):
@@ -325,7 +331,6 @@ def test_a_multiple_step_size_substeps_on_the_mpc_prediction(md, unzipped):
 # ---------------------------------------------------------------------------
 def test_libcosimpy_replay_equals_fmpy(fmu_path, md, fmpy_walk):
     pytest.importorskip("libcosimpy")
-    from libcosimpy.CosimEnums import CosimVariableType
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimManipulator import CosimManipulator
     from libcosimpy.CosimObserver import CosimObserver
@@ -354,8 +359,8 @@ def test_libcosimpy_replay_equals_fmpy(fmu_path, md, fmpy_walk):
         got.update(zip(int_out, obs.last_integer_values(idx, vr_i)))
         worst = max(worst, max(abs(got[m] - outputs[k][m]) for m in real_out + int_out))
     assert ex.status().current_time == n * ns
+    print(f"libcosimpy vs fmpy: max |difference| = {worst:.3g} over {n} steps")
     assert worst <= 1e-12
-    del CosimVariableType
 
 
 # ---------------------------------------------------------------------------
@@ -428,7 +433,7 @@ def test_bad_inputs_are_discarded_naming_the_variable_and_leave_the_state_unchan
     host.set(obstacle2_size_x=0.04, obstacle2_y=math.nan)
     _expect_discard(host, t, DELTA, "obstacle2_y")
     host.set(obstacle2_active=False)  # an inactive obstacle's values are ignored
-    for h in (0.015, 0.0, -0.01, math.nan):
+    for h in (0.015, 0.0, -0.01, math.nan, math.inf, 1e9):
         _expect_discard(host, t, h, "communicationStepSize", "sampling_time")
     _expect_discard(host, t + DELTA, DELTA, "currentCommunicationPoint")
     rest = _replay(host, inputs, 100, 50)  # nothing of the above changed the state
@@ -498,15 +503,28 @@ def test_plan_file_footsteps_match_the_library(md, unzipped, tmp_path):
 # ---------------------------------------------------------------------------
 # random input sequences: no crash, no NaN on fmi2OK
 # ---------------------------------------------------------------------------
-finite = st.floats(-2.0, 2.0, allow_nan=False)
-weird = st.sampled_from([math.nan, math.inf, -math.inf, 1e6, -1e6, 0.0])
-value = st.one_of(finite, finite, finite, weird)
-step_input = st.fixed_dictionaries({
-    **{n: value for n in STATE_INPUTS},
-    "obstacle1_active": st.booleans(), "obstacle1_x": value, "obstacle1_y": value,
-    "obstacle1_size_x": value, "obstacle1_size_y": value,
-    "h": st.sampled_from([DELTA, DELTA, DELTA, 2 * DELTA, 0.015]),
-})
+OBSTACLE1 = ("obstacle1_active", "obstacle1_x", "obstacle1_y", "obstacle1_size_x", "obstacle1_size_y")
+weird = st.sampled_from([math.nan, math.inf, -math.inf, 1e6, -1e6, 1e300])
+
+
+def _step(state, obstacle, corrupt, h) -> dict:
+    """Plausible measured state and obstacle, sometimes one input replaced by a weird value."""
+    u = dict(zip(STATE_INPUTS, state))
+    u["com_z"] += P.com_height
+    u.update(zip(OBSTACLE1, obstacle))
+    if corrupt is not None:
+        u[corrupt[0]] = corrupt[1]
+    u["h"] = h
+    return u
+
+
+step_input = st.builds(
+    _step,
+    st.lists(st.floats(-0.3, 0.3), min_size=8, max_size=8),
+    st.tuples(st.booleans(), st.floats(-1.0, 1.0), st.floats(-1.0, 1.0), st.floats(-0.1, 0.3), st.floats(-0.1, 0.3)),
+    st.one_of(st.none(), st.tuples(st.sampled_from(STATE_INPUTS + OBSTACLE1[1:]), weird)),
+    st.sampled_from([DELTA, DELTA, DELTA, 2 * DELTA, 0.015]),
+)
 
 
 @pytest.fixture(scope="module")
@@ -533,7 +551,9 @@ def test_random_input_sequences_never_crash_or_output_nan(random_host, seq, nonc
         except FMICallException as exc:
             assert exc.status == FMI_DISCARD
             assert host.messages, "a discarded step must say why"
+            event("discarded step")
             continue
+        event("OK step")
         t += h
         out = host.read()
         bad = [k for k, v in out.items() if not math.isfinite(v)]
