@@ -171,7 +171,8 @@ class ISMPC:
         self.crossing = crossing and mode == "nonconvex"
         self.warm_start = warm_start
         self._A, self._B = discrete_lip(params.eta, params.sampling_time)
-        self._qp = AxisQPBuilder(params.C, params.sampling_time, params.footstep_weight, params.fallback_slack_weight)
+        self._qp = AxisQPBuilder(params.C, params.sampling_time, params.footstep_weight, params.fallback_slack_weight,
+                                 params.zmp_centering_weight)
         self._cand = np.vstack([plan.candidate_vector(0), plan.candidate_vector(1)])
         self._regions_key: tuple | None = None
         self._regions: list[ConvexRegion] = []
@@ -227,7 +228,8 @@ class ISMPC:
             regions = canonical_to_support_frame([kbar(self.params)], stance_foot)
         else:
             regions = decompose_for_support(
-                self.params, obstacles, key[:2], 0.0, stance_foot, crossing=self.crossing
+                self.params, obstacles, key[:2], 0.0, stance_foot, crossing=self.crossing,
+                crossing_center_y=self.params.crossing_offset_y,
             )
         self._regions_key, self._regions = key, regions
         return regions

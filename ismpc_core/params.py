@@ -46,6 +46,9 @@ class ISMPCParams:
     #: crossing regions K2 (front) / K3 (back) of the support foot, Sect. IV-D [m]
     crossing_x: float = 0.1
     crossing_y: float = 0.2
+    #: lateral offset of the centre of K2/K3 from the support foot, towards the swing foot's
+    #: crossing side (away from K-bar) [m]; 0 = centred on the support foot
+    crossing_offset_y: float = 0.0
     foot_length: float = 0.25
     foot_width: float = 0.13
     #: extra clearance added around an obstacle after inflating it by half the foot [m]
@@ -53,6 +56,10 @@ class ISMPCParams:
     #: sub-regions smaller than this along x or y are dropped [m]
     min_region_size: float = 0.01
     footstep_weight: float = 1.0e4
+    #: weight gamma of an optional ZMP-centring term gamma * sum_i (z_i - mc_i)^2 in the QP cost
+    #: (0 = the paper's cost). It does not change the constraints, hence neither F^k nor the
+    #: selection; it keeps the plan away from the ZMP-box edges, i.e. the DCM inside F^k.
+    zmp_centering_weight: float = 0.0
     step_height: float = 0.05
     tail: TailKind = "anticipative"
     #: weight of the slack on the stability constraint in the infeasible fallback QP
@@ -77,7 +84,7 @@ class ISMPCParams:
                 raise ValueError(f"{f.name}: must be finite, got {v!r}")
             if f.name in positive and v <= 0.0:
                 raise ValueError(f"{f.name}: must be > 0, got {v!r}")
-        for name in ("lateral_displacement", "obstacle_margin", "step_height"):
+        for name in ("lateral_displacement", "obstacle_margin", "step_height", "zmp_centering_weight"):
             if getattr(self, name) < 0.0:
                 raise ValueError(f"{name}: must be >= 0, got {getattr(self, name)!r}")
         if self.double_support_duration >= self.step_duration:

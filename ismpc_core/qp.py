@@ -2,7 +2,7 @@
 
 Per axis, decision vector ``v = (Zdot, f)`` (C ZMP velocities [m/s], F footsteps [m]):
 
-    min  ||Zdot||^2 + beta ||f - fhat||^2
+    min  ||Zdot||^2 + beta ||f - fhat||^2  [+ gamma ||z - mc||^2, optional ZMP centring]
     s.t. g . Zdot + tD . f = rhs                              stability (4)
          mc - d_z/2 <= z0 + delta L Zdot <= mc + d_z/2,        ZMP (2), mc = m_known + Md f
          f_1 - f_0 in K (first footstep), f_j - f_{j-1} in [lo_j, hi_j]   kinematic (5)
@@ -104,11 +104,13 @@ def solve_qp(
 class AxisQPBuilder:
     """Assembles the per-axis QP; the constant ``delta L`` block is built once."""
 
-    def __init__(self, C: int, delta: float, beta: float, slack_weight: float) -> None:
+    def __init__(self, C: int, delta: float, beta: float, slack_weight: float, centering: float = 0.0) -> None:
         self.C = C
         self.beta = beta
         self.slack_weight = slack_weight
+        self.centering = centering
         self.dL = delta * np.tril(np.ones((C, C)))
+        self._dLtdL = centering * self.dL.T @ self.dL
         self._hessians: dict[tuple[int, bool], np.ndarray] = {}
 
     def _hessian(self, F: int, relaxed: bool) -> np.ndarray:
@@ -155,7 +157,20 @@ class AxisQPBuilder:
             r += 1
         q = np.zeros(n)
         q[C : C + F] = -self.beta * m.fhat
-        return QPProblem(self._hessian(F, relaxed), q, A, lb, ub, 1)
+        H = self._hessian(F, relaxed)
+        if self.centering > 0.0:
+            # gamma ||J v + r||^2 with z - mc = J v + r, J = [delta L, -Md], r = z0 - m_known
+            g = self.centering
+            H = H.copy()
+            H[:C, :C] += self._dLtdL
+            cross = -g * self.dL.T @ m.Md
+            H[:C, C : C + F] += cross
+            H[C : C + F, :C] += cross.T
+            H[C : C + F, C : C + F] += g * m.Md.T @ m.Md
+            r = m.z0 - m.m_known
+            q[:C] += g * self.dL.T @ r
+            q[C : C + F] += -g * m.Md.T @ r
+        return QPProblem(H, q, A, lb, ub, 1)
 
     def build_coupled(
         self, mx: AxisModel, my: AxisModel, u: np.ndarray, region: ConvexRegion, relaxed: bool = False

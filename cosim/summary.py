@@ -1,0 +1,127 @@
+"""summary.json of a co-simulation run, and the reconstruction of the gait generator's view.
+
+The FMU reports the selected sub-region and its F^k; for plots the whole
+decomposition and every F^k(K_nu) are rebuilt at chosen instants with the same
+library the FMU carries (``ismpc_core``), from the logged measurements and the
+footsteps that had landed by then (:func:`mpc_view`).
+
+``min_obstacle_clearance`` is the smallest horizontal distance [m] between a
+sole rectangle (``foot_length x foot_width`` around the measured sole
+position) and an obstacle rectangle, over the samples where that foot is low
+(sole below the obstacle top + 1 cm); negative when they overlap.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from ismpc_core import ISMPC, KIND_CODES, Obstacle
+from ismpc_core.controller import Iteration
+from ismpc_core.zmp_constraint import centre_rows
+
+from .master import CosimRun
+
+KIND_NAMES = {v: k for k, v in KIND_CODES.items()}
+LOW_FOOT_MARGIN = 0.01  # m
+
+
+def _rect_distance(c1, s1, c2, s2) -> float:
+    """Horizontal distance of two axis-aligned rectangles (centre, size); negative = overlap depth."""
+    gx = abs(c1[0] - c2[0]) - (s1[0] + s2[0]) / 2
+    gy = abs(c1[1] - c2[1]) - (s1[1] + s2[1]) / 2
+    if gx < 0 and gy < 0:
+        return max(gx, gy)
+    return math.hypot(max(gx, 0.0), max(gy, 0.0))
+
+
+def min_obstacle_clearance(run: CosimRun) -> float | None:
+    if not run.obstacles:
+        return None
+    p, log = run.params, run.log
+    sole = (p.foot_length, p.foot_width)
+    best = math.inf
+    for f in ("l", "r"):
+        x, y, z = log.array(f"{f}foot_x"), log.array(f"{f}foot_y"), log.array(f"{f}foot_z")
+        for (cx, cy), (sx, sy, sz) in run.obstacles:
+            low = z <= sz + LOW_FOOT_MARGIN
+            for xi, yi in zip(x[low], y[low]):
+                best = min(best, _rect_distance((xi, yi), sole, (cx, cy), (sx, sy)))
+    return None if math.isinf(best) else float(best)
+
+
+def summarize(run: CosimRun) -> dict[str, Any]:
+    log = run.log
+    t = log.array("t")
+    status = log.array("qp_status")
+    bad = np.flatnonzero(status != 0)
+    ms = 1e3 * log.array("solve_time")
+    sim_s = float(len(t) * run.params.sampling_time)
+    n = max(len(t), 1)
+    kinds = [KIND_NAMES.get(f.region_kind, "piece") for f in run.footsteps]
+    return {
+        "scenario": run.scenario.name,
+        "mode": run.mode,
+        "completed": bool(run.completed),
+        "fell": bool(run.fell),
+        "fall_time": run.fall_time,
+        "qp_infeasible_count": int(len(bad)),
+        "first_infeasible_time": float(t[bad[0]]) if len(bad) else None,
+        "steps_taken": len(run.footsteps),
+        "footsteps": [
+            {"t": round(f.t, 3), "x": round(f.x, 4), "y": round(f.y, 4), "foot": f.foot, "region_kind": k,
+             "measured_x": round(f.measured[0], 4), "measured_y": round(f.measured[1], 4)}
+            for f, k in zip(run.footsteps, kinds)
+        ],
+        "crossing_steps": sum(k in ("K2", "K3") for k in kinds),
+        "obstacle_contacts": sum(e.kind == "obstacle_contact" for e in run.events),
+        "sole_sole_contacts": sum(e.kind == "sole_sole_contact" for e in run.events),
+        "min_obstacle_clearance": min_obstacle_clearance(run),
+        "pushes": [{"time": p.time, "force": list(p.force), "duration": p.duration, "body": p.body}
+                   for p in run.scenario.pushes],
+        "obstacles": [{"center": list(c), "size": list(s)} for c, s in run.obstacles],
+        "mpc_ms": {"median": float(np.median(ms)) if len(ms) else None,
+                   "p99": float(np.percentile(ms, 99)) if len(ms) else None},
+        "fmu_step_ms": 1e3 * run.fmu_s / n,
+        "plant_step_ms": 1e3 * run.plant_s / n,
+        "simulated_s": sim_s,
+        "real_time_factor": sim_s / run.wall_s if run.wall_s > 0 else None,
+        "wall_s": run.wall_s,
+        "fmu": str(run.fmu_path),
+    }
+
+
+# -- the gait generator's view, rebuilt -------------------------------------------------
+def landed_vector(run: CosimRun, k: int) -> np.ndarray:
+    """The footstep vectors (2, n_p) the FMU held at sample ``k``: candidates, landed ones replaced."""
+    plan = run.plan
+    landed = np.vstack([plan.candidate_vector(0), plan.candidate_vector(1)])
+    t_k = k * run.params.sampling_time
+    for n, f in enumerate(run.footsteps):
+        if f.t <= t_k + 1e-9 and n < plan.n_steps:
+            landed[:, 2 + n] = (f.x, f.y)
+    return landed
+
+
+def mpc_view(run: CosimRun, k: int) -> Iteration:
+    """Decomposition, F^k of every sub-region and the selection at sample ``k``."""
+    mpc = ISMPC(run.params, run.plan, mode=run.mode)
+    mpc.state.k = k
+    mpc.state.landed = landed_vector(run, k)
+    log = run.log
+    com = [log.columns["com_x"][k], log.columns["com_y"][k], log.columns["com_z"][k]]
+    vel = [log.columns["com_vx"][k], log.columns["com_vy"][k], 0.0]
+    zmp = [log.columns["zmp_x"][k], log.columns["zmp_y"][k]]
+    obstacles = [Obstacle(center=c, size=s[:2]) for c, s in run.obstacles] if run.mode == "nonconvex" else []
+    return mpc.prepare(com, vel, zmp, obstacles)
+
+
+def zmp_box_centres(run: CosimRun) -> np.ndarray:
+    """(n, 2) centre of the moving ZMP box at every logged sample, with the landed footsteps [m]."""
+    plan = run.plan
+    t = run.log.array("t")
+    M = centre_rows(plan.anchor_weights, plan.ramp_starts, plan.ramp_durations, t)
+    landed = landed_vector(run, len(t))
+    return np.column_stack([M @ landed[0], M @ landed[1]])
