@@ -53,7 +53,8 @@ FMU_PARAMETERS: dict[str, type] = {
             "step_duration double_support_duration kar_x kar_y lateral_displacement crossing_x crossing_y "
             "foot_length foot_width obstacle_margin footstep_weight step_height stride_x stride_y "
             "initial_left_foot_x initial_left_foot_y initial_right_foot_x initial_right_foot_y "
-            "initial_double_support_duration min_region_size fallback_slack_weight"
+            "initial_double_support_duration min_region_size fallback_slack_weight crossing_offset_y "
+            "zmp_centering_weight swing_max_speed"
         ).split()
     },
     "n_steps": int,
@@ -61,6 +62,8 @@ FMU_PARAMETERS: dict[str, type] = {
     "first_swing_right": bool,
     "plan_file": str,
     "tail": str,
+    "crossing_regions": bool,
+    "qp_solver": str,
 }
 
 

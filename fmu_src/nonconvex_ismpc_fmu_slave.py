@@ -130,7 +130,8 @@ PARAM_FIELDS = (
     "com_height gravity footprint_x footprint_y sampling_time control_horizon preview_horizon "
     "step_duration double_support_duration initial_double_support_duration kar_x kar_y "
     "lateral_displacement crossing_x crossing_y foot_length foot_width obstacle_margin "
-    "min_region_size footstep_weight step_height fallback_slack_weight"
+    "min_region_size footstep_weight step_height fallback_slack_weight crossing_offset_y "
+    "zmp_centering_weight swing_max_speed"
 ).split()
 
 
@@ -487,6 +488,12 @@ class NonConvexISMPC(Fmi2Slave):
         P(Port("fallback_slack_weight", float, "1", "weight of the stability-constraint slack in the fallback QP"),
           d.fallback_slack_weight)
         P(Port("step_height", float, "m", "swing-foot apex height"), d.step_height)
+        P(Port("crossing_offset_y", float, "m", "lateral offset of K2/K3 from the support foot, towards the crossing side"),
+          d.crossing_offset_y)
+        P(Port("zmp_centering_weight", float, "1", "weight of the optional ZMP-centring cost (0: the paper's cost)"),
+          d.zmp_centering_weight)
+        P(Port("swing_max_speed", float, "m/s", "swing-foot reach: first footstep within this speed x time to touch-down"),
+          d.swing_max_speed)
         P(Port("tail", str, "", "stability-constraint tail: anticipative, truncated or periodic"), d.tail)
         P(Port("nonconvex", bool, "", "true: non-convex IS-MPC (KAR decomposition); false: standard IS-MPC (K-bar only)"), True)
         P(Port("crossing_regions", bool, "", "in non-convex mode, include the crossing regions K2, K3"), True)

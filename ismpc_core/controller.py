@@ -39,9 +39,11 @@ from .plan import FootstepPlan, other_foot
 from .qp import AxisQPBuilder, QPSolution, solve_qp
 from .regions import ConvexRegion
 from .selection import Selection, select_region
-from .swing import SwingPlan, swing_step
+from .swing import SwingPlan, reach_box, swing_step
 
 Mode = Literal["standard", "nonconvex"]
+#: the swing foot's horizontal speed is capped at this multiple of ``swing_max_speed``
+SPEED_CAP_FACTOR = 2.5
 
 
 @dataclass
@@ -234,6 +236,16 @@ class ISMPC:
         self._regions_key, self._regions = key, regions
         return regions
 
+    def _reachable(self, regions: list[ConvexRegion], n: int, t_k: float, stance: np.ndarray) -> list[ConvexRegion]:
+        """Sub-regions cut to what the swing foot can still reach before touch-down (see
+        :func:`ismpc_core.swing.reach_box`); if none is reachable, the sub-regions as they are (the
+        swing then saturates at its speed limit and lands where it gets to)."""
+        pr, s = self.params, self.plan.steps[n]
+        box = reach_box(self.state.feet_pos[s.swing_foot], stance, t_k - s.t_ss_start, s.T_ss,
+                        pr.swing_max_speed, pr.min_region_size)
+        out = [c for c in (r.clipped(*box, min_size=pr.min_region_size) for r in regions) if c is not None]
+        return out or regions
+
     def _solve(
         self, mx: AxisModel, my: AxisModel, u: np.ndarray, region: ConvexRegion | None, relaxed: bool
     ) -> tuple[np.ndarray | None, np.ndarray | None, QPSolution]:
@@ -331,6 +343,8 @@ class ISMPC:
         t_sel = time.perf_counter()
         if F:
             regions = self._first_step_regions(stance, stance_foot, obstacles)
+            if n < N and plan.phase_at(t_k) == "single":
+                regions = self._reachable(regions, n, t_k, stance)
             feas = [feasibility_region(fx, fy, r) for r in regions]
             sel = select_region([r.priority for r in regions], [f.margin(u) for f in feas]) if regions else None
         else:
@@ -444,11 +458,11 @@ class ISMPC:
         p, v = swing_step(
             st.feet_pos[foot], st.feet_vel[foot], steps_xy[0], stance, side,
             t_k - s.t_ss_start, s.T_ss, pr.sampling_time, pr.step_height,
-            pr.foot_length, pr.foot_width, st.swing,
+            pr.foot_length, pr.foot_width, st.swing, SPEED_CAP_FACTOR * pr.swing_max_speed,
         )
         st.feet_pos[foot], st.feet_vel[foot] = p, v
         st.feet_vel[other_foot(foot)] = np.zeros(3)
         if t_k + pr.sampling_time >= s.t_end - 1e-9:  # touch-down at the end of this sample
-            st.feet_pos[foot] = np.array([steps_xy[0, 0], steps_xy[0, 1], 0.0])
+            st.feet_pos[foot] = np.array([p[0], p[1], 0.0])
             st.feet_vel[foot] = np.zeros(3)
-            st.landed[:, 2 + n] = steps_xy[0]
+            st.landed[:, 2 + n] = p[:2]  # where the foot is: the target, unless the swing saturated

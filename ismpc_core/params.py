@@ -61,6 +61,9 @@ class ISMPCParams:
     #: selection; it keeps the plan away from the ZMP-box edges, i.e. the DCM inside F^k.
     zmp_centering_weight: float = 0.0
     step_height: float = 0.05
+    #: reachability of the swing foot: the first footstep must lie within
+    #: swing_max_speed * (time left before touch-down) of the swing foot, per axis [m/s]
+    swing_max_speed: float = 1.5
     tail: TailKind = "anticipative"
     #: weight of the slack on the stability constraint in the infeasible fallback QP
     fallback_slack_weight: float = 1.0e8
@@ -70,7 +73,7 @@ class ISMPCParams:
             "com_height gravity footprint_x footprint_y sampling_time control_horizon "
             "preview_horizon step_duration double_support_duration "
             "initial_double_support_duration kar_x kar_y crossing_x crossing_y "
-            "foot_length foot_width min_region_size footstep_weight fallback_slack_weight"
+            "foot_length foot_width min_region_size footstep_weight fallback_slack_weight swing_max_speed"
         ).split()
         for f in dataclasses.fields(self):
             v = getattr(self, f.name)

@@ -77,6 +77,10 @@ def signed_margin(vertices: np.ndarray, p: np.ndarray) -> float:
     return float(np.min(b - A @ np.asarray(p, dtype=float)))
 
 
+_BOX_NORMALS = np.array([[0.0, -1.0], [1.0, 0.0], [0.0, 1.0], [-1.0, 0.0]])
+_BOX_NORMALS.flags.writeable = False
+
+
 @dataclass(frozen=True)
 class ConvexRegion:
     """A convex polygon of footstep displacements with a priority and a kind.
@@ -112,8 +116,20 @@ class ConvexRegion:
                 f"ConvexRegion.box {kind}: need x_min < x_max and y_min < y_max, got "
                 f"x [{x_min}, {x_max}], y [{y_min}, {y_max}]"
             )
-        v = [[x_min, y_min], [x_max, y_min], [x_max, y_max], [x_min, y_max]]
-        return cls(np.array(v), kind, priority)
+        for v in (x_min, x_max, y_min, y_max):
+            if not np.isfinite(v):
+                raise ValueError(f"ConvexRegion.box {kind}: bounds must be finite")
+        # closed form (same vertices, order and half-planes as the general constructor)
+        r = object.__new__(cls)
+        object.__setattr__(r, "vertices", np.array([[x_min, y_min], [x_max, y_min], [x_max, y_max], [x_min, y_max]],
+                                                   dtype=float))
+        object.__setattr__(r, "kind", kind)
+        object.__setattr__(r, "priority", priority)
+        object.__setattr__(r, "_A", _BOX_NORMALS)
+        object.__setattr__(r, "_b", np.array([-y_min, x_max, y_max, -x_min], dtype=float))
+        r.__dict__["is_box"] = True
+        r.__dict__["bounds"] = (float(x_min), float(x_max), float(y_min), float(y_max))
+        return r
 
     @classmethod
     def centered_box(
@@ -163,6 +179,19 @@ class ConvexRegion:
     def mirrored(self) -> "ConvexRegion":
         """Region for the other support foot: y -> -y."""
         return ConvexRegion(self.vertices * np.array([1.0, -1.0]), self.kind, self.priority)
+
+    def clipped(self, x_min: float, x_max: float, y_min: float, y_max: float,
+                min_size: float = 0.0) -> "ConvexRegion | None":
+        """Intersection with an axis-aligned box (for box regions); None if thinner than ``min_size``."""
+        if not self.is_box:
+            raise ValueError(f"ConvexRegion {self.kind}: clipped() needs a box region")
+        x0, x1, y0, y1 = self.bounds
+        x0, x1, y0, y1 = max(x0, x_min), min(x1, x_max), max(y0, y_min), min(y1, y_max)
+        if x1 - x0 < max(min_size, 1e-12) or y1 - y0 < max(min_size, 1e-12):
+            return None
+        if (x0, x1, y0, y1) == self.bounds:
+            return self
+        return ConvexRegion.box(x0, x1, y0, y1, self.kind, self.priority)
 
     def translated(self, offset: np.ndarray) -> "ConvexRegion":
         """The same region moved by ``offset`` [m] (no hull recomputation)."""

@@ -1,11 +1,16 @@
 """Swing-foot trajectory to the first predicted footstep (paper Sect. III-E).
 
-Horizontal motion: a cubic from the current reference (position, velocity) to
-the target with zero velocity, re-planned every sample over the remaining
-time, so that a footstep moved by the MPC mid-swing is re-targeted smoothly
-(position and velocity stay continuous). Vertical motion: the bump
-``z(s) = 64 h s^3 (1 - s)^3`` over the single-support phase ``s in [0, 1]``
-(peak ``h`` at mid-swing, zero velocity at lift-off and touch-down).
+Phases of the single support ``s in [0, 1]``: the foot first rises (quintic
+smoothstep to the step height ``h`` over ``s in [0, LIFT]``), keeps ``h``,
+and comes down over ``[1 - LIFT, 1]`` (zero velocity and acceleration at
+lift-off and touch-down). It moves horizontally only during
+``[H_START, H_END]``, when it is already clear of the ground (about 0.4 h at
+``H_START``), so that it does not scuff a small obstacle it was placed next
+to; the horizontal motion is a cubic from the current reference (position,
+velocity) to the target with zero velocity, re-planned every sample over the
+remaining window, so that a footstep moved by the MPC mid-swing is
+re-targeted smoothly (position and velocity stay continuous). A target that
+still moves after ``H_END`` is reached by touch-down.
 
 Crossing steps (target laterally inside the stance sole's band) are routed
 *around* the stance sole: the foot first moves along x, staying outside the
@@ -20,8 +25,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-#: fraction of the remaining swing given to the x motion of a crossing step
+#: fraction of the remaining horizontal window given to the x motion of a crossing step
 CROSSING_X_FRACTION = 0.6
+LIFT = 0.35  # rise / descent fraction of the single support
+H_START, H_END = 0.15, 0.85  # horizontal motion window (fractions of the single support)
 
 
 def cubic_to_rest(p: float, v: float, p_T: float, T: float, dt: float) -> tuple[float, float]:
@@ -33,12 +40,22 @@ def cubic_to_rest(p: float, v: float, p_T: float, T: float, dt: float) -> tuple[
     return p + v * dt + a * dt**2 + b * dt**3, v + 2.0 * a * dt + 3.0 * b * dt**2
 
 
+def _smoothstep(u: float) -> tuple[float, float]:
+    """Quintic 0 -> 1 on u in [0, 1] and its derivative (zero slope and curvature at the ends)."""
+    u = min(max(u, 0.0), 1.0)
+    return u**3 * (10 - 15 * u + 6 * u**2), 30 * u**2 * (1 - u) ** 2
+
+
 def bump(s: float, height: float, T_ss: float) -> tuple[float, float]:
-    """Height [m] and vertical velocity [m/s] at swing phase ``s``."""
+    """Height [m] and vertical velocity [m/s] at swing phase ``s``: rise, hold, descend."""
     s = min(max(s, 0.0), 1.0)
-    z = 64.0 * height * s**3 * (1.0 - s) ** 3
-    dz = 64.0 * height * (3 * s**2 * (1 - s) ** 3 - 3 * s**3 * (1 - s) ** 2) / T_ss
-    return z, dz
+    if s <= LIFT:
+        z, dz = _smoothstep(s / LIFT)
+        return height * z, height * dz / (LIFT * T_ss)
+    if s >= 1.0 - LIFT:
+        z, dz = _smoothstep((1.0 - s) / LIFT)
+        return height * z, -height * dz / (LIFT * T_ss)
+    return height, 0.0
 
 
 @dataclass
@@ -74,13 +91,21 @@ def swing_step(
     foot_length: float,
     foot_width: float,
     plan: SwingPlan,
+    speed_cap: float = np.inf,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Next (position (3,), velocity (3,)) of the swing foot; ``t_ss`` = time since lift-off [s]."""
+    """Next (position (3,), velocity (3,)) of the swing foot; ``t_ss`` = time since lift-off [s].
+
+    The horizontal velocity is saturated at ``speed_cap`` per axis [m/s]."""
     s = t_ss / T_ss
-    T_rem = T_ss - t_ss
-    if plan.y_start_phase is None and needs_crossing(pos, target, stance, side, foot_length, foot_width):
-        plan.y_start_phase = s + CROSSING_X_FRACTION * (1.0 - s)
     new_p, new_v = np.empty(3), np.empty(3)
+    new_p[2], new_v[2] = bump(s + dt / T_ss, height, T_ss)
+    if s + dt / T_ss <= H_START + 1e-12:  # still rising in place
+        new_p[:2], new_v[:2] = pos[:2], 0.0
+        return new_p, new_v
+    s_end = H_END if s < H_END - 1e-12 else 1.0  # a target still moving late is reached by touch-down
+    if plan.y_start_phase is None and needs_crossing(pos, target, stance, side, foot_length, foot_width):
+        s0 = max(s, H_START)
+        plan.y_start_phase = s0 + CROSSING_X_FRACTION * (s_end - s0)
     if plan.y_start_phase is not None and s < plan.y_start_phase:
         T_x = (plan.y_start_phase - s) * T_ss
         new_p[0], new_v[0] = cubic_to_rest(pos[0], vel[0], target[0], T_x, dt)
@@ -88,7 +113,29 @@ def swing_step(
         y_hold = stance[1] + side * max((pos[1] - stance[1]) * side, foot_width)
         new_p[1], new_v[1] = cubic_to_rest(pos[1], vel[1], y_hold, T_x, dt)
     else:
-        new_p[0], new_v[0] = cubic_to_rest(pos[0], vel[0], target[0], T_rem, dt)
-        new_p[1], new_v[1] = cubic_to_rest(pos[1], vel[1], target[1], T_rem, dt)
-    new_p[2], new_v[2] = bump(s + dt / T_ss, height, T_ss)
+        T_h = (s_end - s) * T_ss
+        new_p[0], new_v[0] = cubic_to_rest(pos[0], vel[0], target[0], T_h, dt)
+        new_p[1], new_v[1] = cubic_to_rest(pos[1], vel[1], target[1], T_h, dt)
+    if np.isfinite(speed_cap):
+        for a in (0, 1):
+            if abs(new_v[a]) > speed_cap or abs(new_p[a] - pos[a]) > speed_cap * dt:
+                new_p[a] = pos[a] + np.clip(new_p[a] - pos[a], -speed_cap * dt, speed_cap * dt)
+                new_v[a] = np.clip(new_v[a], -speed_cap, speed_cap)
     return new_p, new_v
+
+
+def reach_box(
+    pos: np.ndarray, stance: np.ndarray, t_ss: float, T_ss: float, max_speed: float, min_size: float
+) -> tuple[float, float, float, float]:
+    """Displacements ``f^1 - f^0`` the swing foot can still reach (support frame, yaw 0) [m].
+
+    The swing foot at ``pos`` can move horizontally until touch-down; at an
+    average ``max_speed`` per axis it covers at most
+    ``max_speed * (T_ss - max(t_ss, H_START T_ss))``. This is the time-varying
+    part of the kinematic admissible region; the box never shrinks below
+    ``min_size``.
+    """
+    r = max(max_speed * (T_ss - max(t_ss, H_START * T_ss)), 0.0)
+    r = max(r, 0.5 * min_size + 1e-9)
+    dx, dy = float(pos[0] - stance[0]), float(pos[1] - stance[1])
+    return dx - r, dx + r, dy - r, dy + r

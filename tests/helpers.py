@@ -13,7 +13,26 @@ def mpc_at(params: ISMPCParams, k: int, mode: str = "standard", n_steps: int = 8
     plan = FootstepPlan.from_walk(params, stride_x=stride_x, n_steps=n_steps, first_swing=first_swing)
     mpc = ISMPC(params, plan, mode=mode, crossing=crossing, solver=solver)
     mpc.state.k = int(k)
+    place_feet(mpc)
     return mpc
+
+
+def place_feet(mpc: ISMPC) -> None:
+    """Put the feet references where a nominal walk has them at the current instant: the swing foot
+    on the straight line from its lift-off footstep to its candidate target, by swing progress."""
+    from ismpc_core.swing import H_END, H_START
+
+    plan, st, t = mpc.plan, mpc.state, mpc.time
+    last = {"left": st.landed[:, 0].copy(), "right": st.landed[:, 1].copy()}
+    for n, s in enumerate(plan.steps):
+        if t < s.t_end - 1e-9:
+            if t >= s.t_ss_start - 1e-9:
+                phi = np.clip(((t - s.t_ss_start) / s.T_ss - H_START) / (H_END - H_START), 0.0, 1.0)
+                last[s.swing_foot] = last[s.swing_foot] + phi * (st.landed[:, 2 + n] - last[s.swing_foot])
+            break
+        last[s.swing_foot] = st.landed[:, 2 + n].copy()
+    for f in ("left", "right"):
+        st.feet_pos[f] = np.array([*last[f], 0.0])
 
 
 def box_centre(mpc: ISMPC, zmp_guess=None) -> np.ndarray:

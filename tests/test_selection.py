@@ -18,7 +18,7 @@ from ismpc_core.decomposition import inflate_rect
 from ismpc_core.lip_sim import Kick, simulate_lip
 from ismpc_core.selection import select_region
 
-from helpers import box_centre
+from helpers import box_centre, place_feet
 
 P = ISMPCParams()
 BAND = 1e-4  # m, numerical band around the F^k boundaries (see test_feasibility)
@@ -35,6 +35,7 @@ def _setup(k, off, vel, obstacles_rel, first_swing="right", shift=(0.0, 0.0), mi
                                   right_foot=(sx, sy - m * 0.1) if not mirror else (sx, sy - 0.1))
     mpc = ISMPC(P, plan, mode=mode, crossing=crossing)
     mpc.state.k = k
+    place_feet(mpc)
     n = min(plan.step_index_at(mpc.time), plan.n_steps - 1)
     tx, ty = plan.steps[n].target
     obstacles = [Obstacle(center=(tx + ox, ty + m * oy), size=(w, h)) for ox, oy, w, h in obstacles_rel]

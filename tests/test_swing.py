@@ -76,3 +76,11 @@ def test_feet_references_in_a_walk_start_and_end_on_the_footsteps():
     for o in run.outputs:
         if o.phase == "double":
             assert o.lfoot_pos_ref[2] == 0.0 and o.rfoot_pos_ref[2] == 0.0
+
+
+def test_the_foot_moves_horizontally_only_once_clear_of_the_ground():
+    """So that a foot placed next to a small obstacle lifts over it instead of scuffing it."""
+    traj, vels, _ = _fly((-0.2, -0.2), lambda i: (0.3, -0.2), (0.0, 0.0))
+    moving = np.linalg.norm(vels[:, :2], axis=1) > 1e-9
+    assert moving.any()
+    assert traj[moving, 2].min() >= 0.3 * P.step_height
