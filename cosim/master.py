@@ -102,7 +102,8 @@ class CosimRun:
     completed: bool
     fell: bool
     fall_time: float | None
-    wall_s: float
+    wall_s: float  # wall time of the stepping loop [s]
+    setup_s: float  # building the plant, loading and initialising the FMU [s]
     fmu_s: float  # wall time inside doStep [s]
     plant_s: float  # wall time inside the plant [s]
     fmu_path: Path
@@ -222,6 +223,8 @@ def _loop(sc, mode, gp, plan, obstacles, plant, fmu, m, progress, stop_on_fall, 
     pushes = {}
     for pu in sc.pushes:
         pushes.setdefault(int(round(pu.time / h)), []).append(pu)
+    setup_s = time.perf_counter() - wall0
+    loop0 = time.perf_counter()
     log = Recorder()
     footsteps: list[Footstep] = []
     fmu_s = plant_s = 0.0
@@ -264,12 +267,12 @@ def _loop(sc, mode, gp, plan, obstacles, plant, fmu, m, progress, stop_on_fall, 
             fall_time = next((e.time for e in plant.events if e.kind == "fall"), t + h)
             if stop_on_fall:
                 stop_at = min(n, k + 1 + int(round(fall_grace_s / h)))
-    wall = time.perf_counter() - wall0
+    wall = time.perf_counter() - loop0
     fell = fall_time is not None
     return CosimRun(sc, mode, gp, plan, obstacles, log, list(plant.events), footsteps,
                     completed=(not fell) and len(log) == n, fell=fell, fall_time=fall_time,
                     extra={"zmp_feedback": zmp_feedback},
-                    wall_s=wall, fmu_s=fmu_s, plant_s=plant_s, fmu_path=Path(fmu_file))
+                    wall_s=wall, setup_s=setup_s, fmu_s=fmu_s, plant_s=plant_s, fmu_path=Path(fmu_file))
 
 
 

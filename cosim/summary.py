@@ -89,6 +89,7 @@ def summarize(run: CosimRun) -> dict[str, Any]:
         "simulated_s": sim_s,
         "real_time_factor": sim_s / run.wall_s if run.wall_s > 0 else None,
         "wall_s": run.wall_s,
+        "setup_s": run.setup_s,
         "fmu": str(run.fmu_path),
     }
 

@@ -1,0 +1,95 @@
+"""The co-simulation end to end: FMU (built from this checkout) + fmpy master + DART HRP-4.
+
+The paper's claims (Sect. V) are checked on the full closed loop for both
+modes; the CLI is exercised like a user would.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from cosim.cli import main as cli_main
+from cosim.master import run_cosim
+from cosim.scenario import load_scenario
+from cosim.summary import summarize
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="session")
+def fmu(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("fmu")
+    r = subprocess.run([sys.executable, str(ROOT / "build_fmu.py"), "--out", str(out), "--no-validate"],
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    return out / "NonConvexISMPC.fmu"
+
+
+_runs: dict = {}
+
+
+def _summary(fmu: Path, scenario: str, mode: str) -> dict:
+    key = (scenario, mode)
+    if key not in _runs:
+        _runs[key] = summarize(run_cosim(load_scenario(scenario), mode=mode, fmu_path=fmu))
+    return _runs[key]
+
+
+SHORT = """
+name = "short_walk"
+duration = 4.5
+mode = "nonconvex"
+[walk]
+stride_x = 0.15
+n_steps = 2
+first_swing = "right"
+[[obstacle]]
+center = [1.5, 0.5]
+size = [0.04, 0.07, 0.01]
+"""
+
+
+def test_cli_run_writes_summary_log_and_plots(fmu, tmp_path, capsys):
+    sc = tmp_path / "short_walk.toml"
+    sc.write_text(SHORT)
+    out = tmp_path / "out"
+    assert cli_main(["run", str(sc), "--out", str(out), "--fmu", str(fmu)]) == 0
+    s = json.loads((out / "summary.json").read_text())
+    for key in ("scenario", "mode", "completed", "fell", "fall_time", "qp_infeasible_count", "first_infeasible_time",
+                "steps_taken", "footsteps", "crossing_steps", "obstacle_contacts", "min_obstacle_clearance",
+                "mpc_ms", "real_time_factor", "wall_s"):
+        assert key in s
+    assert s["completed"] and not s["fell"] and s["steps_taken"] == 2 and s["qp_infeasible_count"] == 0
+    assert s["min_obstacle_clearance"] > 0.5
+    assert {"t", "x", "y", "foot", "region_kind"} <= set(s["footsteps"][0])
+    header = (out / "log.csv").read_text().splitlines()[0].split(",")
+    assert {"t", "com_x", "zmp_x", "dcm_x", "com_ref_x", "zmp_ref_x", "feas_xu_min", "selected_region"} <= set(header)
+    pngs = sorted(p.name for p in out.glob("*.png"))
+    assert "com_zmp.png" in pngs and any(p.startswith("top_view_") for p in pngs)
+    assert (out / "top_view.gif").stat().st_size > 10_000
+
+
+def test_cli_list_and_errors(fmu, tmp_path, capsys):
+    assert cli_main(["list"]) == 0
+    assert "push_recovery" in capsys.readouterr().out
+    bad = tmp_path / "bad.toml"
+    bad.write_text("duration = 3.0\n[walk]\nstrides = 3\n")
+    assert cli_main(["run", str(bad), "--fmu", str(fmu)]) == 2
+    assert "walk.strides" in capsys.readouterr().err
+    assert cli_main(["run", "push_recovery", "--fmu", str(tmp_path / "missing.fmu")]) == 3
+
+
+# -- the paper's claims on the full co-simulation -------------------------------------------
+def test_push_recovery_standard_hits_infeasibility_or_falls(fmu):
+    s = _summary(fmu, "push_recovery", "standard")
+    assert s["qp_infeasible_count"] > 0 or s["fell"]
+
+
+def test_obstacle_standard_steps_on_it(fmu):
+    s = _summary(fmu, "obstacle", "standard")
+    assert s["obstacle_contacts"] > 0 and s["min_obstacle_clearance"] < 0
