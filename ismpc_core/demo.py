@@ -17,23 +17,9 @@ from pathlib import Path
 import numpy as np
 
 from .controller import ISMPC
-from .lip_sim import Kick, simulate_lip
+from .lip_sim import Kick, lateral_kick_between_k1_and_k2, simulate_lip
 from .params import ISMPCParams
 from .plan import FootstepPlan
-
-
-def lateral_kick_between_k1_and_k2(params: ISMPCParams, plan: FootstepPlan, t_kick: float) -> tuple[float, float]:
-    """CoM velocity kick [m/s] putting the DCM between F^k(K1) and F^k(K2) at ``t_kick``."""
-    mpc = ISMPC(params, plan, mode="nonconvex")
-    run = simulate_lip(mpc, t_kick)
-    o = run.outputs[-1]
-    it = mpc.prepare([*o.com_pos_ref[:2], params.com_height], [*o.com_vel_ref[:2], 0.0], o.zmp_ref)
-    kinds = [r.kind for r in it.regions]
-    k1 = it.region_feasibility[kinds.index("K1")].bounds
-    k2 = it.region_feasibility[kinds.index("K2")].bounds
-    ty = 0.5 * (k1[3] + k2[3]) if it.stance_foot == "left" else 0.5 * (k1[2] + k2[2])
-    tx = 0.5 * (max(k1[0], k2[0]) + min(k1[1], k2[1]))
-    return (tx - it.dcm[0]) * params.eta, (ty - it.dcm[1]) * params.eta
 
 
 def run_demo(out_dir: Path) -> dict:

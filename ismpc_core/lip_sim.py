@@ -16,6 +16,8 @@ import numpy as np
 from .controller import ISMPC, MPCOutput
 from .decomposition import Obstacle
 from .lip import discrete_lip
+from .params import ISMPCParams
+from .plan import FootstepPlan
 
 
 @dataclass
@@ -64,3 +66,21 @@ def simulate_lip(
         if on_step is not None:
             on_step(out)
     return run
+
+
+def lateral_kick_between_k1_and_k2(params: ISMPCParams, plan: FootstepPlan, t_kick: float) -> tuple[float, float]:
+    """CoM velocity kick [m/s] putting the DCM between F^k(K1) and F^k(K2) at ``t_kick``.
+
+    Midway between the two feasibility regions' outer y-bounds (towards the
+    support foot) and inside both x-ranges: outside F^k(K1), inside F^k(K2).
+    """
+    mpc = ISMPC(params, plan, mode="nonconvex")
+    run = simulate_lip(mpc, t_kick)
+    o = run.outputs[-1]
+    it = mpc.prepare([*o.com_pos_ref[:2], params.com_height], [*o.com_vel_ref[:2], 0.0], o.zmp_ref)
+    kinds = [r.kind for r in it.regions]
+    k1 = it.region_feasibility[kinds.index("K1")].bounds
+    k2 = it.region_feasibility[kinds.index("K2")].bounds
+    ty = 0.5 * (k1[3] + k2[3]) if it.stance_foot == "left" else 0.5 * (k1[2] + k2[2])
+    tx = 0.5 * (max(k1[0], k2[0]) + min(k1[1], k2[1]))
+    return (tx - it.dcm[0]) * params.eta, (ty - it.dcm[1]) * params.eta

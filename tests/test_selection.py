@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 
 from ismpc_core import ISMPC, FootstepPlan, ISMPCParams, Obstacle
 from ismpc_core.decomposition import inflate_rect
-from ismpc_core.lip_sim import Kick, simulate_lip
+from ismpc_core.lip_sim import Kick, lateral_kick_between_k1_and_k2, simulate_lip
 from ismpc_core.selection import select_region
 
 from helpers import box_centre, place_feet
@@ -154,29 +154,12 @@ def test_reduction_to_standard_ismpc_without_obstacles_and_crossing():
 
 # -- closed loop on the LIP: the paper's two uses ---------------------------------------------
 
-def _lateral_kick_between_k1_and_k2(t_kick):
-    """A y-kick (towards the support foot) whose DCM lands midway between the upper y-bounds of
-    F^k(K1) and F^k(K2) at t_kick: outside F^k(K1), inside F^k(K2)."""
-    plan = FootstepPlan.from_walk(P, stride_x=0.2, n_steps=12, first_swing="left")
-    mpc = ISMPC(P, plan, mode="nonconvex")
-    run = simulate_lip(mpc, t_kick)
-    o = run.outputs[-1]
-    it = mpc.prepare([*o.com_pos_ref[:2], P.com_height], [*o.com_vel_ref[:2], 0.0], o.zmp_ref)
-    kinds = [r.kind for r in it.regions]
-    k1 = it.region_feasibility[kinds.index("K1")].bounds
-    k2 = it.region_feasibility[kinds.index("K2")].bounds
-    assert it.stance_foot == "left" and k2[3] > k1[3]
-    target_y = 0.5 * (k1[3] + k2[3])
-    target_x = 0.5 * (max(k1[0], k2[0]) + min(k1[1], k2[1]))
-    return (target_x - it.dcm[0]) * P.eta, (target_y - it.dcm[1]) * P.eta
-
-
 @pytest.mark.parametrize("mode", ["standard", "nonconvex"])
 def test_lateral_push_recovered_by_a_crossing_step_only_in_nonconvex_mode(mode):
     t_kick = 4.45  # late in the 4th step's single support (paper Fig. 5 shows t = 4.45 s)
-    dv = _lateral_kick_between_k1_and_k2(t_kick)
-    assert dv[1] > 0.1  # a real push towards the (left) support foot
     plan = FootstepPlan.from_walk(P, stride_x=0.2, n_steps=12, first_swing="left")
+    dv = lateral_kick_between_k1_and_k2(P, plan, t_kick)
+    assert dv[1] > 0.1  # a real push towards the (left) support foot
     mpc = ISMPC(P, plan, mode=mode)
     run = simulate_lip(mpc, plan.end_time + 1.0, [Kick(t_kick, dv)])
     k = int(round(t_kick / P.sampling_time))
