@@ -272,9 +272,11 @@ def test_fmpy_walk_matches_the_library(fmpy_walk, library_run, unzipped):
         assert np.max(np.abs(landed - mpc.state.landed[:, 2 + n])) <= 1e-9, n
     assert {o["qp_status"] for o in outputs} == {0}
     assert all(math.isfinite(v) for o in outputs for v in o.values())
-    # the slave ran the FMU's own copy of the library, not this checkout's ismpc_core
+    # the slave ran an FMU's own copy of the library (from this FMU's resources, or from an earlier
+    # instance of this FMU in the same interpreter), not this checkout's ismpc_core
     fmu_lib = Path(sys.modules["nonconvex_ismpc_core"].__file__).resolve()
-    assert Path(unzipped).resolve() in fmu_lib.parents
+    assert fmu_lib.parts[-3:] == ("resources", "nonconvex_ismpc_core", "__init__.py")
+    assert not fmu_lib.is_relative_to(ROOT)
     assert Path(sys.modules["ismpc_core"].__file__).resolve().parent == ROOT / "ismpc_core"
 
 
