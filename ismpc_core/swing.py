@@ -6,10 +6,12 @@ and comes down over ``[1 - LIFT, 1]`` (zero velocity and acceleration at
 lift-off and touch-down). It moves horizontally only during
 ``[H_START, H_END]``, when it is already clear of the ground (about 0.4 h at
 ``H_START``), so that it does not scuff a small obstacle it was placed next
-to; the horizontal motion is a cubic from the current reference (position,
-velocity) to the target with zero velocity, re-planned every sample over the
+to; the horizontal motion is a quintic from the current reference (position,
+velocity, acceleration) to the target at rest, re-planned every sample over the
 remaining window, so that a footstep moved by the MPC mid-swing is
-re-targeted smoothly (position and velocity stay continuous). A target that
+re-targeted smoothly (position, velocity and acceleration stay continuous: no
+acceleration step of the swing leg, whose 8 kg would otherwise jolt the
+robot's angular momentum). A target that
 still moves after ``H_END`` is reached by touch-down.
 
 Crossing steps (target laterally inside the stance sole's band) are routed
@@ -21,7 +23,7 @@ frame (yaw 0), ``side`` = +1 if the swing foot is the left one.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -31,13 +33,20 @@ LIFT = 0.35  # rise / descent fraction of the single support
 H_START, H_END = 0.15, 0.85  # horizontal motion window (fractions of the single support)
 
 
-def cubic_to_rest(p: float, v: float, p_T: float, T: float, dt: float) -> tuple[float, float]:
-    """Position and velocity after ``dt`` of the cubic (p, v) -> (p_T, 0) in time ``T`` [s]."""
+def quintic_to_rest(p: float, v: float, a: float, p_T: float, T: float, dt: float) -> tuple[float, float, float]:
+    """Position, velocity, acceleration after ``dt`` of the quintic (p, v, a) -> (p_T, 0, 0) in ``T`` [s]."""
     if T <= dt + 1e-12:
-        return p_T, 0.0
-    a = (3.0 * (p_T - p) - 2.0 * v * T) / T**2
-    b = (-2.0 * (p_T - p) + v * T) / T**3
-    return p + v * dt + a * dt**2 + b * dt**3, v + 2.0 * a * dt + 3.0 * b * dt**2
+        return p_T, 0.0, 0.0
+    d = p_T - p
+    c3 = (20.0 * d - 12.0 * v * T - 3.0 * a * T**2) / (2.0 * T**3)
+    c4 = (-30.0 * d + 16.0 * v * T + 3.0 * a * T**2) / (2.0 * T**4)
+    c5 = (12.0 * d - 6.0 * v * T - a * T**2) / (2.0 * T**5)
+    t = dt
+    return (
+        p + v * t + 0.5 * a * t**2 + c3 * t**3 + c4 * t**4 + c5 * t**5,
+        v + a * t + 3.0 * c3 * t**2 + 4.0 * c4 * t**3 + 5.0 * c5 * t**4,
+        a + 6.0 * c3 * t + 12.0 * c4 * t**2 + 20.0 * c5 * t**3,
+    )
 
 
 def _smoothstep(u: float) -> tuple[float, float]:
@@ -60,9 +69,11 @@ def bump(s: float, height: float, T_ss: float) -> tuple[float, float]:
 
 @dataclass
 class SwingPlan:
-    """Per-swing memory: the phase at which a crossing's lateral motion may start."""
+    """Per-swing memory: the phase at which a crossing's lateral motion may start, and the
+    horizontal acceleration of the reference [m/s^2]."""
 
     y_start_phase: float | None = None  # None: not a crossing step
+    acc: np.ndarray = field(default_factory=lambda: np.zeros(2))
 
 
 def needs_crossing(
@@ -106,21 +117,21 @@ def swing_step(
     if plan.y_start_phase is None and needs_crossing(pos, target, stance, side, foot_length, foot_width):
         s0 = max(s, H_START)
         plan.y_start_phase = s0 + CROSSING_X_FRACTION * (s_end - s0)
+    acc = plan.acc
     if plan.y_start_phase is not None and s < plan.y_start_phase:
         T_x = (plan.y_start_phase - s) * T_ss
-        new_p[0], new_v[0] = cubic_to_rest(pos[0], vel[0], target[0], T_x, dt)
         # stay laterally clear of the stance sole until x is past it
         y_hold = stance[1] + side * max((pos[1] - stance[1]) * side, foot_width)
-        new_p[1], new_v[1] = cubic_to_rest(pos[1], vel[1], y_hold, T_x, dt)
+        goals, times = (target[0], y_hold), (T_x, T_x)
     else:
         T_h = (s_end - s) * T_ss
-        new_p[0], new_v[0] = cubic_to_rest(pos[0], vel[0], target[0], T_h, dt)
-        new_p[1], new_v[1] = cubic_to_rest(pos[1], vel[1], target[1], T_h, dt)
-    if np.isfinite(speed_cap):
-        for a in (0, 1):
-            if abs(new_v[a]) > speed_cap or abs(new_p[a] - pos[a]) > speed_cap * dt:
-                new_p[a] = pos[a] + np.clip(new_p[a] - pos[a], -speed_cap * dt, speed_cap * dt)
-                new_v[a] = np.clip(new_v[a], -speed_cap, speed_cap)
+        goals, times = (target[0], target[1]), (T_h, T_h)
+    for a in (0, 1):
+        new_p[a], new_v[a], acc[a] = quintic_to_rest(pos[a], vel[a], acc[a], goals[a], times[a], dt)
+        if abs(new_v[a]) > speed_cap or abs(new_p[a] - pos[a]) > speed_cap * dt:
+            new_p[a] = pos[a] + np.clip(new_p[a] - pos[a], -speed_cap * dt, speed_cap * dt)
+            new_v[a] = np.clip(new_v[a], -speed_cap, speed_cap)
+            acc[a] = 0.0
     return new_p, new_v
 
 

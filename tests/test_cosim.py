@@ -93,3 +93,11 @@ def test_push_recovery_standard_hits_infeasibility_or_falls(fmu):
 def test_obstacle_standard_steps_on_it(fmu):
     s = _summary(fmu, "obstacle", "standard")
     assert s["obstacle_contacts"] > 0 and s["min_obstacle_clearance"] < 0
+
+
+def test_obstacle_nonconvex_never_touches_it(fmu):
+    s = _summary(fmu, "obstacle", "nonconvex")
+    assert s["completed"] and not s["fell"] and s["qp_infeasible_count"] == 0
+    assert s["obstacle_contacts"] == 0 and s["min_obstacle_clearance"] > 0
+    kinds = [f["region_kind"] for f in s["footsteps"]]
+    assert "K1b" in kinds and "K1f" in kinds  # lands behind it, then steps over it (paper Sect. V-B)
