@@ -55,6 +55,49 @@ ground projection before the first contact), so it never jumps to the origin.
 A foot is "in contact" when its period-averaged normal force exceeds the same
 threshold.
 
+Stance-ankle torque limits (the ZMP criterion)
+----------------------------------------------
+With VELOCITY actuators DART tracks every joint velocity command exactly, with
+whatever torque that takes (VELOCITY ignores the joint force limits).  For the
+ankles this is unphysical: a push that needs more ankle torque than the weight
+on the sole can balance (e.g. ~190 N m about the sole edge for the paper's
+push, against m g * 0.125 m ~ 49 N m) then tips the whole stance foot about a
+sole edge: the ZMP locks at a corner and the robot pivots on it like one rigid
+body.  A real foot cannot do that while flat: the ankle torque is bounded by
+where the centre of pressure (CoP) can be, i.e. inside the sole.  With
+``PlantConfig.ankle_torque_limit`` (default on) the ankle pitch and roll
+joints use DART ``SERVO`` actuators instead (the constraint solver tracks the
+same velocity command, but only within the joint force limits), and before
+every control period the limits of a foot that was in contact are set from the
+ground force f (sole frame, averaged over the previous period) so that the CoP
+stays inside the sole shrunk by ``ankle_cop_margin``.  For an ankle at height
+h above the sole and a CoP at (r_x, r_y) from the ankle's ground projection,
+the quasi-static moment balance of the foot gives the ankle torque on it
+
+    tau_pitch = r_x f_z + h f_x,     tau_roll = -r_y f_z - h f_y,
+
+so r_x in [x_min, x_max] (the sole box edges, times the margin) bounds
+tau_pitch to [x_min f_z + h f_x, x_max f_z + h f_x], and likewise for roll
+(HRP-4: h = 0.093 m, sole 0.25 x 0.13 m, x in +-0.125 m, y in [-0.055, 0.075] m
+on the left sole, mirrored on the right; with f_z = m g = 393 N: +-49 N m
+pitch, -29..+22 N m roll at the default margin 1).  Beyond that the ankle
+yields: the body rotates over a flat foot and the CoP saturates at the sole
+edge, the LIP picture of a ZMP at the edge of the support polygon, instead of
+the foot tipping.  A foot without contact (swing) keeps unlimited torque, as
+before.  This stands for an ideal foot-flat stabilizer (ankle admittance / ZMP
+damping), not for the HRP-4 motor ratings (163 N m pitch, 42 N m roll, above
+the tipping torques).
+
+Limits of the model: the force is the previous period's (one period of lag)
+and the balance is quasi-static, so at margin 1 a sole can still lift by a
+fraction of a degree (half the paper's push in single support: 0.4 deg
+instead of 4 deg without the limits); in double support the feet can still
+tip together (the closed chain through the kinematically driven legs).  A
+margin below 1 keeps the soles flatter but the kinematic whole-body
+controller does not know the limits, and the measured ZMP of normal walking
+already reaches the sole edges at contact changes: with 0.9 or 0.95 some
+10 s IS-MPC walks fall, so the default is 1 (the physical bound itself).
+
 Events
 ------
 ``obstacle_contact`` (a sole touches an obstacle box) and ``sole_sole_contact``
@@ -168,6 +211,12 @@ class PlantConfig:
         ground_size: side of the square ground box [m].
         contact_event_gap: an obstacle / sole-sole contact is a new event only
             after this long without that contact [s] (contacts flicker).
+        ankle_torque_limit: limit the ankle pitch / roll torques of a foot in
+            contact to what keeps its CoP inside the sole (module docstring,
+            "Stance-ankle torque limits"); False = unlimited ankle torque.
+        ankle_cop_margin: fraction (0, 1] of the sole's extent, measured from
+            the ankle's ground projection, the CoP may use under those limits
+            (1 = the sole edges; below 1 normal walking can fail, see above).
     """
 
     urdf_path: str | Path | None = None
@@ -187,6 +236,8 @@ class PlantConfig:
     torso_body: str = "torso"
     ground_size: float = 20.0
     contact_event_gap: float = 0.1
+    ankle_torque_limit: bool = True
+    ankle_cop_margin: float = 1.0
 
     def __post_init__(self) -> None:
         positive = (
@@ -201,6 +252,11 @@ class PlantConfig:
                 raise ValueError(f"PlantConfig.{name}: must be a finite number, got {v!r}")
             if name in positive and v <= 0.0:
                 raise ValueError(f"PlantConfig.{name}: must be > 0, got {v!r}")
+        if not isinstance(self.ankle_torque_limit, bool):
+            raise ValueError(f"PlantConfig.ankle_torque_limit: expected a bool, got {self.ankle_torque_limit!r}")
+        m = self.ankle_cop_margin
+        if isinstance(m, bool) or not isinstance(m, (int, float)) or not (0.0 < m <= 1.0):
+            raise ValueError(f"PlantConfig.ankle_cop_margin: must be in (0, 1], got {m!r}")
         if self.friction < 0.0:
             raise ValueError(f"PlantConfig.friction: must be >= 0, got {self.friction!r}")
         n = self.control_period / self.internal_dt
@@ -340,6 +396,8 @@ class PlantState:
     active_contacts: tuple[tuple[tuple[str, str], float], ...]
     fallen: bool
     control_enabled: bool
+    #: period-averaged ground force on each sole (2, 3) [N], sets the ankle torque limits
+    foot_forces: tuple[tuple[float, float, float], ...] = ()
 
 
 def _copy_measurement(m: Measurement) -> Measurement:
@@ -406,6 +464,9 @@ class HRP4Plant:
         self._last_zmp = self._skel.getCOM()[:2].copy()
         self._last_grf = np.zeros(3)
         self._contact = (True, True)
+        # ground force on the (left, right) sole, world frame, averaged over the last period [N]
+        self._foot_forces = np.zeros((2, 3))
+        self._ankles = self._setup_ankles() if self.config.ankle_torque_limit else []
         self._measurement = self._measure()
         self._initial_measurement = self._measurement
 
@@ -510,6 +571,74 @@ class HRP4Plant:
         self._sole_option = dart.collision.CollisionOption()
         self._sole_option.maxNumContacts = 1
         self._sole_result = dart.collision.CollisionResult()
+
+    def _setup_ankles(self) -> list[tuple[Any, float, tuple[float, float], Any, float, tuple[float, float], float, Any]]:
+        """Ankle pitch / roll DoFs of each sole and their CoP-based torque bounds (module docstring).
+
+        For each sole: the first two one-DoF joints above the sole frame, told apart
+        by their axis in the sole frame (~y: pitch, ~x: roll), switched to SERVO
+        actuators.  Returns per sole (pitch dof, axis sign, (x_min, x_max), roll
+        dof, axis sign, (y_min, y_max), ankle height h, sole body): CoP bounds
+        relative to the ankle's ground projection, already shrunk by the margin.
+        """
+        cfg = self.config
+        out = []
+        for sole in (self._lsole, self._rsole):
+            box = next(sn for bn, sn in self._sole_boxes if bn.getName() == sole.getName())
+            Ts = sole.getWorldTransform()
+            Rs = Ts.rotation()
+            Tb = box.getWorldTransform()
+            half = 0.5 * np.asarray(box.getShape().getSize())
+            corners = np.array([[sx, sy, -1.0] for sx in (-1, 1) for sy in (-1, 1)]) * half
+            bottom = (corners @ Tb.rotation().T + Tb.translation() - Ts.translation()) @ Rs  # sole frame
+            found: dict[str, tuple[Any, float, np.ndarray]] = {}
+            bn = sole
+            while bn is not None and len(found) < 2:
+                joint = bn.getParentJoint()
+                if joint.getNumDofs() == 1 and isinstance(joint, dart.dynamics.RevoluteJoint):
+                    Tj = bn.getWorldTransform().matrix() @ joint.getTransformFromChildBodyNode().matrix()
+                    axis = Rs.T @ (Tj[:3, :3] @ np.asarray(joint.getAxis()))
+                    origin = Rs.T @ (Tj[:3, 3] - Ts.translation())
+                    for name, k in (("pitch", 1), ("roll", 0)):
+                        if name not in found and abs(axis[k]) > 0.9:
+                            found[name] = (joint, math.copysign(1.0, axis[k]), origin)
+                elif joint.getNumDofs() > 0:
+                    break
+                bn = bn.getParentBodyNode()
+            if set(found) != {"pitch", "roll"}:
+                raise ValueError(
+                    f"ankle_torque_limit: no ankle pitch (y) and roll (x) joints just above {sole.getName()!r}; "
+                    "set PlantConfig.ankle_torque_limit = False for this robot"
+                )
+            a = found["pitch"][2]  # ankle point in the sole frame
+            h = float(a[2] - np.mean(bottom[:, 2]))
+            m = cfg.ankle_cop_margin
+            xb = (m * float(np.min(bottom[:, 0]) - a[0]), m * float(np.max(bottom[:, 0]) - a[0]))
+            yb = (m * float(np.min(bottom[:, 1]) - a[1]), m * float(np.max(bottom[:, 1]) - a[1]))
+            dofs = []
+            for name in ("pitch", "roll"):
+                joint, sign, _ = found[name]
+                joint.setActuatorType(dart.dynamics.ActuatorType.SERVO)
+                dofs.append((self._skel.getDof(joint.getDofName(0)), sign))
+            out.append((dofs[0][0], dofs[0][1], xb, dofs[1][0], dofs[1][1], yb, h, sole))
+        return out
+
+    def _set_ankle_limits(self) -> None:
+        """Ankle torque limits of this period from the feet's ground forces of the last one."""
+        thr = self.config.contact_threshold
+        for i, (pdof, psign, (x0, x1), rdof, rsign, (y0, y1), h, sole) in enumerate(self._ankles):
+            f = sole.getWorldTransform().rotation().T @ self._foot_forces[i]
+            if f[2] > thr:
+                lo_p, hi_p = x0 * f[2] + h * f[0], x1 * f[2] + h * f[0]
+                lo_r, hi_r = -y1 * f[2] - h * f[1], -y0 * f[2] - h * f[1]
+            else:  # swing foot: unlimited, as a VELOCITY actuator
+                lo_p = lo_r = -math.inf
+                hi_p = hi_r = math.inf
+            for dof, sign, lo, hi in ((pdof, psign, lo_p, hi_p), (rdof, rsign, lo_r, hi_r)):
+                if sign < 0.0:
+                    lo, hi = -hi, -lo
+                dof.setForceLowerLimit(lo)
+                dof.setForceUpperLimit(hi)
 
     def _pose_robot(self) -> None:
         """Initial joint angles, then lift the base so that the lowest sole point is at z = 0."""
@@ -646,6 +775,7 @@ class HRP4Plant:
             active_contacts=tuple(self._active_contacts.items()),
             fallen=self._fallen,
             control_enabled=self.control_enabled,
+            foot_forces=tuple(tuple(float(x) for x in f) for f in self._foot_forces),
         )
 
     def restore_state(self, s: PlantState) -> None:
@@ -667,6 +797,7 @@ class HRP4Plant:
         self._active_contacts = dict(s.active_contacts)
         self._fallen = bool(s.fallen)
         self.control_enabled = bool(s.control_enabled)
+        self._foot_forces = np.array(s.foot_forces, dtype=float).reshape(2, 3) if s.foot_forces else np.zeros((2, 3))
 
     # ------------------------------------------------------------------ internals
     def _targets(self, r: TaskReferences) -> TaskTargets:
@@ -738,16 +869,20 @@ class HRP4Plant:
         n = self.config.steps_per_period
         acc = np.zeros(7)  # sum f_z, sum (x f_z - z f_x), sum (y f_z - z f_y), fz_left, fz_right, (unused)
         grf = np.zeros(3)
+        feet = np.zeros((2, 3))  # ground force on the left / right sole, summed over the steps
+        if self._ankles:
+            self._set_ankle_limits()
         for i in range(n):
             self._skel.setCommands(self._commands[i])
             self._apply_pushes()
             self._world.step(False)
             self._step_count += 1
-            self._process_contacts(acc, grf)
+            self._process_contacts(acc, grf, feet)
         self._skel.clearExternalForces()
         self._check_diverged()
         acc /= n
         self._last_grf = grf / n
+        self._foot_forces = feet / n
         thr = self.config.contact_threshold
         if acc[0] > thr:
             self._last_zmp = np.array([acc[1] / acc[0], acc[2] / acc[0]])
@@ -755,7 +890,7 @@ class HRP4Plant:
         self._measurement = self._measure()
         self._check_fall()
 
-    def _process_contacts(self, acc: np.ndarray, grf: np.ndarray) -> None:
+    def _process_contacts(self, acc: np.ndarray, grf: np.ndarray, feet: np.ndarray) -> None:
         """Accumulate ZMP sums / foot forces of the last DART step and detect contact events."""
         res = self._world.getLastCollisionResult()
         now: set[tuple[str, str]] = set()
@@ -775,7 +910,9 @@ class HRP4Plant:
             acc[0] += f[2]
             acc[1] += p[0] * f[2] - p[2] * f[0]
             acc[2] += p[1] * f[2] - p[2] * f[1]
-            acc[3 if sole[1] == "left" else 4] += f[2]
+            side = 0 if sole[1] == "left" else 1
+            acc[3 + side] += f[2]
+            feet[side] += f
             grf += f
             if env[0] == _OBSTACLE:
                 key = (sole[1], f"obstacle_{env[1]}")
