@@ -353,6 +353,66 @@ def test_scripted_step_moves_the_foot():
     assert all(np.linalg.norm(x.zmp) > 0.02 for x in ms if x.contact_left and not x.contact_right)
 
 
+def _single_support_push_tilt(ankle_torque_limit: bool, force) -> tuple[float, float, bool, bool]:
+    """CoM over the left foot, right foot lifted 3 cm, push on the torso; (max left sole tilt
+    [deg], max horizontal CoM displacement [m], single support kept, fallen) over 0.3 s."""
+    plant = HRP4Plant(PlantConfig(ankle_torque_limit=ankle_torque_limit))
+    m0 = plant.measure()
+    c0 = m0.com_pos.copy()
+    cl = np.array([m0.lfoot_pos[0], m0.lfoot_pos[1] - 0.01, c0[2]])
+    r0 = m0.rfoot_pos.copy()
+    z = np.zeros(3)
+
+    def refs(c, cv, ca, rf, rv):
+        return TaskReferences(com_pos=c, com_vel=cv, com_acc=ca, lfoot_pos=m0.lfoot_pos, lfoot_vel=z, lfoot_yaw=0.0,
+                              rfoot_pos=rf, rfoot_vel=rv, rfoot_yaw=0.0, torso_yaw=0.0)  # fmt: skip
+
+    for i in range(150):
+        s, ds, dds = min_jerk((i + 1) / 150)
+        plant.step(refs(c0 + (cl - c0) * s, (cl - c0) * ds / 1.5, (cl - c0) * dds / 1.5**2, r0, z))
+    for i in range(50):
+        s, ds, _ = min_jerk((i + 1) / 50)
+        plant.step(refs(cl, z, z, r0 + [0.0, 0.0, 0.03 * s], [0.0, 0.0, 0.03 * ds / 0.5]))
+    m = plant.measure()
+    assert m.contact_left and not m.contact_right
+    c1 = m.com_pos.copy()
+    plant.apply_push(force, 0.1)
+    hold = refs(cl, z, z, r0 + [0.0, 0.0, 0.03], z)
+    tilt, moved, single = 0.0, 0.0, True
+    for _ in range(30):
+        m = plant.step(hold)
+        R = plant.skeleton.getBodyNode("l_sole").getWorldTransform().rotation()
+        tilt = max(tilt, math.degrees(math.acos(min(1.0, float(R[2, 2])))))
+        moved = max(moved, float(np.linalg.norm(m.com_pos[:2] - c1[:2])))
+        single &= m.contact_left and not m.contact_right
+    return tilt, moved, single, plant.fallen
+
+
+def test_stance_sole_stays_flat_under_push_with_ankle_torque_limits():
+    """Half the paper's push in single support: with unlimited ankle torque the whole robot
+    pivots on the stance sole's edge (the sole tilts by degrees); with the CoP-based ankle
+    torque limits (the default) the ankle yields, the sole stays flat and the CoM moves."""
+    push = (50.0, 67.5, 0.0)
+    tilt_rigid, _, _, _ = _single_support_push_tilt(False, push)
+    tilt, moved, single, fallen = _single_support_push_tilt(True, push)
+    assert tilt_rigid > 2.0, "the unlimited-torque plant should tip the stance sole"
+    assert tilt < 1.0, f"stance sole tilted {tilt:.2f} deg"
+    assert moved > 0.005, "the push should move the CoM"
+    assert single and not fallen
+
+
+def test_ankle_torque_limit_config():
+    assert PlantConfig().ankle_torque_limit
+    for bad in (0.0, 1.5, -0.1, True):
+        with pytest.raises(ValueError, match="ankle_cop_margin"):
+            PlantConfig(ankle_cop_margin=bad)
+    with pytest.raises(ValueError, match="ankle_torque_limit"):
+        PlantConfig(ankle_torque_limit=1)
+    plant = HRP4Plant(PlantConfig(ankle_torque_limit=False))
+    assert plant.skeleton.getJoint("L_ANKLE_P").getActuatorType() == dart.dynamics.ActuatorType.VELOCITY
+    assert HRP4Plant().skeleton.getJoint("L_ANKLE_P").getActuatorType() == dart.dynamics.ActuatorType.SERVO
+
+
 def test_obstacle_contact_event():
     plant0 = HRP4Plant()
     target = plant0.measure().rfoot_pos + np.array([0.1, 0.0, 0.0])
