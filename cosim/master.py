@@ -19,7 +19,15 @@ forces) departs from the LIP's by 2-3 cm rms with spikes of over 10 cm at
 contact changes, while the moving ZMP box is only +-4 cm: fed back as the
 initial ZMP of the horizon it drives the QP out of its feasibility region
 within seconds of walking, so the default keeps it out of the loop (the
-measured ZMP is still logged and plotted). Three
+measured ZMP is still logged and plotted).
+
+CoM feedback gain (``com_feedback_gain``, default 1 = the measured CoM
+position and velocity): with ``g < 1`` the generator gets
+``ref + g (measured - ref)`` (its own previous reference corrected by a
+fraction of the tracking error), so the stiff whole-body controller keeps
+resisting a push instead of following it. Measured on push_recovery with the
+paper's push scaled by s: g = 1 survives s = 0.5 and falls from 0.6; g = 0.2
+survives s = 0.8 and falls from 0.85, in both modes. Three
 separate pieces, as in fmpy's own master: the scenario's inputs
 (:mod:`cosim.scenario`), the :class:`Recorder`, and the stepping loop
 :func:`run_cosim`.
@@ -175,6 +183,7 @@ def run_cosim(
     stop_on_fall: bool = True,
     fall_grace_s: float = 0.5,
     zmp_feedback: str = "reference",
+    com_feedback_gain: float = 1.0,
 ) -> CosimRun:
     """Co-simulate ``scenario`` (``mode`` overrides the scenario's) and return the run.
 
@@ -211,13 +220,13 @@ def run_cosim(
             fmu.watch(OUTPUTS)
             fmu.set(obstacle_inputs(obstacles))
             return _loop(sc, mode, gp, plan, obstacles, plant, fmu, m0, progress, stop_on_fall, fall_grace_s,
-                         wall0, fmu_file, zmp_feedback)
+                         wall0, fmu_file, zmp_feedback, com_feedback_gain)
         finally:
             fmu.close()
 
 
 def _loop(sc, mode, gp, plan, obstacles, plant, fmu, m, progress, stop_on_fall, fall_grace_s, wall0, fmu_file,
-          zmp_feedback):
+          zmp_feedback, com_feedback_gain):
     h = gp.sampling_time
     n = int(round(sc.duration / h))
     pushes = {}
@@ -240,6 +249,10 @@ def _loop(sc, mode, gp, plan, obstacles, plant, fmu, m, progress, stop_on_fall, 
         inputs = measurement_inputs(m)
         if zmp_feedback == "reference" and prev is not None:
             inputs["zmp_x"], inputs["zmp_y"] = prev["zmp_ref_x"], prev["zmp_ref_y"]
+        if com_feedback_gain != 1.0 and prev is not None:
+            g = com_feedback_gain
+            for a in ("x", "y", "vx", "vy"):
+                inputs[f"com_{a}"] = prev[f"com_ref_{a}"] + g * (inputs[f"com_{a}"] - prev[f"com_ref_{a}"])
         fmu.set(inputs)
         t0 = time.perf_counter()
         fmu.do_step(t, h)
