@@ -101,3 +101,31 @@ def test_obstacle_nonconvex_never_touches_it(fmu):
     assert s["obstacle_contacts"] == 0 and s["min_obstacle_clearance"] > 0
     kinds = [f["region_kind"] for f in s["footsteps"]]
     assert "K1b" in kinds and "K1f" in kinds  # lands behind it, then steps over it (paper Sect. V-B)
+
+
+# Not reproduced in this co-simulation (see the README's "Results"): on the ideal LIP the paper's full
+# push at t = 4 s lies just outside F^k(K2) (nonconvex recovers up to ~0.9x of it, standard up to
+# ~0.75x), and the DART HRP-4 under velocity-level kinematic control falls from ~0.6x in both modes
+# without ever reaching a state where a crossing region is the only feasible one. strict=True: these
+# fail the suite as soon as they start passing, so the README must then be updated.
+NOT_REPRODUCED = "paper claim not reproduced by the DART co-simulation (README: Results)"
+
+
+@pytest.mark.xfail(strict=True, reason=NOT_REPRODUCED)
+def test_push_recovery_nonconvex_recovers_with_a_crossing_step(fmu):
+    s = _summary(fmu, "push_recovery", "nonconvex")
+    assert s["completed"] and not s["fell"]
+    assert any(f["region_kind"] in ("K2", "K3") for f in s["footsteps"] if f["t"] > 4.0)
+
+
+@pytest.mark.xfail(strict=True, reason=NOT_REPRODUCED)
+def test_mixed_nonconvex_recovers_and_avoids_the_obstacle(fmu):
+    s = _summary(fmu, "mixed", "nonconvex")
+    assert s["completed"] and not s["fell"] and s["obstacle_contacts"] == 0
+
+
+def test_mixed_nonconvex_avoids_the_obstacle_before_the_pushes(fmu):
+    s = _summary(fmu, "mixed", "nonconvex")
+    assert s["obstacle_contacts"] == 0 and s["min_obstacle_clearance"] > 0
+    assert s["fall_time"] is None or s["fall_time"] > 6.0  # the obstacle is passed; the pushes start at 6 s
+    assert "K1b" in [f["region_kind"] for f in s["footsteps"]]
