@@ -9,10 +9,12 @@ from hypothesis import strategies as st
 
 from ismpc_core import ISMPC, FootstepPlan, ISMPCParams
 from ismpc_core.lip_sim import simulate_lip
+from ismpc_core.controller import SPEED_CAP_FACTOR
 from ismpc_core.swing import SwingPlan, swing_step
 
 P = ISMPCParams()
 DT = P.sampling_time
+CAP = SPEED_CAP_FACTOR * P.swing_max_speed  # m/s, as the controller uses it
 
 
 def _fly(start, targets, stance, side=-1.0, T_ss=0.7):
@@ -24,7 +26,7 @@ def _fly(start, targets, stance, side=-1.0, T_ss=0.7):
     n = int(round(T_ss / DT))
     for i in range(n):
         pos, vel = swing_step(pos, vel, np.asarray(targets(i)), np.asarray(stance), side, i * DT, T_ss, DT,
-                              P.step_height, P.foot_length, P.foot_width, plan)
+                              P.step_height, P.foot_length, P.foot_width, plan, CAP)
         traj.append(pos.copy())
         vels.append(vel.copy())
     return np.array(traj), np.array(vels), plan
@@ -40,13 +42,13 @@ def test_lift_off_and_touch_down_at_rest_on_target():
 
 @given(jump=st.tuples(st.floats(-0.1, 0.1), st.floats(-0.05, 0.05)), at=st.integers(5, 55))
 def test_retargeting_mid_swing_is_smooth(jump, at):
-    """Moving the target mid-swing keeps position continuous and the velocity bounded."""
+    """Moving the target mid-swing keeps position continuous and the speed within the cap."""
     base = np.array([0.2, -0.2])
     traj, vels, _ = _fly((-0.2, -0.2), lambda i: base + (np.array(jump) if i >= at else 0.0), (0.0, 0.0))
-    steps = np.linalg.norm(np.diff(traj[:, :2], axis=0), axis=1)
-    assert steps.max() < 0.03  # m per 10 ms: no jump
-    assert np.allclose(traj[-1, :2], base + np.array(jump))
-    assert np.abs(vels).max() < 3.0
+    steps = np.abs(np.diff(traj[:, :2], axis=0))
+    assert steps.max() <= CAP * DT + 1e-12  # no jump: at most the capped speed for one sample
+    assert np.abs(vels[:, :2]).max() <= CAP + 1e-12
+    assert np.allclose(traj[-1, :2], base + np.array(jump))  # still lands on the moved target
 
 
 def _overlaps_stance(p, stance):
