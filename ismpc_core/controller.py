@@ -243,6 +243,9 @@ class ISMPC:
         pr, s = self.params, self.plan.steps[n]
         box = reach_box(self.state.feet_pos[s.swing_foot], stance, t_k - s.t_ss_start, s.T_ss,
                         pr.swing_max_speed, pr.min_region_size)
+        x0, x1, y0, y1 = box
+        if all(x0 <= b[0] and b[1] <= x1 and y0 <= b[2] and b[3] <= y1 for b in (r.bounds for r in regions)):
+            return regions  # everything is still reachable
         out = [c for c in (r.clipped(*box, min_size=pr.min_region_size) for r in regions) if c is not None]
         return out or regions
 
@@ -319,6 +322,7 @@ class ISMPC:
                 raise ValueError(f"{name}: must be finite, got {v.tolist()}")
         t_k = self.time
         n = plan.step_index_at(t_k)
+        phase = plan.phase_at(t_k)
         N = plan.n_steps
         if n < N:
             stance_foot = plan.steps[n].stance_foot
@@ -343,13 +347,13 @@ class ISMPC:
         t_sel = time.perf_counter()
         if F:
             regions = self._first_step_regions(stance, stance_foot, obstacles)
-            if n < N and plan.phase_at(t_k) == "single":
+            if phase == "single":
                 regions = self._reachable(regions, n, t_k, stance)
             feas = [feasibility_region(fx, fy, r) for r in regions]
             sel = select_region([r.priority for r in regions], [f.margin(u) for f in feas]) if regions else None
         else:
             regions, feas, sel = [], [], None
-        return Iteration(t_k, n, plan.phase_at(t_k), stance_foot, stance, decision, models, c, cv, z, u,
+        return Iteration(t_k, n, phase, stance_foot, stance, decision, models, c, cv, z, u,
                          (fx, fy), regions, feas, sel, time.perf_counter() - t_sel)
 
     def solve(self, it: Iteration, region_index: int | None, relaxed: bool = False

@@ -13,6 +13,7 @@ right support foot (y -> -y).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from functools import cached_property
 
@@ -81,7 +82,7 @@ _BOX_NORMALS = np.array([[0.0, -1.0], [1.0, 0.0], [0.0, 1.0], [-1.0, 0.0]])
 _BOX_NORMALS.flags.writeable = False
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class ConvexRegion:
     """A convex polygon of footstep displacements with a priority and a kind.
 
@@ -106,6 +107,26 @@ class ConvexRegion:
         object.__setattr__(self, "_A", A)
         object.__setattr__(self, "_b", b)
 
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, ConvexRegion):
+            return NotImplemented
+        return (self.kind, self.priority) == (other.kind, other.priority) and np.array_equal(
+            self.vertices, other.vertices)
+
+    def __hash__(self) -> int:
+        return hash((self.kind, self.priority, self.vertices.tobytes()))
+
+    def __getattr__(self, name: str):
+        """Lazy vertices / half-planes of a box made by :meth:`box` (only called when missing)."""
+        d = self.__dict__
+        if name in ("vertices", "_A", "_b") and "bounds" in d:
+            x0, x1, y0, y1 = d["bounds"]
+            d["vertices"] = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]])
+            d["_A"] = _BOX_NORMALS
+            d["_b"] = np.array([-y0, x1, y1, -x0])
+            return d[name]
+        raise AttributeError(name)
+
     # -- constructors ------------------------------------------------------
     @classmethod
     def box(
@@ -116,19 +137,13 @@ class ConvexRegion:
                 f"ConvexRegion.box {kind}: need x_min < x_max and y_min < y_max, got "
                 f"x [{x_min}, {x_max}], y [{y_min}, {y_max}]"
             )
-        for v in (x_min, x_max, y_min, y_max):
-            if not np.isfinite(v):
-                raise ValueError(f"ConvexRegion.box {kind}: bounds must be finite")
-        # closed form (same vertices, order and half-planes as the general constructor)
+        if not all(math.isfinite(v) for v in (x_min, x_max, y_min, y_max)):
+            raise ValueError(f"ConvexRegion.box {kind}: bounds must be finite")
+        # closed form: vertices and half-planes (same order as the general constructor) are made on
+        # first use (__getattr__), since the MPC mostly needs only the bounds
         r = object.__new__(cls)
-        object.__setattr__(r, "vertices", np.array([[x_min, y_min], [x_max, y_min], [x_max, y_max], [x_min, y_max]],
-                                                   dtype=float))
-        object.__setattr__(r, "kind", kind)
-        object.__setattr__(r, "priority", priority)
-        object.__setattr__(r, "_A", _BOX_NORMALS)
-        object.__setattr__(r, "_b", np.array([-y_min, x_max, y_max, -x_min], dtype=float))
-        r.__dict__["is_box"] = True
-        r.__dict__["bounds"] = (float(x_min), float(x_max), float(y_min), float(y_max))
+        r.__dict__.update(kind=kind, priority=priority, is_box=True,
+                          bounds=(float(x_min), float(x_max), float(y_min), float(y_max)))
         return r
 
     @classmethod
