@@ -16,10 +16,11 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-settings.register_profile(
-    "ci", max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True
-)
-settings.register_profile(
-    "thorough", max_examples=1000, deadline=None, suppress_health_check=[HealthCheck.too_slow]
-)
+# The selection properties keep only the states their claim is about (feasible, or not), with
+# assume(): hypothesis may then report "filter_too_much" depending on which constants it happens to
+# mine from the project's sources, so that health check is off; the properties still run on every
+# accepted example (see the statistics with --hypothesis-show-statistics).
+_SUPPRESS = [HealthCheck.too_slow, HealthCheck.filter_too_much]
+settings.register_profile("ci", max_examples=40, deadline=None, suppress_health_check=_SUPPRESS, derandomize=True)
+settings.register_profile("thorough", max_examples=1000, deadline=None, suppress_health_check=_SUPPRESS)
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
