@@ -80,7 +80,7 @@ class Iteration:
     regions: list[ConvexRegion]  # first-footstep displacement regions, support frame
     region_feasibility: list[FeasibilityRegion]  # F^k(K_nu)
     selection: Selection | None
-    selection_time_s: float = 0.0  # decomposition + feasibility check + selection [s]
+    selection_time_s: float = 0.0  # decomposition + feasibility check + selection (not the reach cut) [s]
 
     def fk(self, index: int | None) -> FeasibilityRegion:
         """F^k with sub-region ``index`` for the first footstep (``None``/no footstep: none)."""
@@ -344,17 +344,23 @@ class ISMPC:
         )
         u = dcm(c[:2], cv[:2], pr.eta)
         fx, fy = AxisFeasibility.from_model(models[0]), AxisFeasibility.from_model(models[1])
-        t_sel = time.perf_counter()
+        # timed: decomposition + feasibility check + selection (the reach cut belongs to the
+        # kinematic constraint of both modes)
+        t0 = time.perf_counter()
         if F:
             regions = self._first_step_regions(stance, stance_foot, obstacles)
+            t1 = time.perf_counter()
             if phase == "single":
                 regions = self._reachable(regions, n, t_k, stance)
+            t2 = time.perf_counter()
             feas = [feasibility_region(fx, fy, r) for r in regions]
-            sel = select_region([r.priority for r in regions], [f.margin(u) for f in feas]) if regions else None
+            uf = (float(u[0]), float(u[1]))
+            sel = select_region([r.priority for r in regions], [f.margin(uf) for f in feas]) if regions else None
+            t_selection = (t1 - t0) + (time.perf_counter() - t2)
         else:
-            regions, feas, sel = [], [], None
+            regions, feas, sel, t_selection = [], [], None, 0.0
         return Iteration(t_k, n, phase, stance_foot, stance, decision, models, c, cv, z, u,
-                         (fx, fy), regions, feas, sel, time.perf_counter() - t_sel)
+                         (fx, fy), regions, feas, sel, t_selection)
 
     def solve(self, it: Iteration, region_index: int | None, relaxed: bool = False
               ) -> tuple[np.ndarray | None, np.ndarray | None, QPSolution]:

@@ -49,15 +49,17 @@ class Selection:
 
 def select_region(priorities: Sequence[int], margins: Sequence[float]) -> Selection:
     """Apply the paper's rule to per-sub-region priorities and signed margins."""
-    m = [float(v) for v in margins]
-    pr = list(priorities)
+    m = tuple(float(v) for v in margins)
+    pr = tuple(priorities)
     if not m:
         raise ValueError("select_region: no sub-region given (the decomposition is empty)")
     if len(pr) != len(m):
         raise ValueError(f"select_region: {len(pr)} priorities for {len(m)} margins")
-    feasible = [v >= 0.0 for v in m]
-    if any(feasible):
-        top = max(p for p, f in zip(pr, feasible) if f)
-        cand = [v if (f and p == top) else -np.inf for v, f, p in zip(m, feasible, pr)]
-        return Selection(_first_best(cand), True, tuple(m))
-    return Selection(_first_best(m), False, tuple(m))
+    top = None  # the highest priority among the feasible sub-regions
+    for p, v in zip(pr, m):
+        if v >= 0.0 and (top is None or p > top):
+            top = p
+    if top is not None:
+        cand = [v if (v >= 0.0 and p == top) else -np.inf for p, v in zip(pr, m)]
+        return Selection(_first_best(cand), True, m)
+    return Selection(_first_best(list(m)), False, m)
