@@ -17,6 +17,7 @@ from typing import Sequence
 
 import numpy as np
 
+from ismpc_core import KIND_CODES
 from ismpc_core.decomposition import inflate_rect
 
 from .master import CosimRun
@@ -36,15 +37,15 @@ def _mpl():
 
 
 def default_instants(run: CosimRun) -> list[float]:
-    """Where the paper looks: 0.45 s and 0.99 s after each push; the first instant an obstacle
-    splits the region (+0.3 s) and the touch-down after it; otherwise mid-run."""
+    """Where the paper looks: 0.45 s and 0.99 s after each push (Fig. 5); 0.3 s and 0.85 s after a
+    sub-region cut by an obstacle is first selected (Fig. 6); otherwise mid-run."""
     t = run.log.array("t")
     out: list[float] = []
     for p in run.scenario.pushes:
         out += [p.time + 0.45, p.time + 0.99]
     if run.obstacles:
-        kinds = run.log.array("region_count")
-        split = np.flatnonzero(kinds > 3)
+        kinds = run.log.array("selected_region_kind")
+        split = np.flatnonzero(np.isin(kinds, [KIND_CODES[k] for k in ("K1f", "K1b", "K1l", "K1r")]))
         if len(split):
             t0 = float(t[split[0]])
             out += [t0 + 0.3, t0 + 0.85]

@@ -109,12 +109,21 @@ def landed_vector(run: CosimRun, k: int) -> np.ndarray:
 def mpc_view(run: CosimRun, k: int) -> Iteration:
     """Decomposition, F^k of every sub-region and the selection at sample ``k``."""
     mpc = ISMPC(run.params, run.plan, mode=run.mode)
-    mpc.state.k = k
-    mpc.state.landed = landed_vector(run, k)
+    st = mpc.state
+    st.k = k
+    st.landed = landed_vector(run, k)
     log = run.log
-    com = [log.columns["com_x"][k], log.columns["com_y"][k], log.columns["com_z"][k]]
-    vel = [log.columns["com_vx"][k], log.columns["com_vy"][k], 0.0]
-    zmp = [log.columns["zmp_x"][k], log.columns["zmp_y"][k]]
+    c = log.columns
+    if k > 0:  # the generator's feet references at t_k are its outputs of the previous sample
+        for f in ("l", "r"):
+            st.feet_pos["left" if f == "l" else "right"] = np.array(
+                [c[f"{f}foot_ref_x"][k - 1], c[f"{f}foot_ref_y"][k - 1], c[f"{f}foot_ref_z"][k - 1]])
+    com = [c["com_x"][k], c["com_y"][k], c["com_z"][k]]
+    vel = [c["com_vx"][k], c["com_vy"][k], 0.0]
+    if run.extra.get("zmp_feedback", "reference") == "reference" and k > 0:
+        zmp = [c["zmp_ref_x"][k - 1], c["zmp_ref_y"][k - 1]]  # what the master fed to the FMU
+    else:
+        zmp = [c["zmp_x"][k], c["zmp_y"][k]]
     obstacles = [Obstacle(center=c, size=s[:2]) for c, s in run.obstacles] if run.mode == "nonconvex" else []
     return mpc.prepare(com, vel, zmp, obstacles)
 

@@ -129,3 +129,23 @@ def test_mixed_nonconvex_avoids_the_obstacle_before_the_pushes(fmu):
     assert s["obstacle_contacts"] == 0 and s["min_obstacle_clearance"] > 0
     assert s["fall_time"] is None or s["fall_time"] > 6.0  # the obstacle is passed; the pushes start at 6 s
     assert "K1b" in [f["region_kind"] for f in s["footsteps"]]
+
+
+def test_plots_rebuild_exactly_what_the_fmu_selected(fmu):
+    """The top views recompute the decomposition and every F^k with the library: at each sample they
+    must agree with the FMU's own selection and F^k bounds (obstacle run: K1b, K1f, K2, K3 occur)."""
+    import numpy as np
+
+    from ismpc_core import KIND_CODES
+    from cosim.summary import mpc_view
+
+    run = run_cosim(load_scenario("obstacle"), mode="nonconvex", fmu_path=fmu)
+    c = run.log.columns
+    for k in range(0, len(run.log), 5):
+        it = mpc_view(run, k)
+        sel = it.selection
+        kind = it.regions[sel.index].kind if sel is not None and sel.feasible else "none"
+        assert KIND_CODES.get(kind, KIND_CODES["piece"]) == int(c["selected_region_kind"][k]), k
+        if sel is not None:
+            fmu_bounds = [c[n][k] for n in ("feas_xu_min", "feas_xu_max", "feas_yu_min", "feas_yu_max")]
+            assert np.allclose(it.fk(sel.index).bounds, fmu_bounds, atol=1e-9), k
