@@ -15,6 +15,7 @@ the built model description.
 from __future__ import annotations
 
 import argparse
+import hashlib
 import re
 import shutil
 import subprocess
@@ -32,6 +33,30 @@ MODEL = "NonConvexISMPC"
 DOCS = ROOT / "docs" / "fmu.md"
 
 _ABSOLUTE_IMPORT = re.compile(r"^\s*(from|import)\s+ismpc_core\b", re.MULTILINE)
+
+
+def source_files() -> list[Path]:
+    """Everything the FMU is built from (the slave, the library, the embedded docs)."""
+    return [SLAVE, *sorted(LIBRARY.rglob("*.py")), *([DOCS] if DOCS.exists() else [])]
+
+
+def source_digest() -> str:
+    """SHA-256 over the paths and contents of :func:`source_files` (hex)."""
+    h = hashlib.sha256()
+    for f in source_files():
+        h.update(f.relative_to(ROOT).as_posix().encode() + b"\0" + f.read_bytes() + b"\0")
+    return h.hexdigest()
+
+
+def digest_file(fmu: Path) -> Path:
+    """Sidecar ``<fmu>.source-sha256``: the :func:`source_digest` the FMU was built from."""
+    return fmu.with_name(fmu.name + ".source-sha256")
+
+
+def is_current(fmu: Path) -> bool:
+    """True if ``fmu`` exists and was built by this script from the current sources."""
+    side = digest_file(fmu)
+    return fmu.is_file() and side.is_file() and side.read_text().strip() == source_digest()
 
 
 def stage(dest: Path) -> Path:
@@ -68,6 +93,7 @@ def build_here(out_dir: Path) -> Path:
 
     sys.dont_write_bytecode = True  # keep __pycache__ out of the staging folder
     out_dir.mkdir(parents=True, exist_ok=True)
+    digest = source_digest()  # of the sources as staged below
     with tempfile.TemporaryDirectory(prefix="nonconvex_ismpc_fmu_") as tmp:
         staging = Path(tmp) / "src"
         staging.mkdir()
@@ -88,6 +114,7 @@ def build_here(out_dir: Path) -> Path:
     if fmu.name != f"{MODEL}.fmu":
         raise SystemExit(f"build_fmu: expected {MODEL}.fmu, pythonfmu wrote {fmu.name}")
     check_contents(fmu)
+    digest_file(fmu).write_text(digest + "\n")
     return fmu
 
 

@@ -75,7 +75,7 @@ def main(argv: list[str] | None = None) -> int:
     r.add_argument("scenario")
     r.add_argument("--mode", choices=["nonconvex", "standard"], default=None)
     r.add_argument("--out", default=None, help="output folder (default out/SCENARIO_MODE)")
-    r.add_argument("--fmu", default=None, help="FMU to use (default dist/NonConvexISMPC.fmu, built if missing)")
+    r.add_argument("--fmu", default=None, help="FMU to use (default dist/NonConvexISMPC.fmu, (re)built when missing or older than the sources)")
     r.add_argument("--no-plots", action="store_true")
     c = sub.add_parser("compare", help="both modes, side-by-side plots and a table")
     c.add_argument("scenario")

@@ -3,8 +3,8 @@
 :class:`FMUComponent` wraps an fmpy ``FMU2Slave``: it reads the model
 description once (plain data: name -> value reference and type), sets
 parameters and inputs from dictionaries and returns outputs as a dictionary.
-:func:`ensure_fmu` finds the FMU built by ``build_fmu.py`` or builds it on
-demand from the checkout.
+:func:`ensure_fmu` finds the FMU built by ``build_fmu.py`` or (re)builds it from
+the checkout when it is missing or stale.
 """
 
 from __future__ import annotations
@@ -23,7 +23,13 @@ class FMUError(RuntimeError):
 
 
 def ensure_fmu(path: str | Path | None = None, build_dir: str | Path | None = None) -> Path:
-    """The FMU at ``path``; without one, ``dist/NonConvexISMPC.fmu``, built if missing."""
+    """The FMU at ``path``; without one, ``dist/NonConvexISMPC.fmu`` built from the checkout.
+
+    The default FMU is (re)built when it is missing or was built from other
+    sources than the checkout's (``build_fmu.py`` keeps a digest of the slave,
+    the library and the docs next to it), so an edit of ``ismpc_core`` is never
+    silently co-simulated with a stale copy. An explicit ``path`` is used as is.
+    """
     if path is not None:
         p = Path(path)
         if not p.is_file():
@@ -31,15 +37,17 @@ def ensure_fmu(path: str | Path | None = None, build_dir: str | Path | None = No
         return p
     out = Path(build_dir) if build_dir is not None else REPO_ROOT / "dist"
     fmu = out / FMU_NAME
-    if fmu.is_file():
-        return fmu
     script = REPO_ROOT / "build_fmu.py"
     if not script.is_file():
+        if fmu.is_file():
+            return fmu
         raise FMUError(f"{fmu} is missing and build_fmu.py is not next to the cosim package: pass --fmu PATH")
     spec = importlib.util.spec_from_file_location("nonconvex_ismpc_build_fmu", script)
     module = importlib.util.module_from_spec(spec)
     assert spec.loader is not None
     spec.loader.exec_module(module)
+    if module.is_current(fmu):
+        return fmu
     try:
         built = Path(module.build(out))
     except Exception as e:  # the builder's own message says what failed

@@ -244,6 +244,28 @@ def test_fmu_carries_the_library_under_a_unique_name(fmu_path):
     assert zipfile.ZipFile(fmu_path).read("resources/slavemodule.txt").decode().strip() == "nonconvex_ismpc_fmu_slave"
 
 
+def test_the_default_fmu_is_rebuilt_when_its_sources_changed(fmu_path, tmp_path):
+    """ensure_fmu never hands a stale FMU to the co-simulation: it keeps a digest of the sources."""
+    import shutil
+
+    from cosim.fmu_host import ensure_fmu
+
+    out = tmp_path / "dist"
+    out.mkdir()
+    fmu = out / fmu_path.name
+    shutil.copy2(fmu_path, fmu)
+    side = fmu.with_name(fmu.name + ".source-sha256")
+    shutil.copy2(fmu_path.with_name(side.name), side)
+    before = fmu.stat().st_mtime_ns
+    assert ensure_fmu(build_dir=out) == fmu and fmu.stat().st_mtime_ns == before  # current: reused
+    side.write_text("0" * 64 + "\n")  # as if ismpc_core had been edited since the build
+    assert ensure_fmu(build_dir=out) == fmu
+    assert fmu.stat().st_mtime_ns != before and side.read_text() == fmu_path.with_name(side.name).read_text()
+    side.unlink()  # an FMU of unknown origin (no digest) is rebuilt too
+    ensure_fmu(build_dir=out)
+    assert side.is_file()
+
+
 def test_docs_table_lists_every_variable_with_its_unit(md):
     text = (ROOT / "docs" / "fmu.md").read_text()
     for v in md.modelVariables:
