@@ -102,6 +102,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     try:
         from .fmu_host import FMUError
+        from .master import CosimError
 
         if args.cmd == "run":
             mode = args.mode or scenario.mode
@@ -129,6 +130,9 @@ def main(argv: list[str] | None = None) -> int:
     except FMUError as e:
         print(f"ismpc-cosim: {e}", file=sys.stderr)
         return 3
+    except CosimError as e:
+        print(f"ismpc-cosim: run stopped: {e}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

@@ -63,6 +63,10 @@ OUTPUTS: tuple[str, ...] = tuple(
 N_OBSTACLE_INPUTS = 4
 
 
+class CosimError(RuntimeError):
+    """The run could not go on for a reason the user can fix; the message says which."""
+
+
 class Recorder:
     """Column store of the run: one row per sample, written as ``log.csv``."""
 
@@ -260,10 +264,15 @@ def _loop(sc, mode, gp, plan, obstacles, plant, fmu, m, progress, stop_on_fall, 
         t1 = time.perf_counter()
         try:
             m_next = plant.step(references(out))
-        except (RuntimeError, ValueError):
-            if not plant.fallen:
-                raise
-            break  # after a fall the plant may diverge or reject references: the run ends here
+        except (RuntimeError, ValueError) as e:
+            if plant.fallen:
+                break  # after a fall the plant may diverge or reject references: the run ends here
+            if isinstance(e, ValueError):  # a reference outside the plant's sanity limits
+                raise CosimError(
+                    f"t = {t:.2f} s: the plant rejected the gait generator's references ({e}); the "
+                    f"scenario's [params] (e.g. swing_max_speed, step_height) ask for more than the plant "
+                    f"accepts, or the limit in PlantConfig is too tight for this robot") from e
+            raise
         plant_s += time.perf_counter() - t1
         fmu_s += t1 - t0
         if prev is not None and prev["phase"] == 1 and out["phase"] == 0:  # a touch-down at t

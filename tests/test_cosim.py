@@ -84,6 +84,14 @@ def test_cli_list_and_errors(fmu, tmp_path, capsys):
     assert cli_main(["run", "push_recovery", "--fmu", str(tmp_path / "missing.fmu")]) == 3
 
 
+def test_references_beyond_the_plant_limits_stop_the_run_naming_the_limit(fmu):
+    from cosim.master import CosimError
+    from cosim.plant import PlantConfig
+
+    with pytest.raises(CosimError, match=r"max_reference_velocity.*\[params\]"):  # the first swing is faster
+        run_cosim(load_scenario("push_recovery"), fmu_path=fmu, plant_config=PlantConfig(max_reference_velocity=0.3))
+
+
 # -- the paper's claims on the full co-simulation -------------------------------------------
 def test_push_recovery_standard_hits_infeasibility_or_falls(fmu):
     s = _summary(fmu, "push_recovery", "standard")
