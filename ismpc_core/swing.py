@@ -106,7 +106,8 @@ def swing_step(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Next (position (3,), velocity (3,)) of the swing foot; ``t_ss`` = time since lift-off [s].
 
-    The horizontal velocity is saturated at ``speed_cap`` per axis [m/s]."""
+    The horizontal speed (norm of the velocity, and distance per sample over ``dt``) is
+    saturated at ``speed_cap`` [m/s]."""
     s = t_ss / T_ss
     new_p, new_v = np.empty(3), np.empty(3)
     new_p[2], new_v[2] = bump(s + dt / T_ss, height, T_ss)
@@ -128,10 +129,15 @@ def swing_step(
         goals, times = (target[0], target[1]), (T_h, T_h)
     for a in (0, 1):
         new_p[a], new_v[a], acc[a] = quintic_to_rest(pos[a], vel[a], acc[a], goals[a], times[a], dt)
-        if abs(new_v[a]) > speed_cap or abs(new_p[a] - pos[a]) > speed_cap * dt:
-            new_p[a] = pos[a] + np.clip(new_p[a] - pos[a], -speed_cap * dt, speed_cap * dt)
-            new_v[a] = np.clip(new_v[a], -speed_cap, speed_cap)
-            acc[a] = 0.0
+    # horizontal speed cap, on the norm (the direction of motion is kept)
+    step = new_p[:2] - pos[:2]
+    d, v = float(np.hypot(*step)), float(np.hypot(*new_v[:2]))
+    if d > speed_cap * dt or v > speed_cap:
+        if d > speed_cap * dt:
+            new_p[:2] = pos[:2] + step * (speed_cap * dt / d)
+        if v > speed_cap:
+            new_v[:2] *= speed_cap / v
+        acc[:] = 0.0
     return new_p, new_v
 
 

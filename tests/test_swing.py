@@ -45,9 +45,9 @@ def test_retargeting_mid_swing_is_smooth(jump, at):
     """Moving the target mid-swing keeps position continuous and the speed within the cap."""
     base = np.array([0.2, -0.2])
     traj, vels, _ = _fly((-0.2, -0.2), lambda i: base + (np.array(jump) if i >= at else 0.0), (0.0, 0.0))
-    steps = np.abs(np.diff(traj[:, :2], axis=0))
+    steps = np.linalg.norm(np.diff(traj[:, :2], axis=0), axis=1)
     assert steps.max() <= CAP * DT + 1e-12  # no jump: at most the capped speed for one sample
-    assert np.abs(vels[:, :2]).max() <= CAP + 1e-12
+    assert np.linalg.norm(vels[:, :2], axis=1).max() <= CAP + 1e-12
     assert np.allclose(traj[-1, :2], base + np.array(jump))  # still lands on the moved target
 
 
