@@ -58,7 +58,8 @@ OUTPUTS: tuple[str, ...] = tuple(
     + [f"{f}foot_ref_{a}" for f in "lr" for a in ("x", "y", "z", "yaw", "vx", "vy", "vz")]
     + ["support_foot", "phase", "step_index", "next_footstep_x", "next_footstep_y", "dcm_x", "dcm_y",
        "region_count", "feasible_count", "selected_region", "selected_region_kind",
-       "feas_xu_min", "feas_xu_max", "feas_yu_min", "feas_yu_max", "feas_margin", "qp_status", "solve_time"]
+       "feas_xu_min", "feas_xu_max", "feas_yu_min", "feas_yu_max", "feas_margin", "qp_status", "solve_time",
+       "fallback_qp", "zmp_box_growth_x", "zmp_box_growth_y", "used_region_kind"]
 )
 N_OBSTACLE_INPUTS = 4
 
@@ -95,7 +96,8 @@ class Footstep:
     x: float  # commanded footstep [m]
     y: float
     foot: str
-    region_kind: int  # code of the sub-region used at touch-down (KIND_CODES)
+    region_kind: int  # code of the sub-region in the QP at touch-down (KIND_CODES; selected or fallback's)
+    fallback_qp: int  # 0 the paper's QP gave it, 1 / 2 a fallback QP (sole / relaxed, docs/fmu.md)
     measured: tuple[float, float]  # where the plant's sole actually is [m]
 
 
@@ -279,7 +281,8 @@ def _loop(sc, mode, gp, plan, obstacles, plant, fmu, m, progress, stop_on_fall, 
             swing = "right" if prev["support_foot"] == 1 else "left"
             meas = m.rfoot_pos if swing == "right" else m.lfoot_pos
             footsteps.append(Footstep(t, prev["next_footstep_x"], prev["next_footstep_y"], swing,
-                                      int(prev["selected_region_kind"]), (float(meas[0]), float(meas[1]))))
+                                      int(prev["used_region_kind"]), int(prev["fallback_qp"]),
+                                      (float(meas[0]), float(meas[1]))))
         log.add({"t": t, **_measured_row(m), **out})
         prev = out
         m = m_next

@@ -37,6 +37,10 @@ def _rect_distance(c1, s1, c2, s2) -> float:
     return math.hypot(max(gx, 0.0), max(gy, 0.0))
 
 
+#: fallback_qp codes (docs/fmu.md): which QP gave the references
+QP_NAMES = {0: "nominal", 1: "sole", 2: "relaxed"}
+
+
 def min_obstacle_clearance(run: CosimRun) -> float | None:
     if not run.obstacles:
         return None
@@ -69,10 +73,14 @@ def summarize(run: CosimRun) -> dict[str, Any]:
         "fall_time": run.fall_time,
         "qp_infeasible_count": int(len(bad)),
         "first_infeasible_time": float(t[bad[0]]) if len(bad) else None,
+        "fallback_samples": {name: int(np.sum(log.array("fallback_qp") == code))
+                             for code, name in QP_NAMES.items() if code},
+        "max_zmp_box_growth": [float(np.max(log.array(f"zmp_box_growth_{a}"), initial=0.0)) for a in "xy"],
         "steps_taken": len(run.footsteps),
         "footsteps": [
             {"t": round(f.t, 3), "x": round(f.x, 4), "y": round(f.y, 4), "foot": f.foot, "region_kind": k,
-             "measured_x": round(f.measured[0], 4), "measured_y": round(f.measured[1], 4)}
+             "qp": QP_NAMES[f.fallback_qp], "measured_x": round(f.measured[0], 4),
+             "measured_y": round(f.measured[1], 4)}
             for f, k in zip(run.footsteps, kinds)
         ],
         "crossing_steps": sum(k in ("K2", "K3") for k in kinds),

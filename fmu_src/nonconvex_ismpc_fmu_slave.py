@@ -53,6 +53,7 @@ UNITS: dict[str, dict[str, str]] = {
 }
 
 QP_STATUS_CODES = {"optimal": 0, "infeasible": 1, "failed": 2}
+FALLBACK_CODES = {"none": 0, "sole": 1, "relaxed": 2}
 FOOT_CODES = {"left": 1, "right": 2}
 PHASE_CODES = {"double": 0, "single": 1}
 
@@ -138,7 +139,7 @@ PARAM_FIELDS = (
 def ismpc_params(p: dict[str, Any]) -> ISMPCParams:
     """ISMPCParams from the FMU parameters (its ValueError names the field = the FMU parameter)."""
     values = {name: float(p[name]) for name in PARAM_FIELDS}
-    return ISMPCParams(tail=str(p["tail"]), **values)
+    return ISMPCParams(tail=str(p["tail"]), fallback_use_sole=bool(p["fallback_use_sole"]), **values)
 
 
 def initial_feet(p: dict[str, Any]) -> tuple[tuple[float, float], tuple[float, float]]:
@@ -330,6 +331,13 @@ def qp_status(r: StepResult) -> tuple[int, ...]:
     return (QP_STATUS_CODES[r.last.status],)
 
 
+def fallback(r: StepResult) -> tuple[float | int, ...]:
+    o = r.last
+    used = o.support_regions[o.used_index].kind if o.used_index is not None and o.support_regions else "none"
+    return (FALLBACK_CODES[o.fallback], float(o.zmp_box_growth[0]), float(o.zmp_box_growth[1]),
+            KIND_CODES.get(used, KIND_CODES["piece"]))
+
+
 def solve_time(r: StepResult) -> tuple[float, ...]:
     return (r.solve_time,)
 
@@ -346,7 +354,8 @@ def rest_outputs(params: ISMPCParams, plan: FootstepPlan) -> list[float | int]:
                feas_xu_min=mx, feas_xu_max=mx, feas_yu_min=my, feas_yu_max=my)
     out.update(support_foot=FOOT_CODES[plan.support_foot_at(0.0)], phase=PHASE_CODES["double"], step_index=0,
                region_count=0, feasible_count=0, selected_region=0, selected_region_kind=KIND_CODES["none"],
-               qp_status=QP_STATUS_CODES["optimal"])
+               qp_status=QP_STATUS_CODES["optimal"], fallback_qp=FALLBACK_CODES["none"],
+               used_region_kind=KIND_CODES["none"])
     return [out[n] for n in OUTPUT_NAMES]
 
 
@@ -392,7 +401,13 @@ OUTPUT_GROUPS: tuple[OutputGroup, ...] = (
         Port("feas_yu_max", float, "m", "F^k of the sub-region in the QP: y_u upper bound [m]"),
         Port("feas_margin", float, "m", "signed distance of the DCM to the boundary of that F^k, > 0 inside [m]"),
     )),
-    OutputGroup(qp_status, (Port("qp_status", int, "", "QP status: 0 optimal, 1 infeasible (relaxed fallback QP in use), 2 solver failure"),)),
+    OutputGroup(qp_status, (Port("qp_status", int, "", "QP status: 0 optimal, 1 infeasible (a fallback QP in use, see fallback_qp), 2 solver failure"),)),
+    OutputGroup(fallback, (
+        Port("fallback_qp", int, "", "QP that gave the references: 0 the paper's, 1 sole (ZMP box grown, stability hard), 2 relaxed (stability slack)"),
+        Port("zmp_box_growth_x", float, "m", "growth of the ZMP box half width x in the fallback QP [m] (0: the paper's box)"),
+        Port("zmp_box_growth_y", float, "m", "growth of the ZMP box half width y in the fallback QP [m]"),
+        Port("used_region_kind", int, "", "kind of the sub-region in the QP (selected, or the least infeasible in a fallback), codes as selected_region_kind"),
+    )),
     OutputGroup(solve_time, (Port("solve_time", float, "s", "wall time of the MPC iterations of the last doStep [s] (not reproducible)"),)),
 )
 ALL_REAL_OUTPUTS = tuple(p.name for g in OUTPUT_GROUPS for p in g.ports if p.kind is float)
@@ -441,7 +456,8 @@ class NonConvexISMPC(Fmi2Slave):
     - lfoot_ref_{x,y,z,yaw,vx,vy,vz}, rfoot_ref_{x,y,z,yaw,vx,vy,vz}
     - support_foot, phase, step_index, next_footstep_{x,y}, dcm_{x,y}
     - region_count, feasible_count, selected_region, selected_region_kind
-    - feas_{xu_min,xu_max,yu_min,yu_max}, feas_margin, qp_status, solve_time
+    - feas_{xu_min,xu_max,yu_min,yu_max}, feas_margin, qp_status
+    - fallback_qp, zmp_box_growth_{x,y}, used_region_kind, solve_time
     @endsystem
 
     A ``doStep(t, h)`` with ``h = m * sampling_time`` runs ``m`` MPC iterations:
@@ -495,6 +511,8 @@ class NonConvexISMPC(Fmi2Slave):
         P(Port("swing_max_speed", float, "m/s", "swing-foot reach: first footstep within this speed x time to touch-down"),
           d.swing_max_speed)
         P(Port("tail", str, "", "stability-constraint tail: anticipative, truncated or periodic"), d.tail)
+        P(Port("fallback_use_sole", bool, "", "outside every F^k, first let the ZMP use the whole sole (stability kept hard)"),
+          d.fallback_use_sole)
         P(Port("nonconvex", bool, "", "true: non-convex IS-MPC (KAR decomposition); false: standard IS-MPC (K-bar only)"), True)
         P(Port("crossing_regions", bool, "", "in non-convex mode, include the crossing regions K2, K3"), True)
         P(Port("qp_solver", str, "", "QP solver: daqp (default, direct) or a qpsolvers backend name"), "daqp")
@@ -671,7 +689,7 @@ class NonConvexISMPC(Fmi2Slave):
         status = outputs[OUTPUT_INDEX["qp_status"]]
         if status != ctx.qp_status:
             ctx.qp_status = status
-            word = {0: "optimal again", 1: "infeasible: the relaxed fallback QP is in use", 2: "solver failure"}[status]
+            word = {0: "optimal again", 1: "infeasible: a fallback QP is in use (fallback_qp)", 2: "solver failure"}[status]
             self.log(f"qp_status: {status} ({word}) at t={current_time + step_size:.6g} s",
                      Fmi2Status.ok if status == 0 else Fmi2Status.warning)
         return True

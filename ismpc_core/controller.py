@@ -10,10 +10,16 @@ Per call at ``t_k = k delta``:
 4. feasibility check and selection with the closed-form ``F^k(K_nu)``
    (:mod:`ismpc_core.feasibility`, :mod:`ismpc_core.selection`);
 5. the QP (6) with the selected sub-region (:mod:`ismpc_core.qp`). If no
-   sub-region is feasible, or the solver rejects the QP, the *relaxed* QP
-   (stability constraint softened by a heavily weighted slack) is solved with
-   the least infeasible sub-region and ``status`` is ``"infeasible"``: the
-   references stay finite and callers can tell the two cases apart;
+   sub-region is feasible, or the solver rejects the QP, ``status`` is
+   ``"infeasible"`` and a fallback QP is solved with the least infeasible
+   sub-region: first the *sole* QP (``fallback_use_sole``): the stability
+   constraint stays hard and the ZMP box may grow by ``e`` (exact linear
+   penalty) up to the sole's edges (:attr:`ISMPC.sole_margin`): a DCM up to
+   about ``e`` outside ``F^k`` is caught with the whole sole, as a robot
+   would; if that is not enough, the *relaxed* QP (box grown to the sole,
+   stability constraint softened by a heavily weighted slack). The
+   references stay finite; ``fallback`` and ``zmp_box_growth`` say which QP
+   gave them and how far the ZMP may leave the ``d_z`` box;
 6. references: CoM by integrating the LIP one sample from the measured state
    with the first ZMP velocity; feet from the swing trajectory
    (:mod:`ismpc_core.swing`).
@@ -28,11 +34,15 @@ import time
 from dataclasses import dataclass, field
 from typing import Literal, Sequence
 
+#: extra ZMP-box growth of the sole fallback beyond the closed-form minimum, so that the
+#: fallback plan does not start exactly on the boundary of the grown F^k [m]
+SOLE_GROWTH_MARGIN = 1.0e-3
+
 import numpy as np
 
 from .axis_model import AxisModel, HorizonTiming
 from .decomposition import Obstacle, canonical_to_support_frame, decompose_for_support, kbar
-from .feasibility import AxisFeasibility, FeasibilityRegion, feasibility_region
+from .feasibility import AxisFeasibility, FeasibilityRegion, box_growth_needed, feasibility_region
 from .lip import discrete_lip, dcm, lip_acceleration
 from .params import ISMPCParams
 from .plan import FootstepPlan, other_foot
@@ -122,6 +132,8 @@ class MPCOutput:
     feasibility: FeasibilityRegion  # F^k of the used sub-region (or without footsteps)
     margin: float  # signed margin of the DCM in ``feasibility`` [m]
     zmp_box_centre: np.ndarray  # (2,) centre of the current ZMP box [m]
+    fallback: str = "none"  # "none" | "sole" | "relaxed": the QP that gave the references
+    zmp_box_growth: np.ndarray = field(default_factory=lambda: np.zeros(2))  # (2,) [m], see sole_margin
 
     @property
     def regions(self) -> list[ConvexRegion]:
@@ -250,11 +262,14 @@ class ISMPC:
         return out or regions
 
     def _solve(
-        self, mx: AxisModel, my: AxisModel, u: np.ndarray, region: ConvexRegion | None, relaxed: bool
+        self, mx: AxisModel, my: AxisModel, u: np.ndarray, region: ConvexRegion | None, relaxed: bool,
+        growth: tuple[float, float] = (0.0, 0.0),
     ) -> tuple[np.ndarray | None, np.ndarray | None, QPSolution]:
-        """Solve x and y (decoupled, or coupled for a polygonal region); returns (vx, vy, worst)."""
+        """Solve x and y (decoupled, or coupled for a polygonal region); returns (vx, vy, worst).
+
+        ``growth``: ZMP-box growth per axis [m] (the fallbacks)."""
         st = self.state
-        key = "relaxed" if relaxed else "nominal"
+        key = "relaxed" if relaxed else ("sole" if max(growth) > 0.0 else "nominal")
         if region is None or region.is_box:
             if region is None:
                 bx = by = None
@@ -264,7 +279,7 @@ class ISMPC:
             out = []
             sols = []
             for axis, (m, b) in enumerate(((mx, bx), (my, by))):
-                prob = self._qp.build(m, float(u[axis]), b if m.F else None, relaxed)
+                prob = self._qp.build(m, float(u[axis]), b if m.F else None, relaxed, growth[axis])
                 warm = st.warm.get(f"{key}{axis}") if self.warm_start else None
                 if warm is not None and len(warm) != len(prob.q):
                     warm = None
@@ -278,7 +293,7 @@ class ISMPC:
             if not all(s.ok for s in sols):
                 return None, None, worst
             return out[0], out[1], worst
-        prob, nx = self._qp.build_coupled(mx, my, u, region, relaxed)
+        prob, nx = self._qp.build_coupled(mx, my, u, region, relaxed, growth)
         sol = solve_qp(prob, self.solver, None)
         if not sol.ok:
             return None, None, sol
@@ -362,11 +377,35 @@ class ISMPC:
         return Iteration(t_k, n, phase, stance_foot, stance, decision, models, c, cv, z, u,
                          (fx, fy), regions, feas, sel, t_selection)
 
-    def solve(self, it: Iteration, region_index: int | None, relaxed: bool = False
-              ) -> tuple[np.ndarray | None, np.ndarray | None, QPSolution]:
-        """The QP (6) of ``it`` with sub-region ``region_index`` for the first footstep."""
+    def solve(self, it: Iteration, region_index: int | None, relaxed: bool = False,
+              growth: tuple[float, float] = (0.0, 0.0)) -> tuple[np.ndarray | None, np.ndarray | None, QPSolution]:
+        """The QP (6) of ``it`` with sub-region ``region_index`` for the first footstep;
+        ``relaxed`` / ``growth``: stability slack / ZMP-box growth [m] of the fallbacks."""
         region = it.regions[region_index] if region_index is not None else None
-        return self._solve(it.models[0], it.models[1], it.dcm, region, relaxed)
+        return self._solve(it.models[0], it.models[1], it.dcm, region, relaxed, growth)
+
+    def sole_growth(self, it: Iteration, region_index: int | None) -> np.ndarray | None:
+        """ZMP-box growth [m] with which the DCM is in F^k of sub-region ``region_index``
+        (closed form, :func:`~ismpc_core.feasibility.box_growth_needed`, plus
+        ``SOLE_GROWTH_MARGIN``); None if the sole is not wide enough."""
+        room = np.array(self.sole_margin)
+        if not np.all(room > 0.0):
+            return None
+        fk = it.fk(region_index)
+        need = box_growth_needed(fk, *it.axis_feasibility, it.dcm, tuple(room))
+        if np.any(need > room):
+            return None
+        return np.minimum(np.where(need > 0.0, need + SOLE_GROWTH_MARGIN, 0.0), room)
+
+    @property
+    def sole_margin(self) -> tuple[float, float]:
+        """How far the fallback may move the ZMP beyond the d_z box, per axis [m]:
+        up to the sole's edges, ``(foot_length - d_z,x) / 2`` and ``(foot_width - d_z,y) / 2``
+        (0 with ``fallback_use_sole=False``)."""
+        p = self.params
+        if not p.fallback_use_sole:
+            return (0.0, 0.0)
+        return (max(0.0, 0.5 * (p.foot_length - p.footprint_x)), max(0.0, 0.5 * (p.foot_width - p.footprint_y)))
 
     def step(
         self,
@@ -388,15 +427,22 @@ class ISMPC:
         feas_used = it.region_feasibility[used] if used is not None else feasibility_region(
             *it.axis_feasibility, None)
         self._shift_warm((it.n, F))
-        status = "optimal"
+        status, fallback, growth = "optimal", "none", np.zeros(2)
         vx = vy = None
         if sel is None or sel.feasible:
-            vx, vy, _ = self.solve(it, used, relaxed=False)
+            vx, vy, _ = self.solve(it, used)
         if vx is None:
             status = "infeasible"
-            vx, vy, _ = self.solve(it, used, relaxed=True)
+            g = self.sole_growth(it, used)
+            if g is not None:
+                vx, vy, _ = self.solve(it, used, growth=tuple(g))
+                fallback, growth = "sole", g
             if vx is None:
-                status = "failed"
+                growth = np.array(self.sole_margin)
+                vx, vy, _ = self.solve(it, used, relaxed=True, growth=tuple(growth))
+                fallback = "relaxed"
+            if vx is None:
+                status, fallback, growth = "failed", "none", np.zeros(2)
         C, d = pr.C, it.decision
         if vx is None:
             zd = np.zeros(2)
@@ -450,6 +496,8 @@ class ISMPC:
             feasibility=feas_used,
             margin=feas_used.margin(it.dcm),
             zmp_box_centre=centre,
+            fallback=fallback,
+            zmp_box_growth=growth,
         )
 
     def _update_feet(self, n: int, t_k: float, phase: str, stance: np.ndarray, steps_xy: np.ndarray) -> None:

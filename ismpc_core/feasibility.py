@@ -39,21 +39,24 @@ class AxisFeasibility:
     base_min: float  # [m]
     base_max: float  # [m]
     c1: float  # [-], d x_u / d Delta_1 (0 when no footstep is a decision variable)
+    #: [-] d x_u^M / d (d_z/2) = -d x_u^m / d (d_z/2): the sum of |stability weights| of the ZMP samples
+    box_gain: float = 1.0
 
     @classmethod
     def from_model(cls, m: AxisModel) -> "AxisFeasibility":
         w0, w = m.zmp_weights()
         const = w0 * m.z0 + w @ m.m_known + m.t_known
-        spread = m.half_box * float(np.abs(w).sum())
+        gain = float(np.abs(w).sum())
+        spread = m.half_box * gain
         if m.F == 0:
-            return cls(const - spread, const + spread, 0.0)
+            return cls(const - spread, const + spread, 0.0, gain)
         # coefficient of every footstep, then of every displacement (reverse cumulative sum)
         cf = m.Md.T @ w + m.tD
         const += float(cf.sum()) * m.stance
         c = np.cumsum(cf[::-1])[::-1]
         lo = np.minimum(c[1:] * m.kin_lo[1:], c[1:] * m.kin_hi[1:]).sum()
         hi = np.maximum(c[1:] * m.kin_lo[1:], c[1:] * m.kin_hi[1:]).sum()
-        return cls(const - spread + lo, const + spread + hi, float(c[0]))
+        return cls(const - spread + lo, const + spread + hi, float(c[0]), gain)
 
 
 @dataclass(frozen=True)
@@ -110,3 +113,31 @@ def feasibility_region(
     hull = convex_hull((scaled[:, None, :] + corners[None, :, :]).reshape(-1, 2))
     b = (float(hull[:, 0].min()), float(hull[:, 0].max()), float(hull[:, 1].min()), float(hull[:, 1].max()))
     return FeasibilityRegion(b, False, hull)
+
+
+def box_growth_needed(
+    fk: FeasibilityRegion, fx: AxisFeasibility, fy: AxisFeasibility, u: np.ndarray, room: tuple[float, float]
+) -> np.ndarray:
+    """Growth ``(e_x, e_y)`` of the ZMP box's half widths [m] that brings the DCM ``u`` into F^k.
+
+    Widening the box by ``e_a`` on each side widens F^k by ``e_a * box_gain_a`` on each side
+    (the ZMP samples' range enters ``x_u`` through their weights), i.e. F^k(e) is F^k (+) the box
+    ``[-e_x g_x, e_x g_x] x [-e_y g_y, e_y g_y]``. For a rectangle the axes are independent and
+    ``e_a`` = distance outside along ``a`` / ``g_a``. For a polygon (x and y coupled) the growth is
+    ``t * room`` with the smallest ``t >= 0``: in coordinates scaled by ``1 / (g_a room_a)`` that is
+    the L-infinity distance of ``u`` to the polygon, from the polygon's facets (shifted by
+    ``t ||a||_1``) and the box's (axis-aligned) facets. Zero inside F^k.
+    """
+    g = np.array([fx.box_gain, fy.box_gain])
+    u = np.asarray(u, dtype=float)
+    if fk.is_box:
+        x0, x1, y0, y1 = fk.bounds
+        outside = np.array([max(x0 - u[0], u[0] - x1, 0.0), max(y0 - u[1], u[1] - y1, 0.0)])
+        return outside / g
+    scale = g * np.maximum(np.asarray(room, dtype=float), 1e-12)
+    v, us = fk.vertices / scale, u / scale
+    A, b = halfspaces(v)
+    t_facets = (A @ us - b) / np.abs(A).sum(axis=1)
+    t_axes = np.concatenate([us - v.max(axis=0), v.min(axis=0) - us])
+    t = max(float(t_facets.max()), float(t_axes.max()), 0.0)
+    return t * np.asarray(room, dtype=float)

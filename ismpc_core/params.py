@@ -23,6 +23,7 @@ from typing import Literal
 
 TailKind = Literal["anticipative", "truncated", "periodic"]
 _TAILS = ("anticipative", "truncated", "periodic")
+_FLAGS = ("fallback_use_sole",)
 
 
 @dataclass(frozen=True)
@@ -67,6 +68,9 @@ class ISMPCParams:
     tail: TailKind = "anticipative"
     #: weight of the slack on the stability constraint in the infeasible fallback QP
     fallback_slack_weight: float = 1.0e8
+    #: outside every F^k, first let the ZMP use the sole beyond the d_z box (up to its
+    #: edges) with the stability constraint kept hard; only if that is not enough soften it
+    fallback_use_sole: bool = True
 
     def __post_init__(self) -> None:
         positive = (
@@ -80,6 +84,10 @@ class ISMPCParams:
             if f.name == "tail":
                 if v not in _TAILS:
                     raise ValueError(f"tail: must be one of {_TAILS}, got {v!r}")
+                continue
+            if f.name in _FLAGS:
+                if not isinstance(v, bool):
+                    raise ValueError(f"{f.name}: must be true or false, got {v!r}")
                 continue
             if isinstance(v, bool) or not isinstance(v, (int, float)):
                 raise ValueError(f"{f.name}: must be a real number, got {v!r}")

@@ -9,9 +9,10 @@ Per axis, decision vector ``v = (Zdot, f)`` (C ZMP velocities [m/s], F footsteps
 
 x and y are independent QPs when the first-footstep region K is a box (the
 paper's case); a polygonal K couples them through ``f_1`` and one stacked QP
-is solved. The *relaxed* QP (fallback when the state is outside F^k) adds a
-slack ``s`` to the stability constraint, weighted by ``fallback_slack_weight``:
-it is always feasible and returns finite references.
+is solved. For the fallbacks (state outside F^k) the ZMP box can be grown by
+``box_growth`` on each side (``|z - mc| <= d_z/2 + e``), and the *relaxed* QP
+adds a slack ``s`` to the stability constraint, weighted by
+``fallback_slack_weight``: it is always feasible and returns finite references.
 
 :class:`QPProblem` is plain data (``lb <= A v <= ub``, first ``n_eq`` rows
 equalities); :class:`QPSolution` carries its own residual check.
@@ -124,8 +125,14 @@ class AxisQPBuilder:
             H = self._hessians[key] = np.diag(h)
         return H
 
-    def build(self, m: AxisModel, x_u: float, first: tuple[float, float] | None, relaxed: bool = False) -> QPProblem:
-        """QP of one axis. ``first``: bounds of ``f_1 - f_0`` (None: left for a coupling row)."""
+    def build(
+        self, m: AxisModel, x_u: float, first: tuple[float, float] | None, relaxed: bool = False,
+        box_growth: float = 0.0,
+    ) -> QPProblem:
+        """QP of one axis. ``first``: bounds of ``f_1 - f_0`` (None: left for a coupling row).
+
+        ``relaxed``: stability slack (last variable); ``box_growth``: the ZMP box is that much
+        wider on each side [m] (the fallbacks)."""
         C, F = self.C, m.F
         n = C + F + (1 if relaxed else 0)
         n_kin = F if first is not None else F - 1
@@ -140,10 +147,11 @@ class AxisQPBuilder:
             A[0, -1] = 1.0
         lb[0] = ub[0] = m.stability_rhs(x_u)
         # moving ZMP box
+        half = m.half_box + box_growth
         A[1 : 1 + C, :C] = self.dL
         A[1 : 1 + C, C : C + F] = -m.Md
-        lb[1 : 1 + C] = m.m_known - m.z0 - m.half_box
-        ub[1 : 1 + C] = m.m_known - m.z0 + m.half_box
+        lb[1 : 1 + C] = m.m_known - m.z0 - half
+        ub[1 : 1 + C] = m.m_known - m.z0 + half
         # kinematic chain
         r = 1 + C
         if F and first is not None:
@@ -173,11 +181,12 @@ class AxisQPBuilder:
         return QPProblem(H, q, A, lb, ub, 1)
 
     def build_coupled(
-        self, mx: AxisModel, my: AxisModel, u: np.ndarray, region: ConvexRegion, relaxed: bool = False
+        self, mx: AxisModel, my: AxisModel, u: np.ndarray, region: ConvexRegion, relaxed: bool = False,
+        box_growth: tuple[float, float] = (0.0, 0.0),
     ) -> tuple[QPProblem, int]:
         """Stacked x-y QP with a polygonal first-footstep region; returns (problem, n_x)."""
-        px = self.build(mx, float(u[0]), None, relaxed)
-        py = self.build(my, float(u[1]), None, relaxed)
+        px = self.build(mx, float(u[0]), None, relaxed, box_growth[0])
+        py = self.build(my, float(u[1]), None, relaxed, box_growth[1])
         nx, ny = len(px.q), len(py.q)
         Ar = region.A
         K = np.zeros((len(Ar), nx + ny))

@@ -18,7 +18,7 @@ from hypothesis import strategies as st
 from scipy.optimize import linprog
 
 from ismpc_core import ConvexRegion, ISMPCParams
-from ismpc_core.feasibility import feasibility_region
+from ismpc_core.feasibility import box_growth_needed, feasibility_region
 
 from helpers import box_centre, mpc_at
 
@@ -131,3 +131,69 @@ def test_polygonal_region_feasibility_agrees_with_coupled_qp(k, frac, direction,
     it.dcm = u
     vx, _, _ = mpc.solve(it, 0)
     assert (vx is not None) == (margin > 0)
+
+
+def _growth_needed(it, fk) -> np.ndarray:
+    """Per axis, how much wider the ZMP box must be for the DCM to be in F^k [m]: the box's
+    half width enters F^k times the sum of the ZMP samples' stability weights."""
+    ux, uy = (float(v) for v in it.dcm)
+    x0, x1, y0, y1 = fk.bounds
+    outside = np.array([max(x0 - ux, ux - x1, 0.0), max(y0 - uy, uy - y1, 0.0)])
+    wsum = np.array([float(np.abs(m.zmp_weights()[1]).sum()) for m in it.models])
+    return outside / wsum
+
+
+@given(params=params_st, **state_st)
+def test_a_wider_zmp_box_widens_fk_by_its_growth_times_the_weight_sum(params, k, off, vel, zoff):
+    """Outside F^k, the QP with the ZMP box grown by e (stability kept hard) is solvable iff e is at
+    least the closed-form need; the sole fallback is offered iff that need fits in the sole."""
+    mpc, it = _random_iteration(params, k, off, vel, zoff)
+    idx = 0 if it.regions else None
+    fk = it.fk(idx)
+    if fk.margin(it.dcm) > -1e-3:
+        return
+    need = _growth_needed(it, fk)
+    event(f"sole wide enough={bool(np.all(need < mpc.sole_margin))}")
+    assert np.allclose(box_growth_needed(fk, *it.axis_feasibility, it.dcm, mpc.sole_margin), need, atol=1e-9)
+    vx, _, sol = mpc.solve(it, idx, growth=tuple(need + 1e-4))
+    assert vx is not None, f"growth {need} + 0.1 mm should make the QP solvable ({sol.status})"
+    short = np.maximum(need - np.where(need > 1e-3, 1e-4, 0.0), 0.0)
+    vx, _, _ = mpc.solve(it, idx, growth=tuple(short))
+    assert vx is None, f"growth {short} is less than the needed {need}"
+    g = mpc.sole_growth(it, idx)
+    room = np.array(mpc.sole_margin)
+    if np.all(np.abs(need - room) > 1e-6):
+        assert (g is None) == bool(np.any(need > room))
+    if g is not None:
+        assert np.all(g >= need) and np.all(g <= room + 1e-12)
+
+
+@given(u=st.tuples(st.floats(-1.0, 1.0), st.floats(-1.0, 1.0)), gx=st.floats(0.5, 2.0), gy=st.floats(0.5, 2.0),
+       rx=st.floats(0.02, 0.1), ry=st.floats(0.02, 0.1))
+def test_box_growth_needed_for_a_polygonal_fk_matches_bisection(u, gx, gy, rx, ry):
+    """Polygonal F^k: the growth t * room found from the facets equals the smallest t for which the
+    Minkowski sum F^k (+) [-t g_x r_x, t g_x r_x] x [-t g_y r_y, t g_y r_y] contains the DCM."""
+    from ismpc_core.feasibility import AxisFeasibility, FeasibilityRegion
+    from ismpc_core.regions import convex_hull
+
+    poly = np.array([[0.0, -0.3], [0.4, 0.0], [0.1, 0.35], [-0.25, 0.1]])  # CCW
+    b = (float(poly[:, 0].min()), float(poly[:, 0].max()), float(poly[:, 1].min()), float(poly[:, 1].max()))
+    fk = FeasibilityRegion(b, False, poly)
+    fx, fy = AxisFeasibility(0.0, 0.0, 0.0, gx), AxisFeasibility(0.0, 0.0, 0.0, gy)
+    e = box_growth_needed(fk, fx, fy, np.array(u), (rx, ry))
+    t = e[0] / rx
+    assert np.isclose(e[1] / ry, t)
+
+    def grown(s):
+        h = np.array([s * gx * rx, s * gy * ry])
+        corners = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]]) * h
+        return FeasibilityRegion(b, False, convex_hull((poly[:, None, :] + corners[None]).reshape(-1, 2)))
+
+    lo, hi = 0.0, 100.0
+    if fk.contains(np.array(u)):
+        assert t == 0.0
+        return
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if grown(mid).contains(np.array(u)) else (mid, hi)
+    assert abs(t - hi) < 1e-6 * max(1.0, hi)
