@@ -139,7 +139,8 @@ PARAM_FIELDS = (
 def ismpc_params(p: dict[str, Any]) -> ISMPCParams:
     """ISMPCParams from the FMU parameters (its ValueError names the field = the FMU parameter)."""
     values = {name: float(p[name]) for name in PARAM_FIELDS}
-    return ISMPCParams(tail=str(p["tail"]), fallback_use_sole=bool(p["fallback_use_sole"]), **values)
+    return ISMPCParams(tail=str(p["tail"]), crossing_swing=str(p["crossing_swing"]),
+                       fallback_use_sole=bool(p["fallback_use_sole"]), **values)
 
 
 def initial_feet(p: dict[str, Any]) -> tuple[tuple[float, float], tuple[float, float]]:
@@ -511,6 +512,8 @@ class NonConvexISMPC(Fmi2Slave):
         P(Port("swing_max_speed", float, "m/s", "swing-foot reach: first footstep within this speed x time to touch-down"),
           d.swing_max_speed)
         P(Port("tail", str, "", "stability-constraint tail: anticipative, truncated or periodic"), d.tail)
+        P(Port("crossing_swing", str, "", "swing path of a crossing step: around (the stance sole) or direct"),
+          d.crossing_swing)
         P(Port("fallback_use_sole", bool, "", "outside every F^k, first let the ZMP use the whole sole (stability kept hard)"),
           d.fallback_use_sole)
         P(Port("nonconvex", bool, "", "true: non-convex IS-MPC (KAR decomposition); false: standard IS-MPC (K-bar only)"), True)

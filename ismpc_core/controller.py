@@ -517,6 +517,7 @@ class ISMPC:
             st.feet_pos[foot], st.feet_vel[foot], steps_xy[0], stance, side,
             t_k - s.t_ss_start, s.T_ss, pr.sampling_time, pr.step_height,
             pr.foot_length, pr.foot_width, st.swing, SPEED_CAP_FACTOR * pr.swing_max_speed,
+            pr.crossing_swing == "around",
         )
         st.feet_pos[foot], st.feet_vel[foot] = p, v
         st.feet_vel[other_foot(foot)] = np.zeros(3)

@@ -24,6 +24,7 @@ from typing import Literal
 TailKind = Literal["anticipative", "truncated", "periodic"]
 _TAILS = ("anticipative", "truncated", "periodic")
 _FLAGS = ("fallback_use_sole",)
+_CROSSING_SWINGS = ("around", "direct")
 
 
 @dataclass(frozen=True)
@@ -66,6 +67,10 @@ class ISMPCParams:
     #: swing_max_speed * (time left before touch-down) of the swing foot, per axis [m/s]
     swing_max_speed: float = 1.5
     tail: TailKind = "anticipative"
+    #: swing path of a crossing step: "around" the stance sole (x first, then y: the soles
+    #: never overlap) or "direct" (straight; the swing sole passes over the stance sole's
+    #: footprint, as a simulator without self-collision allows), see ismpc_core.swing
+    crossing_swing: Literal["around", "direct"] = "around"
     #: weight of the slack on the stability constraint in the infeasible fallback QP
     fallback_slack_weight: float = 1.0e8
     #: outside every F^k, first let the ZMP use the sole beyond the d_z box (up to its
@@ -84,6 +89,10 @@ class ISMPCParams:
             if f.name == "tail":
                 if v not in _TAILS:
                     raise ValueError(f"tail: must be one of {_TAILS}, got {v!r}")
+                continue
+            if f.name == "crossing_swing":
+                if v not in _CROSSING_SWINGS:
+                    raise ValueError(f"crossing_swing: must be one of {_CROSSING_SWINGS}, got {v!r}")
                 continue
             if f.name in _FLAGS:
                 if not isinstance(v, bool):

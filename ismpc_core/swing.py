@@ -17,7 +17,12 @@ still moves after ``H_END`` is reached by touch-down.
 Crossing steps (target laterally inside the stance sole's band) are routed
 *around* the stance sole: the foot first moves along x, staying outside the
 stance band laterally, until it is clear of the stance sole in x; only then
-does it move laterally to the target. Distances are in the stance foot's
+does it move laterally to the target. With ``crossing_swing = "direct"`` they
+go straight to the target like any other step: the swing sole then sweeps
+over the stance sole's footprint, which a real robot's legs would not allow
+but a simulator without self-collision (DART's default) does; it halves the
+path and its accelerations, and is what a swing planner unaware of crossing
+steps does. Distances are in the stance foot's
 frame (yaw 0), ``side`` = +1 if the swing foot is the left one.
 """
 
@@ -103,9 +108,12 @@ def swing_step(
     foot_width: float,
     plan: SwingPlan,
     speed_cap: float = np.inf,
+    route_around: bool = True,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Next (position (3,), velocity (3,)) of the swing foot; ``t_ss`` = time since lift-off [s].
 
+    ``route_around=False``: a crossing step goes straight to its target (the swing
+    sole sweeps over the stance sole's footprint; see the module docstring).
     The horizontal speed (norm of the velocity, and distance per sample over ``dt``) is
     saturated at ``speed_cap`` [m/s]."""
     s = t_ss / T_ss
@@ -115,7 +123,7 @@ def swing_step(
         new_p[:2], new_v[:2] = pos[:2], 0.0
         return new_p, new_v
     s_end = H_END if s < H_END - 1e-12 else 1.0  # a target still moving late is reached by touch-down
-    if plan.y_start_phase is None and needs_crossing(pos, target, stance, side, foot_length, foot_width):
+    if plan.y_start_phase is None and route_around and needs_crossing(pos, target, stance, side, foot_length, foot_width):
         s0 = max(s, H_START)
         plan.y_start_phase = s0 + CROSSING_X_FRACTION * (s_end - s0)
     acc = plan.acc

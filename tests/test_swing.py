@@ -17,7 +17,7 @@ DT = P.sampling_time
 CAP = SPEED_CAP_FACTOR * P.swing_max_speed  # m/s, as the controller uses it
 
 
-def _fly(start, targets, stance, side=-1.0, T_ss=0.7):
+def _fly(start, targets, stance, side=-1.0, T_ss=0.7, route_around=True):
     """Run the swing over one single support; ``targets(i)`` gives the target at sample i."""
     pos, vel = np.array([*start, 0.0]), np.zeros(3)
     plan = SwingPlan()
@@ -26,7 +26,7 @@ def _fly(start, targets, stance, side=-1.0, T_ss=0.7):
     n = int(round(T_ss / DT))
     for i in range(n):
         pos, vel = swing_step(pos, vel, np.asarray(targets(i)), np.asarray(stance), side, i * DT, T_ss, DT,
-                              P.step_height, P.foot_length, P.foot_width, plan, CAP)
+                              P.step_height, P.foot_length, P.foot_width, plan, CAP, route_around)
         traj.append(pos.copy())
         vels.append(vel.copy())
     return np.array(traj), np.array(vels), plan
@@ -62,6 +62,21 @@ def test_crossing_step_never_sweeps_through_the_stance_sole(tx, ty, sy):
     assert plan.y_start_phase is not None  # detected as crossing
     assert not any(_overlaps_stance(p, stance) for p in traj)
     assert np.allclose(traj[-1, :2], (tx, ty))
+
+
+@given(tx=st.floats(0.25, 0.35), ty=st.floats(-0.1, 0.1), sy=st.floats(-0.28, -0.13))
+def test_a_direct_crossing_swing_is_shorter_and_sweeps_over_the_stance_sole(tx, ty, sy):
+    """crossing_swing = "direct": straight to the target (what a simulator without self-collision
+    lets a swing planner do), never longer than the routed path; it may overlap the stance sole."""
+    stance = (0.0, 0.0)
+    direct, _, plan = _fly((-0.2, sy), lambda i: (tx, ty), stance, side=-1.0, route_around=False)
+    around, _, _ = _fly((-0.2, sy), lambda i: (tx, ty), stance, side=-1.0)
+    assert plan.y_start_phase is None
+    assert np.allclose(direct[-1, :2], (tx, ty))
+    length = lambda tr: np.linalg.norm(np.diff(tr[:, :2], axis=0), axis=1).sum()  # noqa: E731
+    assert length(direct) <= length(around) + 1e-9
+    d, s = np.array([tx + 0.2, ty - sy]), direct[:, :2] - np.array([-0.2, sy])
+    assert np.abs(d[0] * s[:, 1] - d[1] * s[:, 0]).max() < 1e-9  # on the segment start -> target
 
 
 def test_feet_references_in_a_walk_start_and_end_on_the_footsteps():
