@@ -115,7 +115,7 @@ a fall is allowed (the caller decides when to stop).
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -124,9 +124,12 @@ from typing import Any
 import dartpy as dart
 import numpy as np
 
+from cosim.id_wbc import IDGains, IDTargets, InverseDynamicsController
 from cosim.wbc import TaskTargets, WBCGains, WholeBodyController, rotz, rpy_of, yaw_of
 
 __all__ = [
+    "CONTROLLERS",
+    "DEFAULT_INTERNAL_DT",
     "HRP4_INITIAL_POSE_DEG",
     "PAPER_OBSTACLE_SIZE",
     "HRP4Plant",
@@ -152,6 +155,11 @@ PAPER_OBSTACLE_SIZE: tuple[float, float, float] = (0.04, 0.07, 0.01)
 
 #: obstacle spec: ((x, y) centre on the ground [m], (sx, sy, sz) size [m])
 ObstacleSpec = tuple[Sequence[float], Sequence[float]]
+
+#: the whole-body controllers of the plant (``PlantConfig.controller``)
+CONTROLLERS: tuple[str, ...] = ("velocity", "torque")
+#: DART time step [s] of each controller when ``PlantConfig.internal_dt`` is None
+DEFAULT_INTERNAL_DT: Mapping[str, float] = {"velocity": 0.005, "torque": 0.002}
 
 
 def default_urdf_path() -> Path:
@@ -191,7 +199,15 @@ class PlantConfig:
             URDF with sole frames named ``sole_bodies`` and a ``torso_body`` works.
         control_period: duration of one ``step`` call [s].
         internal_dt: DART time step [s]; ``control_period`` must be a multiple.
-        gains: whole-body controller gains and weights.
+            None (the default) = the controller's default, ``DEFAULT_INTERNAL_DT``
+            (0.005 s velocity, 0.002 s torque); after construction it always holds
+            the resolved number.
+        controller: "velocity" (default): the velocity-level WBC (``cosim.wbc``)
+            with DART VELOCITY actuators; "torque": the inverse-dynamics QP
+            (``cosim.id_wbc``) with DART FORCE actuators (module docstring,
+            "Torque control").
+        gains: velocity whole-body controller gains and weights.
+        id_gains: gains, weights and QP rate of the torque controller.
         control_enabled: False = joints hold their posture (zero velocity
             command) whatever the references: a stiff, uncontrolled robot.
         initial_pose_deg: joint angles of the initial pose [deg] (others 0).
@@ -217,12 +233,16 @@ class PlantConfig:
         ankle_cop_margin: fraction (0, 1] of the sole's extent, measured from
             the ankle's ground projection, the CoP may use under those limits
             (1 = the sole edges; below 1 normal walking can fail, see above).
+            Velocity controller only: the torque controller bounds the CoP with
+            its contact forces.
     """
 
     urdf_path: str | Path | None = None
     control_period: float = 0.01
-    internal_dt: float = 0.005
+    internal_dt: float | None = None
+    controller: str = "velocity"
     gains: WBCGains = field(default_factory=WBCGains)
+    id_gains: IDGains = field(default_factory=IDGains)
     control_enabled: bool = True
     initial_pose_deg: Mapping[str, float] = field(default_factory=lambda: dict(HRP4_INITIAL_POSE_DEG))
     fall_base_height: float = 0.45
@@ -240,6 +260,12 @@ class PlantConfig:
     ankle_cop_margin: float = 1.0
 
     def __post_init__(self) -> None:
+        if self.controller not in CONTROLLERS:
+            raise ValueError(f"PlantConfig.controller: must be one of {CONTROLLERS}, got {self.controller!r}")
+        if self.internal_dt is None:
+            object.__setattr__(self, "internal_dt", DEFAULT_INTERNAL_DT[self.controller])
+        if not isinstance(self.id_gains, IDGains):
+            raise ValueError(f"PlantConfig.id_gains: expected an IDGains, got {type(self.id_gains).__name__}")
         positive = (
             "control_period internal_dt fall_base_height fall_tilt_deg contact_threshold "
             "max_reference_offset max_reference_velocity max_reference_acceleration ground_size"
@@ -398,6 +424,9 @@ class PlantState:
     control_enabled: bool
     #: period-averaged ground force on each sole (2, 3) [N], sets the ankle torque limits
     foot_forces: tuple[tuple[float, float, float], ...] = ()
+    #: torque controller: the previous period's feet velocity references (6,) [m/s] and the
+    #: left / right foot and torso yaw references (3,) [rad] (feed-forward accelerations)
+    controller_memory: tuple[float, ...] = ()
 
 
 def _copy_measurement(m: Measurement) -> Measurement:
@@ -452,6 +481,15 @@ class HRP4Plant:
         self._wbc = WholeBodyController(
             self._skel, self.config.gains, self._lsole, self._rsole, self._torso, q[6:], vlim
         )
+        self._torque = self.config.controller == "torque"
+        self._idc: InverseDynamicsController | None = None
+        # torque controller memory: the previous period's references (feet velocities, yaws)
+        self._prev_refs = self._initial_prev_refs()
+        self._last_id: Any = None  # the last IDSolution (for inspection and tests)
+        self._joint_actuator = "velocity"
+        if self._torque:
+            self._idc = self._make_id_controller(q[6:])
+            self._set_joint_actuators("force")
         # one row of DART commands per internal step (floating base: 0)
         self._commands = np.zeros((self.config.steps_per_period, self._skel.getNumDofs()))
         self._pushes: list[_Push] = []
@@ -464,9 +502,11 @@ class HRP4Plant:
         self._last_zmp = self._skel.getCOM()[:2].copy()
         self._last_grf = np.zeros(3)
         self._contact = (True, True)
+        # a sole had a DART contact (any force) in the last DART step (torque controller's stance)
+        self._touching = (True, True)
         # ground force on the (left, right) sole, world frame, averaged over the last period [N]
         self._foot_forces = np.zeros((2, 3))
-        self._ankles = self._setup_ankles() if self.config.ankle_torque_limit else []
+        self._ankles = self._setup_ankles() if self.config.ankle_torque_limit and not self._torque else []
         self._measurement = self._measure()
         self._initial_measurement = self._measurement
 
@@ -550,6 +590,40 @@ class HRP4Plant:
             if joint.getNumDofs() > 0:
                 joint.setActuatorType(dart.dynamics.ActuatorType.VELOCITY)
         return skel
+
+    def _set_joint_actuators(self, kind: str) -> None:
+        """All actuated joints FORCE ("force", torque control) or VELOCITY ("velocity")."""
+        if kind == self._joint_actuator:
+            return
+        t = dart.dynamics.ActuatorType.FORCE if kind == "force" else dart.dynamics.ActuatorType.VELOCITY
+        for j in range(1, self._skel.getNumJoints()):
+            joint = self._skel.getJoint(j)
+            if joint.getNumDofs() > 0:
+                joint.setActuatorType(t)
+        self._joint_actuator = kind
+
+    def _sole_corners(self, sole) -> np.ndarray:
+        """The 4 bottom corners of a sole's collision box, in the sole body frame (4, 3) [m]."""
+        box = next(sn for bn, sn in self._sole_boxes if bn.getName() == sole.getName())
+        half = 0.5 * np.asarray(box.getShape().getSize())
+        corners = np.array([[sx, sy, -1.0] for sx in (-1, 1) for sy in (-1, 1)]) * half
+        Tb = box.getRelativeTransform()  # box in the sole body frame
+        return corners @ Tb.rotation().T + Tb.translation()
+
+    def _make_id_controller(self, posture: np.ndarray) -> InverseDynamicsController:
+        lim = np.asarray(self._skel.getForceUpperLimits()[6:], dtype=float)
+        lim = np.where(np.isfinite(lim) & (lim > 0.0), lim, np.inf)
+        return InverseDynamicsController(
+            self._skel, self.config.id_gains, self._lsole, self._rsole, self._torso,
+            (self._sole_corners(self._lsole), self._sole_corners(self._rsole)),
+            posture, self.config.friction, lim,
+        )  # fmt: skip
+
+    def _initial_prev_refs(self) -> np.ndarray:
+        """Torque-controller memory before the first period: feet at rest, current yaws."""
+        ly = yaw_of(self._lsole.getWorldTransform().rotation())
+        ry = yaw_of(self._rsole.getWorldTransform().rotation())
+        return np.array([0.0] * 6 + [ly, ry, _mean_angle(ly, ry)])
 
     def _build_sole_groups(self) -> None:
         """Collision groups of the left / right sole boxes, for sole-sole contact *detection*.
@@ -752,6 +826,8 @@ class HRP4Plant:
             ValueError: a reference that is not finite or has an absurd magnitude
                 (see ``PlantConfig.max_reference_*``); DART is not touched then.
         """
+        if self._torque:
+            return self._step_torque(refs)
         targets = self._targets(refs)
         n = self.config.steps_per_period
         if self.control_enabled:
@@ -759,6 +835,52 @@ class HRP4Plant:
         else:
             self._commands[:] = 0.0
         self._simulate_period()
+        return self.measure()
+
+    def _step_torque(self, refs: TaskReferences) -> Measurement:
+        """``step`` with the inverse-dynamics controller (module docstring, "Torque control")."""
+        vecs = self._validated(refs)
+        if not self.control_enabled:
+            self._set_joint_actuators("velocity")
+            self._commands[:] = 0.0
+            self._simulate_period()
+            return self.measure()
+        self._set_joint_actuators("force")
+        cfg = self.config
+        T, dt = cfg.control_period, cfg.internal_dt
+        every = cfg.id_gains.qp_every
+        m = self._measurement
+        prev = self._prev_refs
+        yaws = np.array([float(refs.lfoot_yaw), float(refs.rfoot_yaw), float(refs.torso_yaw)])
+        acc_f = (np.concatenate([vecs["lfoot_vel"], vecs["rfoot_vel"]]) - prev[:6]) / T
+        rate = np.array([math.remainder(y - y0, 2.0 * math.pi) for y, y0 in zip(yaws, prev[6:])]) / T
+        still = (not np.any(vecs["lfoot_vel"]), not np.any(vecs["rfoot_vel"]))
+        a = vecs["com_acc"]
+        tau = np.zeros(self._skel.getNumDofs())
+
+        def command(i: int) -> np.ndarray:
+            if i % every == 0:
+                s = T - i * dt  # time left to the end of the period, where the references are
+                feet = []
+                for j, name in enumerate(("lfoot", "rfoot")):
+                    af = acc_f[3 * j : 3 * j + 3]
+                    v = vecs[f"{name}_vel"]
+                    feet += [
+                        vecs[f"{name}_pos"] - s * v + 0.5 * s * s * af, v - s * af, af,
+                        rotz(yaws[j] - s * rate[j]), np.array([0.0, 0.0, rate[j]]),
+                    ]  # fmt: skip
+                torso = rotz(yaws[2] - s * rate[2])
+                stance = (still[0] and self._touching[0], still[1] and self._touching[1])
+                t = IDTargets(
+                    vecs["com_pos"] - s * vecs["com_vel"] + 0.5 * s * s * a, vecs["com_vel"] - s * a, a,
+                    *feet, torso_rot=torso, base_rot=torso, lfoot_stance=stance[0], rfoot_stance=stance[1],
+                )  # fmt: skip
+                self._last_id = self._idc.compute(t)
+                tau[6:] = self._last_id.tau
+            return tau
+
+        self._simulate_period(command)
+        self._prev_refs = np.concatenate([vecs["lfoot_vel"], vecs["rfoot_vel"], yaws])
         return self.measure()
 
     def save_state(self) -> PlantState:
@@ -776,6 +898,7 @@ class HRP4Plant:
             fallen=self._fallen,
             control_enabled=self.control_enabled,
             foot_forces=tuple(tuple(float(x) for x in f) for f in self._foot_forces),
+            controller_memory=tuple(float(x) for x in self._prev_refs),
         )
 
     def restore_state(self, s: PlantState) -> None:
@@ -798,10 +921,38 @@ class HRP4Plant:
         self._fallen = bool(s.fallen)
         self.control_enabled = bool(s.control_enabled)
         self._foot_forces = np.array(s.foot_forces, dtype=float).reshape(2, 3) if s.foot_forces else np.zeros((2, 3))
+        self._prev_refs = (
+            np.array(s.controller_memory, dtype=float) if s.controller_memory else self._initial_prev_refs()
+        )
 
     # ------------------------------------------------------------------ internals
     def _targets(self, r: TaskReferences) -> TaskTargets:
         """Validate the references and turn them into WBC targets at the current time."""
+        vecs = self._validated(r)
+        m = self._measurement
+        T = self.config.control_period
+        acc = vecs["com_acc"]
+        torso = rotz(float(r.torso_yaw))
+        # the reference shifted back to the current time (constant acceleration)
+        com_now = vecs["com_pos"] - T * vecs["com_vel"] + 0.5 * T * T * acc
+        return TaskTargets(
+            com_pos=com_now,
+            com_vel=vecs["com_vel"],
+            com_acc=acc,
+            lfoot_pos=vecs["lfoot_pos"] - T * vecs["lfoot_vel"],
+            lfoot_vel=vecs["lfoot_vel"],
+            lfoot_rot=rotz(float(r.lfoot_yaw)),
+            rfoot_pos=vecs["rfoot_pos"] - T * vecs["rfoot_vel"],
+            rfoot_vel=vecs["rfoot_vel"],
+            rfoot_rot=rotz(float(r.rfoot_yaw)),
+            torso_rot=torso,
+            base_rot=torso,
+            lfoot_stance=bool(m.contact_left and not np.any(vecs["lfoot_vel"])),
+            rfoot_stance=bool(m.contact_right and not np.any(vecs["rfoot_vel"])),
+        )
+
+    def _validated(self, r: TaskReferences) -> dict[str, np.ndarray]:
+        """Check the references (types, finiteness, magnitudes); return the vectors by name."""
         if not isinstance(r, TaskReferences):
             raise ValueError(f"step: expected TaskReferences, got {type(r).__name__}")
         cfg = self.config
@@ -831,26 +982,7 @@ class HRP4Plant:
                 f"TaskReferences.com_acc: |a| = {a:.3g} m/s^2 exceeds "
                 f"PlantConfig.max_reference_acceleration = {cfg.max_reference_acceleration} m/s^2"
             )
-        T = cfg.control_period
-        acc = vecs["com_acc"]
-        torso = rotz(float(r.torso_yaw))
-        # the reference shifted back to the current time (constant acceleration)
-        com_now = vecs["com_pos"] - T * vecs["com_vel"] + 0.5 * T * T * acc
-        return TaskTargets(
-            com_pos=com_now,
-            com_vel=vecs["com_vel"],
-            com_acc=acc,
-            lfoot_pos=vecs["lfoot_pos"] - T * vecs["lfoot_vel"],
-            lfoot_vel=vecs["lfoot_vel"],
-            lfoot_rot=rotz(float(r.lfoot_yaw)),
-            rfoot_pos=vecs["rfoot_pos"] - T * vecs["rfoot_vel"],
-            rfoot_vel=vecs["rfoot_vel"],
-            rfoot_rot=rotz(float(r.rfoot_yaw)),
-            torso_rot=torso,
-            base_rot=torso,
-            lfoot_stance=bool(m.contact_left and not np.any(vecs["lfoot_vel"])),
-            rfoot_stance=bool(m.contact_right and not np.any(vecs["rfoot_vel"])),
-        )
+        return vecs
 
     def _apply_pushes(self) -> None:
         self._skel.clearExternalForces()
@@ -865,7 +997,8 @@ class HRP4Plant:
             bn.setExtForce(f, bn.getLocalCOM(), False, True)
         self._pushes = [p for p in self._pushes if p.remaining_steps > 0]
 
-    def _simulate_period(self) -> None:
+    def _simulate_period(self, command: Callable[[int], np.ndarray] | None = None) -> None:
+        """The DART steps of one period; ``command(i)`` gives step i's commands (default: ``_commands[i]``)."""
         n = self.config.steps_per_period
         acc = np.zeros(7)  # sum f_z, sum (x f_z - z f_x), sum (y f_z - z f_y), fz_left, fz_right, (unused)
         grf = np.zeros(3)
@@ -873,7 +1006,7 @@ class HRP4Plant:
         if self._ankles:
             self._set_ankle_limits()
         for i in range(n):
-            self._skel.setCommands(self._commands[i])
+            self._skel.setCommands(self._commands[i] if command is None else command(i))
             self._apply_pushes()
             self._world.step(False)
             self._step_count += 1
@@ -895,6 +1028,7 @@ class HRP4Plant:
         res = self._world.getLastCollisionResult()
         now: set[tuple[str, str]] = set()
         t = float(self._world.getTime())
+        touching = [False, False]
         for c in res.getContacts():
             r1 = self._role(c.collisionObject1)
             r2 = self._role(c.collisionObject2)
@@ -911,12 +1045,14 @@ class HRP4Plant:
             acc[1] += p[0] * f[2] - p[2] * f[0]
             acc[2] += p[1] * f[2] - p[2] * f[1]
             side = 0 if sole[1] == "left" else 1
+            touching[side] = True
             acc[3 + side] += f[2]
             feet[side] += f
             grf += f
             if env[0] == _OBSTACLE:
                 key = (sole[1], f"obstacle_{env[1]}")
                 self._onset(now, key, "obstacle_contact", t, p, f"{sole[1]} sole - obstacle {env[1]}")
+        self._touching = (touching[0], touching[1])
         res = self._sole_result
         res.clear()
         if self._sole_groups[0].collide(self._sole_groups[1], self._sole_option, res) and res.getNumContacts():
