@@ -65,7 +65,10 @@ Cost (sum of weighted squared residuals; every feedback term is a PD):
 * swing foot (6D): J_f qdd + Jdot_f qd = a_f*, linear part
   a* = a_ref + Kp (p_ref - p) + Kd (v_ref - v), angular part
   alpha* = Kp log(R_ref R^T) + Kd (w_ref - w);
-* torso and base orientation (angular rows only): alpha* = Kp log(R_ref R^T) - Kd w;
+* torso and base orientation (angular rows only): alpha* = Kp log(R_ref R^T) - Kd w,
+  with a weight that grows with the error e = |log(R_ref R^T)|, w (1 + (e / e_0)^2):
+  they give way to the CoM task for small leans but not without bound (a
+  torso that gives way entirely runs away in the hip strategy, 35 deg in 0.3 s);
 * posture: qdd_j* = Kp (q_j0 - q_j) - Kd qd_j (a much lower weight on the leg
   joints, which the feet, CoM and base tasks already determine: a posture
   pull there fights the CoM acceleration);
@@ -114,8 +117,10 @@ class IDGains:
     ``min_normal_force`` [N] is the least normal force per sole corner in contact;
     ``w_posture_legs`` replaces ``w_posture`` for the joints between the soles and
     the root (the legs are set by the feet, CoM and base tasks; a leg posture task
-    would resist the CoM motion).  ``cop_margin`` in (0, 1] shrinks the sole corners the QP puts forces on towards
-    the sole centre (the planned CoP then stays that far from the edges, where a
+    would resist the CoM motion).  ``orientation_soft_deg`` [deg] stiffens the
+    torso and base tasks with the size e of their orientation error: their weight
+    is w (1 + (e / e_0)^2) (0 = constant weight).  ``cop_margin`` in (0, 1] shrinks
+    the sole corners the QP puts forces on towards the sole centre (the planned CoP then stays that far from the edges, where a
     small model error tips the foot).
     """
 
@@ -131,16 +136,17 @@ class IDGains:
     kp_posture: float = 100.0
     kd_posture: float = 20.0
     k_stance: float = 10.0
-    w_com: float = 10.0
+    w_com: float = 1000.0
     w_momentum: float = 0.1
     w_swing: float = 1.0
-    w_torso: float = 0.1
-    w_base: float = 0.05
+    w_torso: float = 0.02
+    w_base: float = 0.02
     w_posture: float = 0.01
     w_posture_legs: float = 1.0e-5
     w_qdd: float = 1.0e-6
     w_force: float = 1.0e-4
     min_normal_force: float = 0.0
+    orientation_soft_deg: float = 10.0
     cop_margin: float = 0.85
     qp_every: int = 1
 
@@ -269,6 +275,8 @@ class InverseDynamicsController:
         self._mu = float(friction)
         self._zero3 = np.zeros(3)
         self._world = dart.dynamics.Frame.World()
+        self._friction_cache: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        self._sense_cache: dict[tuple[int, int], np.ndarray] = {}
 
     # ------------------------------------------------------------------ helpers
     def centroidal_momentum_matrix(self, M: np.ndarray | None = None) -> np.ndarray:
@@ -288,6 +296,28 @@ class InverseDynamicsController:
         return self.centroidal_momentum_matrix() @ self._skel.getVelocities()
 
     # ------------------------------------------------------------------ the QP
+    def _friction_rows(self, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Friction-pyramid rows on phi (5 per corner) and their lower / upper bounds, cached by k."""
+        hit = self._friction_cache.get(k)
+        if hit is None:
+            mu = self._mu
+            A = np.zeros((5 * k, 3 * k))
+            lo = np.zeros(5 * k)
+            hi = np.zeros(5 * k)
+            for j in range(k):
+                r, ix, iy, iz = 5 * j, 3 * j, 3 * j + 1, 3 * j + 2
+                # -mu phi_z <= phi_x, phi_y <= mu phi_z as one-sided rows; phi_z >= phi_min
+                A[r, [ix, iz]] = (1.0, -mu)
+                A[r + 1, [ix, iz]] = (1.0, mu)
+                A[r + 2, [iy, iz]] = (1.0, -mu)
+                A[r + 3, [iy, iz]] = (1.0, mu)
+                A[r + 4, iz] = 1.0
+                lo[r : r + 5] = (-_INF, 0.0, -_INF, 0.0, self.gains.min_normal_force / self._mass)
+                hi[r : r + 5] = (0.0, _INF, 0.0, _INF, _INF)
+            hit = (A, lo, hi)
+            self._friction_cache[k] = hit
+        return hit
+
     def compute(self, t: IDTargets) -> IDSolution:
         """Solve the QP for the current skeleton state; return torques, accelerations and forces.
 
@@ -305,131 +335,109 @@ class InverseDynamicsController:
         h = skel.getCoriolisAndGravityForces()
         c = skel.getCOM()
         cd = skel.getCOMLinearVelocity()
-
         stance = (bool(t.lfoot_stance), bool(t.rfoot_stance))
-        feet_J = []
-        feet_b = []  # Jdot qd
-        feet_v = []
-        feet_T = []
-        for node in self._feet:
-            J = skel.getWorldJacobian(node, self._zero3)
-            Jd = skel.getJacobianClassicDeriv(node, self._zero3, self._world)
-            feet_J.append(J)
-            feet_b.append(Jd @ qd)
-            feet_v.append(J @ qd)
-            feet_T.append(node.getWorldTransform())
 
-        # contact points and their Jacobians
+        # motion tasks on qdd, stacked: rows J, targets b (= desired acceleration - Jdot qd), weights w
+        Jq: list[np.ndarray] = []
+        bq: list[np.ndarray] = []
+        wq: list[float] = []
+        eq_J: list[np.ndarray] = []  # stance feet: J qdd = -Jdot qd - k_stance v
+        eq_b: list[np.ndarray] = []
         pts: list[np.ndarray] = []
-        Jc_rows: list[np.ndarray] = []
-        for i in (0, 1):
-            if not stance[i]:
-                continue
-            T = feet_T[i]
+        Jc_parts: list[np.ndarray] = []
+        feet = (
+            (t.lfoot_pos, t.lfoot_vel, t.lfoot_acc, t.lfoot_rot, t.lfoot_angvel),
+            (t.rfoot_pos, t.rfoot_vel, t.rfoot_acc, t.rfoot_rot, t.rfoot_angvel),
+        )
+        for i, node in enumerate(self._feet):
+            J = skel.getWorldJacobian(node, self._zero3)
+            Jd_qd = skel.getJacobianClassicDeriv(node, self._zero3, self._world) @ qd
+            v = J @ qd
+            T = node.getWorldTransform()
             R, p = T.rotation(), T.translation()
-            J = feet_J[i]
-            for corner in self._corners[i]:
-                r = R @ corner
-                pts.append(p + r)
-                Jc_rows.append(J[3:6] - skew(r) @ J[0:3])
-        k = len(pts)
-        nf = 3 * k
-        nx = nf + n
-        Jc = np.vstack(Jc_rows) if k else np.zeros((0, n))
-        points = np.array(pts) if k else np.zeros((0, 3))
-
-        H = np.zeros((nx, nx))
-        grad = np.zeros(nx)
-
-        def add(rows_f: np.ndarray | None, rows_q: np.ndarray | None, target: np.ndarray, w: float) -> None:
-            """Add w || A x - target ||^2 (A = [rows_f, rows_q]) to 1/2 x^T H x + grad^T x."""
-            if w <= 0.0:
-                return
-            A = np.zeros((target.size, nx))
-            if rows_f is not None:
-                A[:, :nf] = rows_f
-            if rows_q is not None:
-                A[:, nf:] = rows_q
-            H[:, :] += 2.0 * w * (A.T @ A)
-            grad[:] -= 2.0 * w * (A.T @ target)
-
-        # CoM acceleration (Newton: cdd = sum phi + g)
-        cdd_star = t.com_acc + g.kp_com * (t.com_pos - c) + g.kd_com * (t.com_vel - cd)
-        if k:
-            S = np.tile(np.eye(3), (1, k))
-            add(S, None, cdd_star - _G, g.w_com)
-            # angular momentum rate about the CoM (Euler), divided by m
-            A_L = self.centroidal_momentum_matrix(M)
-            L = A_L @ qd
-            Rx = np.hstack([skew(p - c) for p in points])
-            add(Rx, None, -g.k_momentum * L / m, g.w_momentum)
-        # swing feet
-        for i, (pos, vel, acc, rot, w_ref) in enumerate(
-            (
-                (t.lfoot_pos, t.lfoot_vel, t.lfoot_acc, t.lfoot_rot, t.lfoot_angvel),
-                (t.rfoot_pos, t.rfoot_vel, t.rfoot_acc, t.rfoot_rot, t.rfoot_angvel),
-            )
-        ):
             if stance[i]:
-                continue
-            T = feet_T[i]
-            v = feet_v[i]
-            ang = g.kp_foot * so3_log(rot @ T.rotation().T) + g.kd_foot * (w_ref - v[0:3])
-            lin = acc + g.kp_foot * (pos - T.translation()) + g.kd_foot * (vel - v[3:6])
-            add(None, feet_J[i], np.concatenate([ang, lin]) - feet_b[i], g.w_swing)
-        # torso and base orientation
+                eq_J.append(J)
+                eq_b.append(-Jd_qd - g.k_stance * v)
+                r = self._corners[i] @ R.T  # (4, 3) corner offsets, world
+                pts.append(p + r)
+                # linear Jacobian of each corner: J_v - [r]x J_w
+                Jc_parts.append(J[None, 3:6] - np.einsum("cij,jn->cin", _skew_stack(r), J[0:3]))
+            else:
+                pos, vel, acc, rot, w_ref = feet[i]
+                ang = g.kp_foot * so3_log(rot @ R.T) + g.kd_foot * (w_ref - v[0:3])
+                lin = acc + g.kp_foot * (pos - p) + g.kd_foot * (vel - v[3:6])
+                Jq.append(J)
+                bq.append(np.concatenate([ang, lin]) - Jd_qd)
+                wq += [g.w_swing] * 6
+        e0 = math.radians(g.orientation_soft_deg)
         for node, rot, kp, kd, w in (
             (self._torso, t.torso_rot, g.kp_torso, g.kd_torso, g.w_torso),
             (self._base, t.base_rot, g.kp_base, g.kd_base, g.w_base),
         ):
             J = skel.getWorldJacobian(node, self._zero3)[0:3]
-            Jd = skel.getJacobianClassicDeriv(node, self._zero3, self._world)[0:3]
-            alpha = kp * so3_log(rot @ node.getWorldTransform().rotation().T) - kd * (J @ qd)
-            add(None, J, alpha - Jd @ qd, w)
-        # posture and regularisation (diagonal)
-        idx_j = np.arange(nf + 6, nx)
-        H[idx_j, idx_j] += 2.0 * self._w_posture
-        grad[idx_j] -= 2.0 * self._w_posture * (g.kp_posture * (self._posture - q[6:]) - g.kd_posture * qd[6:])
-        diag = np.arange(nx)
-        H[diag, diag] += 2.0 * np.where(diag < nf, g.w_force, g.w_qdd)
+            Jd_qd = skel.getJacobianClassicDeriv(node, self._zero3, self._world)[0:3] @ qd
+            err = so3_log(rot @ node.getWorldTransform().rotation().T)
+            alpha = kp * err - kd * (J @ qd)
+            Jq.append(J)
+            bq.append(alpha - Jd_qd)
+            if e0 > 0.0:
+                w = w * (1.0 + float(err @ err) / (e0 * e0))
+            wq += [w] * 3
+        k = 4 * len(pts)
+        nf = 3 * k
+        nx = nf + n
+        points = np.vstack(pts) if pts else np.zeros((0, 3))
+        Jc = np.concatenate(Jc_parts).reshape(nf, n) if pts else np.zeros((0, n))
 
-        # constraints: general rows [floating base (6); stance feet (6 each); friction (4 per corner)]
-        n_st = sum(stance)
-        n_eq = 6 + 6 * n_st
-        n_in = 5 * k
-        A = np.zeros((n_eq + n_in, nx))
-        lo = np.zeros(n_eq + n_in)
-        hi = np.zeros(n_eq + n_in)
+        H = np.zeros((nx, nx))
+        grad = np.zeros(nx)
+        A_q = np.vstack(Jq)
+        w_q = np.array(wq)
+        WA = A_q * w_q[:, None]
+        H[nf:, nf:] = 2.0 * (A_q.T @ WA)
+        grad[nf:] = -2.0 * (WA.T @ np.concatenate(bq))
+        if k:
+            # CoM acceleration (Newton: cdd = sum phi + g) and angular momentum rate (Euler, / m)
+            cdd_star = t.com_acc + g.kp_com * (t.com_pos - c) + g.kd_com * (t.com_vel - cd)
+            L = self.centroidal_momentum_matrix(M) @ qd
+            Rx = _skew_stack(points - c).transpose(1, 0, 2).reshape(3, nf)  # [r_1]x ... [r_k]x
+            S = np.tile(np.eye(3), (1, k))
+            F = np.vstack([np.sqrt(g.w_com) * S, np.sqrt(g.w_momentum) * Rx])
+            y = np.concatenate([np.sqrt(g.w_com) * (cdd_star - _G), np.sqrt(g.w_momentum) * (-g.k_momentum * L / m)])
+            H[:nf, :nf] = 2.0 * (F.T @ F)
+            grad[:nf] = -2.0 * (F.T @ y)
+        # posture and regularisation (diagonal)
+        d = np.arange(nx)
+        H[d, d] += 2.0 * np.concatenate([np.full(nf, g.w_force), np.full(6, g.w_qdd), self._w_posture + g.w_qdd])
+        grad[nf + 6 :] -= 2.0 * self._w_posture * (g.kp_posture * (self._posture - q[6:]) - g.kd_posture * qd[6:])
+
+        # constraints: [floating base (6); stance feet (6 each)] equalities, then friction (5 per corner)
+        n_eq = 6 + 6 * len(eq_J)
+        A = np.zeros((n_eq + 5 * k, nx))
+        lo = np.empty(n_eq + 5 * k)
         A[0:6, :nf] = -Jc[:, 0:6].T
         A[0:6, nf:] = M[0:6] / m
-        lo[0:6] = hi[0:6] = -h[0:6] / m
-        r = 6
-        for i in (0, 1):
-            if stance[i]:
-                A[r : r + 6, nf:] = feet_J[i]
-                lo[r : r + 6] = hi[r : r + 6] = -feet_b[i] - g.k_stance * feet_v[i]
-                r += 6
-        mu = self._mu
-        for j in range(k):
-            ix, iy, iz = 3 * j, 3 * j + 1, 3 * j + 2
-            for axis in (ix, iy):  # -mu phi_z <= phi_axis <= mu phi_z as two one-sided rows
-                A[r, axis], A[r, iz] = 1.0, -mu
-                lo[r], hi[r] = -_INF, 0.0
-                A[r + 1, axis], A[r + 1, iz] = 1.0, mu
-                lo[r + 1], hi[r + 1] = 0.0, _INF
-                r += 2
-            A[r, iz] = 1.0
-            lo[r], hi[r] = g.min_normal_force / m, _INF
-            r += 1
-        sense = np.zeros(n_eq + n_in, dtype=np.int32)
-        sense[:n_eq] = 5
+        lo[0:6] = -h[0:6] / m
+        if eq_J:
+            A[6:n_eq, nf:] = np.vstack(eq_J)
+            lo[6:n_eq] = np.concatenate(eq_b)
+        hi = lo.copy()
+        if k:
+            Af, lof, hif = self._friction_rows(k)
+            A[n_eq:, :nf] = Af
+            lo[n_eq:] = lof
+            hi[n_eq:] = hif
+        sense = self._sense_cache.get((n_eq, k))
+        if sense is None:
+            sense = np.zeros(n_eq + 5 * k, dtype=np.int32)
+            sense[:n_eq] = 5  # equality
+            self._sense_cache[(n_eq, k)] = sense
         x, _fval, exitflag, _info = daqp.solve(H, grad, A, hi, lo, sense)
         exitflag = int(exitflag)
         if exitflag in (1, 2):
             x = np.asarray(x)
-            phi = x[:nf]
             qdd = x[nf:]
-            f = m * phi
+            f = m * x[:nf]
             tau = (M @ qdd + h - Jc.T @ f)[6:]
         else:
             qdd = np.zeros(n)
@@ -437,3 +445,12 @@ class InverseDynamicsController:
             tau = h[6:].copy()
         tau = np.clip(tau, -self._tau_max, self._tau_max)
         return IDSolution(tau=tau, qdd=qdd, forces=f.reshape(k, 3), points=points, exitflag=exitflag)
+
+
+def _skew_stack(r: np.ndarray) -> np.ndarray:
+    """Cross-product matrices of the rows of r (k, 3) -> (k, 3, 3)."""
+    out = np.zeros((len(r), 3, 3))
+    out[:, 0, 1], out[:, 0, 2] = -r[:, 2], r[:, 1]
+    out[:, 1, 0], out[:, 1, 2] = r[:, 2], -r[:, 0]
+    out[:, 2, 0], out[:, 2, 1] = -r[:, 1], r[:, 0]
+    return out

@@ -159,7 +159,7 @@ ObstacleSpec = tuple[Sequence[float], Sequence[float]]
 #: the whole-body controllers of the plant (``PlantConfig.controller``)
 CONTROLLERS: tuple[str, ...] = ("velocity", "torque")
 #: DART time step [s] of each controller when ``PlantConfig.internal_dt`` is None
-DEFAULT_INTERNAL_DT: Mapping[str, float] = {"velocity": 0.005, "torque": 0.002}
+DEFAULT_INTERNAL_DT: Mapping[str, float] = {"velocity": 0.005, "torque": 0.005}
 
 
 def default_urdf_path() -> Path:
@@ -200,7 +200,7 @@ class PlantConfig:
         control_period: duration of one ``step`` call [s].
         internal_dt: DART time step [s]; ``control_period`` must be a multiple.
             None (the default) = the controller's default, ``DEFAULT_INTERNAL_DT``
-            (0.005 s velocity, 0.002 s torque); after construction it always holds
+            (0.005 s for both controllers); after construction it always holds
             the resolved number.
         controller: "velocity" (default): the velocity-level WBC (``cosim.wbc``)
             with DART VELOCITY actuators; "torque": the inverse-dynamics QP
