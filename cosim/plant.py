@@ -1,4 +1,4 @@
-"""Headless DART HRP-4 plant with velocity-level whole-body control.
+"""Headless DART HRP-4 plant with velocity-level or torque-level whole-body control.
 
 @system HRP4Plant
     inputs (one call of ``step`` per control period T = 0.01 s):
@@ -16,7 +16,7 @@
         contact_right (bool), base_pos (3,) [m], base_rpy (3,) [rad]
         events: obstacle_contact, sole_sole_contact, fall (time, position)
         fallen (bool)
-    parameters: PlantConfig
+    parameters: PlantConfig (``controller`` = "velocity" (default) or "torque")
     state: PlantState (positions, velocities, world time, controller and
         measurement memory, pending pushes, events), see save_state/restore_state
 
@@ -97,6 +97,33 @@ margin below 1 keeps the soles flatter but the kinematic whole-body
 controller does not know the limits, and the measured ZMP of normal walking
 already reaches the sole edges at contact changes: with 0.9 or 0.95 some
 10 s IS-MPC walks fall, so the default is 1 (the physical bound itself).
+
+Torque control
+--------------
+With ``PlantConfig.controller = "torque"`` the joints use DART ``FORCE``
+actuators and the inverse-dynamics QP of ``cosim.id_wbc`` computes their
+torques from the generator's CoM acceleration, feet and torso references,
+the contact forces at the corners of the stance soles being decision variables
+(friction pyramid, unilateral): the CoP is bounded by the forces themselves, so
+the CoP-based ankle limits above (and ``ankle_torque_limit``) do not apply.  The
+QP is solved every ``IDGains.qp_every`` DART steps (default 1: every step) and
+its torques are held in between.  At DART step i = 0..n-1 of a period, with
+s = T - i dt the time left to the end of the period (where the references are):
+
+    CoM    c* = c_ref - s v_ref + s^2/2 a_ref,  cd* = v_ref - s a_ref,  cdd* = a_ref
+    feet   p* = p_ref - s v_ref + s^2/2 a_f,    v* = v_ref - s a_f,     a_f = (v_ref - v_ref,prev) / T
+    yaws   psi* = psi_ref - s r,  r = (psi_ref - psi_ref,prev) / T  (feet, torso)
+
+(constant acceleration over the period; ``v_ref,prev`` and ``psi_ref,prev``, the
+previous period's references, i.e. the references at the current time, are the
+controller memory kept in ``PlantState.controller_memory``).  A foot is a
+contact of the QP while its reference velocity is zero and DART reports a
+contact on its sole in the last DART step (any force: a stance sole the QP
+happens to unload stays a support).  ``control_enabled = False`` switches the
+joints back to ``VELOCITY`` actuators with zero command (the stiff robot of the
+velocity plant).  The default DART step is 5 ms for both controllers
+(``DEFAULT_INTERNAL_DT``): contact is stable with it, and 2 ms neither improved
+the walk nor the push recovery (measured on push_recovery).
 
 Events
 ------

@@ -21,6 +21,7 @@ from cosim.plant import (  # noqa: E402
     TaskReferences,
     default_urdf_path,
 )
+from cosim.id_wbc import IDGains  # noqa: E402
 from cosim.wbc import WBCGains, rotz, so3_log  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
@@ -467,3 +468,131 @@ def test_walks_10s_on_ismpc_references():
     assert com_err < 0.005
     assert single_support > 300
     assert not [e for e in plant.events if e.kind == "sole_sole_contact"]
+
+
+# --------------------------------------------------------------------------- torque controller (cosim.id_wbc)
+def _torque_plant(**kw) -> HRP4Plant:
+    return HRP4Plant(PlantConfig(controller="torque", **kw))
+
+
+def test_torque_config():
+    assert PlantConfig().controller == "velocity"
+    assert PlantConfig().internal_dt == 0.005
+    assert PlantConfig(controller="torque").internal_dt == 0.005
+    assert PlantConfig(controller="torque", internal_dt=0.002).steps_per_period == 5
+    with pytest.raises(ValueError, match="controller"):
+        PlantConfig(controller="Torque")
+    with pytest.raises(ValueError, match="qp_every"):
+        IDGains(qp_every=0)
+    with pytest.raises(ValueError, match="cop_margin"):
+        IDGains(cop_margin=1.5)
+    with pytest.raises(ValueError, match="id_gains"):
+        PlantConfig(controller="torque", id_gains=WBCGains())
+    plant = _torque_plant()
+    joints = [plant.skeleton.getJoint(i) for i in range(1, plant.skeleton.getNumJoints())]
+    assert {j.getActuatorType() for j in joints if j.getNumDofs()} == {dart.dynamics.ActuatorType.FORCE}
+
+
+def test_centroidal_momentum_matrix_matches_body_sum():
+    """A_L qd (from the mass matrix) = sum_i I_i w_i + m_i (c_i - c) x v_i, at a random state."""
+    plant = _torque_plant()
+    skel = plant.skeleton
+    rng = np.random.default_rng(1)
+    skel.setPositions(skel.getPositions() + 0.2 * rng.standard_normal(skel.getNumDofs()))
+    skel.setVelocities(rng.standard_normal(skel.getNumDofs()))
+    c = skel.getCOM()
+    L = np.zeros(3)
+    for i in range(skel.getNumBodyNodes()):
+        bn = skel.getBodyNode(i)
+        R = bn.getWorldTransform().rotation()
+        L += R @ bn.getInertia().getMoment() @ R.T @ bn.getAngularVelocity()
+        L += bn.getMass() * np.cross(bn.getCOM() - c, bn.getCOMLinearVelocity())
+    np.testing.assert_allclose(plant._idc.angular_momentum(), L, atol=1e-9)
+
+
+def test_torque_stands_still_zmp_under_com():
+    plant = _torque_plant()
+    m0 = plant.measure()
+    refs = TaskReferences.standing(m0)
+    for _ in range(100):
+        m = plant.step(refs)
+        assert plant._last_id.exitflag in (1, 2)
+    assert not plant.fallen and plant.events == []
+    assert np.linalg.norm(m.com_pos - m0.com_pos) < 1e-4
+    assert np.linalg.norm(m.com_vel) < 1e-4
+    assert np.linalg.norm(m.zmp - m.com_pos[:2]) < 0.002
+    assert m.contact_left and m.contact_right
+    assert plant.ground_reaction_force[2] == pytest.approx(plant.mass * G, rel=0.01)
+    assert plant._last_id.forces.shape == (8, 3)
+
+
+def test_torque_contact_forces_in_friction_pyramid():
+    """A lateral push on a robot with little friction: the QP's forces stay in the pyramid."""
+    mu = 0.4
+    plant = _torque_plant(friction=mu)
+    refs = TaskReferences.standing(plant.measure())
+    plant.step(refs)
+    plant.apply_push((0.0, 80.0, 0.0), 0.1, body="torso")
+    worst = -math.inf
+    tangential = 0.0
+    for _ in range(60):
+        plant.step(refs)
+        f = plant._last_id.forces
+        assert np.all(f[:, 2] >= -1e-6)
+        worst = max(worst, float(np.max(np.abs(f[:, :2]) - mu * f[:, 2:3])))
+        tangential = max(tangential, float(np.max(np.abs(f[:, :2]) / np.maximum(f[:, 2:3], 1e-9))))
+    print(f"friction: max |f_t| - mu f_z = {worst:.2e} N, max |f_t| / f_z = {tangential:.3f} (mu = {mu})")
+    assert worst < 1e-6
+    assert tangential > 0.05  # the push does load the friction
+    assert not plant.fallen
+
+
+def test_torque_push_changes_momentum_by_impulse():
+    """Under torque control, m dv = push impulse + contact impulse + m g t, and the robot recovers."""
+    plant = _torque_plant()
+    refs = TaskReferences.standing(plant.measure())
+    for _ in range(20):
+        plant.step(refs)
+    F = np.array([40.0, 60.0, 0.0])
+    duration = 0.05
+    T = plant.config.control_period
+    v0 = plant.measure().com_vel.copy()
+    plant.apply_push(F, duration, body="torso")
+    contact_impulse = np.zeros(3)
+    n = 10
+    for _ in range(n):
+        plant.step(refs)
+        contact_impulse += plant.ground_reaction_force * T
+    M = plant.mass
+    push_impulse = M * (plant.measure().com_vel - v0) - contact_impulse - M * np.array([0, 0, -G]) * n * T
+    ratio = float(push_impulse @ F / (F @ F * duration))
+    print(f"torque push: impulse ratio {ratio:.5f}")
+    assert ratio == pytest.approx(1.0, abs=0.02)
+    assert np.linalg.norm(np.cross(push_impulse, F)) / (F @ F * duration) < 0.02
+    for _ in range(150):
+        m = plant.step(refs)
+    assert not plant.fallen
+    assert np.linalg.norm(m.com_vel) < 0.02
+
+
+def test_torque_save_restore_bit_identical():
+    plant = _torque_plant()
+    refs = TaskReferences.standing(plant.measure())
+    plant.step(refs)
+    plant.apply_push((30.0, -40.0, 0.0), 0.1)
+    plant.step(refs)
+    s = plant.save_state()
+    assert len(s.controller_memory) == 9
+    a = _trajectory(plant, refs, 30)
+    plant.restore_state(s)
+    b = _trajectory(plant, refs, 30)
+    assert np.array_equal(a, b)
+
+
+def test_torque_control_disabled_holds_posture():
+    plant = _torque_plant(control_enabled=False)
+    refs = TaskReferences.standing(plant.measure())
+    q0 = plant.skeleton.getPositions()[6:].copy()
+    for _ in range(20):
+        plant.step(refs)
+    assert np.max(np.abs(plant.skeleton.getPositions()[6:] - q0)) < 1e-6
