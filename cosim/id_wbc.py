@@ -291,9 +291,14 @@ class InverseDynamicsController:
         hb = np.linalg.solve(np.asarray(self._root.getRelativeJacobian()).T, M[0:6])
         return R @ hb[0:3] - skew(c - o) @ (R @ hb[3:6])
 
-    def angular_momentum(self) -> np.ndarray:
-        """Centroidal angular momentum L (3,) [N m s], world frame."""
-        return self.centroidal_momentum_matrix() @ self._skel.getVelocities()
+    def angular_momentum(self, M: np.ndarray | None = None) -> np.ndarray:
+        """Centroidal angular momentum L = A_L qd (3,) [N m s], world frame."""
+        if M is None:
+            M = self._skel.getMassMatrix()
+        T = self._base.getWorldTransform()
+        R = T.rotation()
+        hb = np.linalg.solve(np.asarray(self._root.getRelativeJacobian()).T, M[0:6] @ self._skel.getVelocities())
+        return R @ hb[0:3] - np.cross(self._skel.getCOM() - T.translation(), R @ hb[3:6])
 
     # ------------------------------------------------------------------ the QP
     def _friction_rows(self, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -399,7 +404,7 @@ class InverseDynamicsController:
         if k:
             # CoM acceleration (Newton: cdd = sum phi + g) and angular momentum rate (Euler, / m)
             cdd_star = t.com_acc + g.kp_com * (t.com_pos - c) + g.kd_com * (t.com_vel - cd)
-            L = self.centroidal_momentum_matrix(M) @ qd
+            L = self.angular_momentum(M)
             Rx = _skew_stack(points - c).transpose(1, 0, 2).reshape(3, nf)  # [r_1]x ... [r_k]x
             S = np.tile(np.eye(3), (1, k))
             F = np.vstack([np.sqrt(g.w_com) * S, np.sqrt(g.w_momentum) * Rx])
