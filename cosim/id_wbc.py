@@ -30,7 +30,9 @@ coordinates first, then the n_j joints):
 with M the mass matrix, h = Coriolis + gravity forces (``getCoriolisAndGravityForces``),
 S = [0 I] the joint selection, J_c (3 x n) the world linear Jacobian of contact
 point c and f_c (3,) [N] the ground force on it.  The contact points are the 4
-bottom corners of each sole box in contact.  The decision variables of the QP
+bottom corners of each sole box in contact, moved towards the sole centre by
+the factor ``IDGains.cop_margin`` (so the planned CoP keeps off the edges).  The
+decision variables of the QP
 are x = (phi, qdd) with phi = f / m (m the robot mass; forces per unit mass,
 [m/s^2], for conditioning).
 
@@ -112,16 +114,23 @@ class IDGains:
     ``kp_*`` [1/s^2] and ``kd_*`` [1/s] are PD gains on task errors (m or rad)
     giving a desired acceleration; ``w_*`` [-] weight the squared acceleration
     residuals (the angular-momentum one divided by the mass, see the module
-    docstring).  ``qp_every`` is how many DART steps one QP solution (the joint
-    torques) is held; ``k_stance`` [1/s] damps the velocity of a stance foot;
-    ``min_normal_force`` [N] is the least normal force per sole corner in contact;
-    ``w_posture_legs`` replaces ``w_posture`` for the joints between the soles and
-    the root (the legs are set by the feet, CoM and base tasks; a leg posture task
-    would resist the CoM motion).  ``orientation_soft_deg`` [deg] stiffens the
-    torso and base tasks with the size e of their orientation error: their weight
-    is w (1 + (e / e_0)^2) (0 = constant weight).  ``cop_margin`` in (0, 1] shrinks
-    the sole corners the QP puts forces on towards the sole centre (the planned CoP then stays that far from the edges, where a
-    small model error tips the foot).
+    docstring).  The CoM weight is by far the largest: the generator's CoM
+    acceleration (LIP behaviour) comes first, the other tasks give way.
+
+    Attributes (besides the PD gains and weights):
+        k_momentum: centroidal angular momentum damping, Ldot* = -k L [1/s].
+        k_stance: velocity damping of a stance foot, J qdd + Jdot qd = -k v [1/s].
+        w_posture_legs: posture weight of the leg joints (sole .. root); the legs
+            are set by the feet, CoM and base tasks, and a leg posture pull
+            resists the CoM motion (measured: the CoM velocity then lags its
+            reference by ~4 %, enough to make the nominal walk infeasible).
+        orientation_soft_deg: e_0 [deg]: the torso and base weights are
+            w (1 + (e / e_0)^2) for an orientation error e (0 = constant).
+        min_normal_force: least normal force per sole corner in contact [N].
+        cop_margin: (0, 1]: the sole corners the QP puts forces on, shrunk towards
+            the sole centre (the planned CoP stays that far from the edges,
+            where a small model error tips the foot).
+        qp_every: DART steps one QP solution (the joint torques) is held.
     """
 
     kp_com: float = 100.0

@@ -25,10 +25,12 @@ Simulation
 A headless ``dart.simulation.World`` holds a static ground box (top face at
 z = 0), the robot and optional static obstacle boxes standing on the ground.  A
 control period is ``control_period / internal_dt`` DART steps (default
-0.01 / 0.005 = 2).  The joint velocity command of the whole-body controller
-(``cosim.wbc``) is computed once per period and held (zero-order hold); the
-revolute joints use DART ``VELOCITY`` actuators, so the robot motion comes from
-DART's contact dynamics (positions are never written while it runs).
+0.01 / 0.005 = 2).  With the velocity controller (the default) the joint
+velocity command of the whole-body controller (``cosim.wbc``) is computed once
+per period and held (zero-order hold); the revolute joints use DART
+``VELOCITY`` actuators, so the robot motion comes from DART's contact dynamics
+(positions are never written while it runs).  The torque controller is
+described under "Torque control" below.
 
 ``world.step(False)`` is used for every internal step: ``world.step()`` (reset
 = True) clears the commands and the external forces after each step, which
