@@ -1,0 +1,470 @@
+"""Torque-level whole-body control: an inverse-dynamics QP for a floating-base biped in DART.
+
+@system InverseDynamicsController
+    inputs (one call of ``compute`` per QP, i.e. every ``IDGains.qp_every`` DART steps):
+        skeleton state (read from DART)  q (n,), qd (n,), n = 6 + n_j
+        IDTargets (world frame, SI, at the current time t):
+            com_pos, com_vel, com_acc          (3,)  [m], [m/s], [m/s^2]
+            lfoot_pos, lfoot_vel, lfoot_acc    (3,)  [m], [m/s], [m/s^2]  sole frame origin
+            lfoot_rot (3,3) [-], lfoot_angvel (3,) [rad/s]                desired orientation
+            rfoot_* likewise
+            torso_rot, base_rot                (3,3) [-]
+            lfoot_stance, rfoot_stance         bool  the foot is a contact (fixed) foot
+    outputs:
+        joint torques tau_j (n_j,) [N m] for DART FORCE actuators;
+        IDSolution: qdd (n,) [rad/s^2, m/s^2], contact forces (k, 3) [N] at the
+        sole corners (world frame), their points (k, 3) [m], solver exit flag
+    parameters:
+        IDGains (PD gains [1/s^2], [1/s], task weights [-], regularisation [-]),
+        friction coefficient mu [-], joint effort limits (n_j,) [N m],
+        posture q_j0 (n_j,) [rad]
+    state: none (a pure function of the skeleton state and the targets)
+
+Math
+----
+Equations of motion of the floating-base robot (DART ordering: the 6 free-joint
+coordinates first, then the n_j joints):
+
+    M(q) qdd + h(q, qd) = S^T tau + sum_c J_c(q)^T f_c,
+
+with M the mass matrix, h = Coriolis + gravity forces (``getCoriolisAndGravityForces``),
+S = [0 I] the joint selection, J_c (3 x n) the world linear Jacobian of contact
+point c and f_c (3,) [N] the ground force on it.  The contact points are the 4
+bottom corners of each sole box in contact, moved towards the sole centre by
+the factor ``IDGains.cop_margin`` (so the planned CoP keeps off the edges).  The
+decision variables of the QP
+are x = (phi, qdd) with phi = f / m (m the robot mass; forces per unit mass,
+[m/s^2], for conditioning).
+
+Hard constraints:
+
+* floating base (the 6 unactuated rows, divided by m):
+  M_b qdd / m - J_cb^T phi = -h_b / m;
+* each stance foot (6 rows): J_f qdd + Jdot_f qd = -k_stance v_f, with J_f the
+  world Jacobian [angular; linear] of the sole frame (``getWorldJacobian``) and
+  Jdot_f its classical time derivative (``getJacobianClassicDeriv`` in the world
+  frame), v_f the sole's spatial velocity (the damping keeps drift from
+  accumulating; 0 = pure rigid contact);
+* linearised friction pyramid at each corner (flat ground, world z normal):
+  |phi_x| <= mu phi_z, |phi_y| <= mu phi_z, phi_z >= phi_min (>= 0).
+
+Cost (sum of weighted squared residuals; every feedback term is a PD):
+
+* CoM acceleration: the Newton equation m cdd = sum f + m g makes the CoM task
+  linear in the forces, cdd = sum phi + g, with the target
+  cdd* = cdd_ref + Kp (c_ref - c) + Kd (cd_ref - cd)                 [m/s^2];
+* centroidal angular momentum damping: Ldot = sum (p_c - c) x f_c (the Euler
+  equation about the CoM; pushes are not known to the controller), target
+  Ldot* = -K_L L, with L = A_L qd [N m s].  A_L comes from the mass matrix: the
+  free-joint rows M_b qd are the generalised momentum of the base coordinates,
+  i.e. J_rel^T (L_o^B, P^B) with J_rel the free joint's relative Jacobian and
+  (L_o^B, P^B) the spatial momentum about the base origin o in the base frame,
+  so with R the base rotation
+      (L_o, P) = blockdiag(R, R) J_rel^{-T} M_b qd,     L = L_o - (c - o) x P.
+  (dartpy 6.20's FreeJoint uses world-frame [w; v] velocities, J_rel =
+  blockdiag(R^T, R^T): then A_L = M[0:3] - [c - o]x M[3:6]; the general form
+  above works for either convention.)  The residual is divided by m;
+* swing foot (6D): J_f qdd + Jdot_f qd = a_f*, linear part
+  a* = a_ref + Kp (p_ref - p) + Kd (v_ref - v), angular part
+  alpha* = Kp log(R_ref R^T) + Kd (w_ref - w);
+* torso and base orientation (angular rows only): alpha* = Kp log(R_ref R^T) - Kd w,
+  with a weight that grows with the error e = |log(R_ref R^T)|, w (1 + (e / e_0)^2):
+  they give way to the CoM task for small leans but not without bound (a
+  torso that gives way entirely runs away in the hip strategy, 35 deg in 0.3 s);
+* posture: qdd_j* = Kp (q_j0 - q_j) - Kd qd_j (a much lower weight on the leg
+  joints, which the feet, CoM and base tasks already determine: a posture
+  pull there fights the CoM acceleration);
+* regularisation: w_qdd ||qdd||^2 + w_force ||phi||^2.
+
+The QP min 1/2 x^T H x + g^T x subject to the constraints is solved with DAQP.
+The joint torques are the actuated rows of the inverse dynamics,
+
+    tau = (M qdd + h - J_c^T f)[6:],
+
+clipped to the joint effort limits.  Priorities are set by the weights: the CoM
+task has the largest, so when the references ask for a centre of pressure
+outside the soles the QP keeps the CoM acceleration and lets the angular
+momentum, the torso / base orientation, the swing foot and the posture give way
+(e.g. the upper body rotates: the "hip strategy").  A foot that leaves the
+ground is a swing foot: its forces are not variables, so the QP never pulls
+on the ground.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+import daqp
+import dartpy as dart
+import numpy as np
+
+from cosim.wbc import so3_log
+
+__all__ = ["IDGains", "IDSolution", "IDTargets", "InverseDynamicsController", "skew"]
+
+_G = np.array([0.0, 0.0, -9.81])
+_INF = 1.0e30  # DAQP's "no bound"
+
+
+@dataclass(frozen=True)
+class IDGains:
+    """Gains and weights of the inverse-dynamics QP (SI units).
+
+    ``kp_*`` [1/s^2] and ``kd_*`` [1/s] are PD gains on task errors (m or rad)
+    giving a desired acceleration; ``w_*`` [-] weight the squared acceleration
+    residuals (the angular-momentum one divided by the mass, see the module
+    docstring).  The CoM weight is by far the largest: the generator's CoM
+    acceleration (LIP behaviour) comes first, the other tasks give way.
+
+    Attributes (besides the PD gains and weights):
+        k_momentum: centroidal angular momentum damping, Ldot* = -k L [1/s].
+        k_stance: velocity damping of a stance foot, J qdd + Jdot qd = -k v [1/s].
+        w_posture_legs: posture weight of the leg joints (sole .. root); the legs
+            are set by the feet, CoM and base tasks, and a leg posture pull
+            resists the CoM motion (measured: the CoM velocity then lags its
+            reference by ~4 %, enough to make the nominal walk infeasible).
+        orientation_soft_deg: e_0 [deg]: the torso and base weights are
+            w (1 + (e / e_0)^2) for an orientation error e (0 = constant).
+        min_normal_force: least normal force per sole corner in contact [N].
+        cop_margin: (0, 1]: the sole corners the QP puts forces on, shrunk towards
+            the sole centre (the planned CoP stays that far from the edges,
+            where a small model error tips the foot).
+        qp_every: DART steps one QP solution (the joint torques) is held.
+    """
+
+    kp_com: float = 100.0
+    kd_com: float = 20.0
+    kp_foot: float = 900.0
+    kd_foot: float = 60.0
+    kp_torso: float = 200.0
+    kd_torso: float = 28.0
+    kp_base: float = 200.0
+    kd_base: float = 28.0
+    k_momentum: float = 5.0
+    kp_posture: float = 100.0
+    kd_posture: float = 20.0
+    k_stance: float = 10.0
+    w_com: float = 1000.0
+    w_momentum: float = 0.1
+    w_swing: float = 1.0
+    w_torso: float = 0.02
+    w_base: float = 0.02
+    w_posture: float = 0.01
+    w_posture_legs: float = 1.0e-5
+    w_qdd: float = 1.0e-6
+    w_force: float = 1.0e-4
+    min_normal_force: float = 0.0
+    orientation_soft_deg: float = 10.0
+    cop_margin: float = 0.85
+    qp_every: int = 1
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if f.name == "qp_every":
+                if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                    raise ValueError(f"IDGains.qp_every: must be an integer >= 1, got {v!r}")
+                continue
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0.0:
+                raise ValueError(f"IDGains.{f.name}: must be a finite number >= 0, got {v!r}")
+        if not 0.0 < self.cop_margin <= 1.0:
+            raise ValueError(f"IDGains.cop_margin: must be in (0, 1], got {self.cop_margin!r}")
+        if self.w_qdd <= 0.0 or self.w_force <= 0.0:
+            raise ValueError("IDGains: w_qdd and w_force must be > 0 (the QP Hessian must be positive definite)")
+
+
+@dataclass
+class IDTargets:
+    """Desired task quantities at the current time (world frame, SI units)."""
+
+    com_pos: np.ndarray
+    com_vel: np.ndarray
+    com_acc: np.ndarray
+    lfoot_pos: np.ndarray
+    lfoot_vel: np.ndarray
+    lfoot_acc: np.ndarray
+    lfoot_rot: np.ndarray
+    lfoot_angvel: np.ndarray
+    rfoot_pos: np.ndarray
+    rfoot_vel: np.ndarray
+    rfoot_acc: np.ndarray
+    rfoot_rot: np.ndarray
+    rfoot_angvel: np.ndarray
+    torso_rot: np.ndarray
+    base_rot: np.ndarray
+    lfoot_stance: bool = True
+    rfoot_stance: bool = True
+
+
+@dataclass
+class IDSolution:
+    """One QP solution.
+
+    Attributes:
+        tau: joint torques after clipping (n_j,) [N m].
+        qdd: generalised accelerations (n,).
+        forces: ground forces on the contact points (k, 3) [N], world frame.
+        points: the contact points (k, 3) [m], world frame (4 per stance sole).
+        exitflag: DAQP's exit flag (1, 2: optimal; otherwise the torques are the
+            gravity-compensating fallback, see ``InverseDynamicsController.compute``).
+    """
+
+    tau: np.ndarray
+    qdd: np.ndarray
+    forces: np.ndarray
+    points: np.ndarray
+    exitflag: int
+
+
+def skew(a: np.ndarray) -> np.ndarray:
+    """Cross-product matrix [a]x with [a]x b = a x b."""
+    return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+
+
+class InverseDynamicsController:
+    """Inverse-dynamics QP whole-body controller (see the module docstring).
+
+    Args:
+        skeleton: the DART skeleton (FreeJoint root, 6 DoFs first).
+        gains: gains and weights.
+        lfoot, rfoot, torso: body nodes of the two sole frames and the torso.
+        sole_corners: (left, right) bottom corners of each sole, (4, 3) each, in
+            the sole body frame [m].
+        posture: joint reference of the posture task (n_j,) [rad].
+        friction: Coulomb friction coefficient of the sole-ground contact [-].
+        effort_limits: joint torque limits (n_j,) [N m] (inf = none).
+    """
+
+    def __init__(
+        self,
+        skeleton,
+        gains: IDGains,
+        lfoot,
+        rfoot,
+        torso,
+        sole_corners: tuple[np.ndarray, np.ndarray],
+        posture: np.ndarray,
+        friction: float,
+        effort_limits: np.ndarray,
+    ) -> None:
+        self._skel = skeleton
+        self.gains = gains
+        self._feet = (lfoot, rfoot)
+        self._torso = torso
+        self._base = skeleton.getRootBodyNode()
+        self._root = skeleton.getRootJoint()
+        self._n = int(skeleton.getNumDofs())
+        self._nj = self._n - 6
+        self._mass = float(skeleton.getMass())
+        corners = [np.asarray(c, dtype=float).reshape(4, 3) for c in sole_corners]
+        mid = [c.mean(axis=0) for c in corners]
+        self._corners = tuple(m + gains.cop_margin * (c - m) for c, m in zip(corners, mid))
+        posture = np.asarray(posture, dtype=float)
+        if posture.shape != (self._nj,):
+            raise ValueError(f"posture: expected shape ({self._nj},), got {posture.shape}")
+        lim = np.asarray(effort_limits, dtype=float)
+        if lim.shape != (self._nj,) or np.any(lim <= 0.0):
+            raise ValueError(f"effort_limits: expected {self._nj} values > 0 (inf = unlimited)")
+        if not (friction >= 0.0 and math.isfinite(friction)):
+            raise ValueError(f"friction: must be a finite number >= 0, got {friction!r}")
+        self._posture = posture.copy()
+        # posture weight per joint: the leg chains (sole .. root) get w_posture_legs
+        self._w_posture = np.full(self._nj, gains.w_posture)
+        for foot in self._feet:
+            bn = foot
+            while bn is not None:
+                joint = bn.getParentJoint()
+                for i in range(joint.getNumDofs()):
+                    k = joint.getIndexInSkeleton(i) - 6
+                    if k >= 0:
+                        self._w_posture[k] = gains.w_posture_legs
+                bn = bn.getParentBodyNode()
+        self._tau_max = lim.copy()
+        self._mu = float(friction)
+        self._zero3 = np.zeros(3)
+        self._world = dart.dynamics.Frame.World()
+        self._friction_cache: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        self._sense_cache: dict[tuple[int, int], np.ndarray] = {}
+
+    # ------------------------------------------------------------------ helpers
+    def centroidal_momentum_matrix(self, M: np.ndarray | None = None) -> np.ndarray:
+        """A_L (3, n): the centroidal angular momentum L = A_L qd [N m s] (module docstring)."""
+        if M is None:
+            M = self._skel.getMassMatrix()
+        T = self._base.getWorldTransform()
+        R = T.rotation()
+        o = T.translation()
+        c = self._skel.getCOM()
+        # spatial momentum about o in base coordinates: J_rel^{-T} M_b qd
+        hb = np.linalg.solve(np.asarray(self._root.getRelativeJacobian()).T, M[0:6])
+        return R @ hb[0:3] - skew(c - o) @ (R @ hb[3:6])
+
+    def angular_momentum(self, M: np.ndarray | None = None) -> np.ndarray:
+        """Centroidal angular momentum L = A_L qd (3,) [N m s], world frame."""
+        if M is None:
+            M = self._skel.getMassMatrix()
+        T = self._base.getWorldTransform()
+        R = T.rotation()
+        hb = np.linalg.solve(np.asarray(self._root.getRelativeJacobian()).T, M[0:6] @ self._skel.getVelocities())
+        return R @ hb[0:3] - np.cross(self._skel.getCOM() - T.translation(), R @ hb[3:6])
+
+    # ------------------------------------------------------------------ the QP
+    def _friction_rows(self, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Friction-pyramid rows on phi (5 per corner) and their lower / upper bounds, cached by k."""
+        hit = self._friction_cache.get(k)
+        if hit is None:
+            mu = self._mu
+            A = np.zeros((5 * k, 3 * k))
+            lo = np.zeros(5 * k)
+            hi = np.zeros(5 * k)
+            for j in range(k):
+                r, ix, iy, iz = 5 * j, 3 * j, 3 * j + 1, 3 * j + 2
+                # -mu phi_z <= phi_x, phi_y <= mu phi_z as one-sided rows; phi_z >= phi_min
+                A[r, [ix, iz]] = (1.0, -mu)
+                A[r + 1, [ix, iz]] = (1.0, mu)
+                A[r + 2, [iy, iz]] = (1.0, -mu)
+                A[r + 3, [iy, iz]] = (1.0, mu)
+                A[r + 4, iz] = 1.0
+                lo[r : r + 5] = (-_INF, 0.0, -_INF, 0.0, self.gains.min_normal_force / self._mass)
+                hi[r : r + 5] = (0.0, _INF, 0.0, _INF, _INF)
+            hit = (A, lo, hi)
+            self._friction_cache[k] = hit
+        return hit
+
+    def compute(self, t: IDTargets) -> IDSolution:
+        """Solve the QP for the current skeleton state; return torques, accelerations and forces.
+
+        If DAQP does not report an optimal solution (it should not happen: f = 0
+        with free-fall accelerations is always feasible) the torques are
+        tau = h_j (gravity and Coriolis compensation of the joints) and
+        ``exitflag`` says why.
+        """
+        g = self.gains
+        skel = self._skel
+        n, m = self._n, self._mass
+        q = skel.getPositions()
+        qd = skel.getVelocities()
+        M = skel.getMassMatrix()
+        h = skel.getCoriolisAndGravityForces()
+        c = skel.getCOM()
+        cd = skel.getCOMLinearVelocity()
+        stance = (bool(t.lfoot_stance), bool(t.rfoot_stance))
+
+        # motion tasks on qdd, stacked: rows J, targets b (= desired acceleration - Jdot qd), weights w
+        Jq: list[np.ndarray] = []
+        bq: list[np.ndarray] = []
+        wq: list[float] = []
+        eq_J: list[np.ndarray] = []  # stance feet: J qdd = -Jdot qd - k_stance v
+        eq_b: list[np.ndarray] = []
+        pts: list[np.ndarray] = []
+        Jc_parts: list[np.ndarray] = []
+        feet = (
+            (t.lfoot_pos, t.lfoot_vel, t.lfoot_acc, t.lfoot_rot, t.lfoot_angvel),
+            (t.rfoot_pos, t.rfoot_vel, t.rfoot_acc, t.rfoot_rot, t.rfoot_angvel),
+        )
+        for i, node in enumerate(self._feet):
+            J = skel.getWorldJacobian(node, self._zero3)
+            Jd_qd = skel.getJacobianClassicDeriv(node, self._zero3, self._world) @ qd
+            v = J @ qd
+            T = node.getWorldTransform()
+            R, p = T.rotation(), T.translation()
+            if stance[i]:
+                eq_J.append(J)
+                eq_b.append(-Jd_qd - g.k_stance * v)
+                r = self._corners[i] @ R.T  # (4, 3) corner offsets, world
+                pts.append(p + r)
+                # linear Jacobian of each corner: J_v - [r]x J_w
+                Jc_parts.append(J[None, 3:6] - np.einsum("cij,jn->cin", _skew_stack(r), J[0:3]))
+            else:
+                pos, vel, acc, rot, w_ref = feet[i]
+                ang = g.kp_foot * so3_log(rot @ R.T) + g.kd_foot * (w_ref - v[0:3])
+                lin = acc + g.kp_foot * (pos - p) + g.kd_foot * (vel - v[3:6])
+                Jq.append(J)
+                bq.append(np.concatenate([ang, lin]) - Jd_qd)
+                wq += [g.w_swing] * 6
+        e0 = math.radians(g.orientation_soft_deg)
+        for node, rot, kp, kd, w in (
+            (self._torso, t.torso_rot, g.kp_torso, g.kd_torso, g.w_torso),
+            (self._base, t.base_rot, g.kp_base, g.kd_base, g.w_base),
+        ):
+            J = skel.getWorldJacobian(node, self._zero3)[0:3]
+            Jd_qd = skel.getJacobianClassicDeriv(node, self._zero3, self._world)[0:3] @ qd
+            err = so3_log(rot @ node.getWorldTransform().rotation().T)
+            alpha = kp * err - kd * (J @ qd)
+            Jq.append(J)
+            bq.append(alpha - Jd_qd)
+            if e0 > 0.0:
+                w = w * (1.0 + float(err @ err) / (e0 * e0))
+            wq += [w] * 3
+        k = 4 * len(pts)
+        nf = 3 * k
+        nx = nf + n
+        points = np.vstack(pts) if pts else np.zeros((0, 3))
+        Jc = np.concatenate(Jc_parts).reshape(nf, n) if pts else np.zeros((0, n))
+
+        H = np.zeros((nx, nx))
+        grad = np.zeros(nx)
+        A_q = np.vstack(Jq)
+        w_q = np.array(wq)
+        WA = A_q * w_q[:, None]
+        H[nf:, nf:] = 2.0 * (A_q.T @ WA)
+        grad[nf:] = -2.0 * (WA.T @ np.concatenate(bq))
+        if k:
+            # CoM acceleration (Newton: cdd = sum phi + g) and angular momentum rate (Euler, / m)
+            cdd_star = t.com_acc + g.kp_com * (t.com_pos - c) + g.kd_com * (t.com_vel - cd)
+            L = self.angular_momentum(M)
+            Rx = _skew_stack(points - c).transpose(1, 0, 2).reshape(3, nf)  # [r_1]x ... [r_k]x
+            S = np.tile(np.eye(3), (1, k))
+            F = np.vstack([np.sqrt(g.w_com) * S, np.sqrt(g.w_momentum) * Rx])
+            y = np.concatenate([np.sqrt(g.w_com) * (cdd_star - _G), np.sqrt(g.w_momentum) * (-g.k_momentum * L / m)])
+            H[:nf, :nf] = 2.0 * (F.T @ F)
+            grad[:nf] = -2.0 * (F.T @ y)
+        # posture and regularisation (diagonal)
+        d = np.arange(nx)
+        H[d, d] += 2.0 * np.concatenate([np.full(nf, g.w_force), np.full(6, g.w_qdd), self._w_posture + g.w_qdd])
+        grad[nf + 6 :] -= 2.0 * self._w_posture * (g.kp_posture * (self._posture - q[6:]) - g.kd_posture * qd[6:])
+
+        # constraints: [floating base (6); stance feet (6 each)] equalities, then friction (5 per corner)
+        n_eq = 6 + 6 * len(eq_J)
+        A = np.zeros((n_eq + 5 * k, nx))
+        lo = np.empty(n_eq + 5 * k)
+        A[0:6, :nf] = -Jc[:, 0:6].T
+        A[0:6, nf:] = M[0:6] / m
+        lo[0:6] = -h[0:6] / m
+        if eq_J:
+            A[6:n_eq, nf:] = np.vstack(eq_J)
+            lo[6:n_eq] = np.concatenate(eq_b)
+        hi = lo.copy()
+        if k:
+            Af, lof, hif = self._friction_rows(k)
+            A[n_eq:, :nf] = Af
+            lo[n_eq:] = lof
+            hi[n_eq:] = hif
+        sense = self._sense_cache.get((n_eq, k))
+        if sense is None:
+            sense = np.zeros(n_eq + 5 * k, dtype=np.int32)
+            sense[:n_eq] = 5  # equality
+            self._sense_cache[(n_eq, k)] = sense
+        x, _fval, exitflag, _info = daqp.solve(H, grad, A, hi, lo, sense)
+        exitflag = int(exitflag)
+        if exitflag in (1, 2):
+            x = np.asarray(x)
+            qdd = x[nf:]
+            f = m * x[:nf]
+            tau = (M @ qdd + h - Jc.T @ f)[6:]
+        else:
+            qdd = np.zeros(n)
+            f = np.zeros(nf)
+            tau = h[6:].copy()
+        tau = np.clip(tau, -self._tau_max, self._tau_max)
+        return IDSolution(tau=tau, qdd=qdd, forces=f.reshape(k, 3), points=points, exitflag=exitflag)
+
+
+def _skew_stack(r: np.ndarray) -> np.ndarray:
+    """Cross-product matrices of the rows of r (k, 3) -> (k, 3, 3)."""
+    out = np.zeros((len(r), 3, 3))
+    out[:, 0, 1], out[:, 0, 2] = -r[:, 2], r[:, 1]
+    out[:, 1, 0], out[:, 1, 2] = r[:, 2], -r[:, 0]
+    out[:, 2, 0], out[:, 2, 1] = -r[:, 1], r[:, 0]
+    return out
