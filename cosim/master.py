@@ -293,6 +293,8 @@ def _loop(sc, mode, gp, plan, obstacles, plant, fmu, m, progress, stop_on_fall, 
             if stop_on_fall:
                 stop_at = min(n, k + 1 + int(round(fall_grace_s / h)))
     wall = time.perf_counter() - loop0
+    if fall_time is None and plant.fallen:  # the plant stopped the run (diverged) as it recorded the fall
+        fall_time = next((e.time for e in plant.events if e.kind == "fall"), len(log) * h)
     fell = fall_time is not None
     return CosimRun(sc, mode, gp, plan, obstacles, log, list(plant.events), footsteps,
                     completed=(not fell) and len(log) == n, fell=fell, fall_time=fall_time,

@@ -157,3 +157,21 @@ def test_plots_rebuild_exactly_what_the_fmu_selected(fmu):
         if sel is not None:
             fmu_bounds = [c[n][k] for n in ("feas_xu_min", "feas_xu_max", "feas_yu_min", "feas_yu_max")]
             assert np.allclose(it.fk(sel.index).bounds, fmu_bounds, atol=1e-9), k
+
+
+def test_a_plant_that_diverges_ends_the_run_as_a_fall(fmu, monkeypatch):
+    """The plant records a fall and raises when DART diverges; the run must report that fall."""
+    from cosim import plant as plant_mod
+
+    real_step = plant_mod.HRP4Plant.step
+
+    def diverging_step(self, refs):
+        if self.time >= 1.5:
+            self._fallen = True
+            self._events.append(plant_mod.PlantEvent("fall", self.time, (0.0, 0.0, 0.0), "simulation diverged"))
+            raise RuntimeError("DART simulation diverged (test)")
+        return real_step(self, refs)
+
+    monkeypatch.setattr(plant_mod.HRP4Plant, "step", diverging_step)
+    s = summarize(run_cosim(load_scenario("push_recovery"), fmu_path=fmu))
+    assert s["fell"] and not s["completed"] and abs(s["fall_time"] - 1.5) < 0.011
