@@ -19,6 +19,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from . import CONTROLLERS
+
 
 def _progress(desc: str, total: float):
     from tqdm import tqdm
@@ -82,11 +84,14 @@ def main(argv: list[str] | None = None) -> int:
     c.add_argument("--out", default=None, help="output folder (default out/SCENARIO_compare)")
     c.add_argument("--fmu", default=None)
     c.add_argument("--no-plots", action="store_true")
+    for p in (r, c):
+        p.add_argument("--controller", choices=list(CONTROLLERS), default=None,
+                       help="plant whole-body controller (default: the scenario's [plant] controller, else velocity)")
     sub.add_parser("list", help="the built-in scenarios")
     args = ap.parse_args(argv)
 
     try:
-        from .scenario import ScenarioError, builtin_names, load_scenario
+        from .scenario import Scenario, ScenarioError, builtin_names, load_scenario
     except ImportError as e:  # a missing dependency of the project itself
         print(f"ismpc-cosim: missing dependency: {e.name} (pip install -e .)", file=sys.stderr)
         return 3
@@ -97,6 +102,8 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     try:
         scenario = load_scenario(args.scenario)
+        if args.cmd != "list" and args.controller is not None:
+            scenario = Scenario(**{**scenario.__dict__, "plant": {**scenario.plant, "controller": args.controller}})
     except ScenarioError as e:
         print(f"ismpc-cosim: bad scenario: {e}", file=sys.stderr)
         return 2

@@ -202,7 +202,9 @@ def run_cosim(
     mode = sc.mode
     fmu_file = ensure_fmu(fmu_path)
     wall0 = time.perf_counter()
-    plant = HRP4Plant(plant_config or PlantConfig(), obstacles=())  # obstacles placed below, once resolved
+    if plant_config is None:
+        plant_config = PlantConfig(**sc.plant)
+    plant = HRP4Plant(plant_config, obstacles=())  # obstacles placed below, once resolved
     m0 = plant.measure()
     with tempfile.TemporaryDirectory(prefix="ismpc_cosim_") as tmp:
         plan_file = ""
@@ -217,7 +219,7 @@ def run_cosim(
         plan = sc.plan(gp, tuple(m0.lfoot_pos[:2]), tuple(m0.rfoot_pos[:2]))
         obstacles = [(ob.resolved_center(plan), ob.size) for ob in sc.obstacles]
         if obstacles:
-            plant = HRP4Plant(plant_config or PlantConfig(), obstacles=obstacles)
+            plant = HRP4Plant(plant_config, obstacles=obstacles)
             m0 = plant.measure()
         fmu = FMUComponent(fmu_file, instance_name=f"ismpc_{sc.name}_{mode}")
         try:
@@ -298,7 +300,7 @@ def _loop(sc, mode, gp, plan, obstacles, plant, fmu, m, progress, stop_on_fall, 
     fell = fall_time is not None
     return CosimRun(sc, mode, gp, plan, obstacles, log, list(plant.events), footsteps,
                     completed=(not fell) and len(log) == n, fell=fell, fall_time=fall_time,
-                    extra={"zmp_feedback": zmp_feedback},
+                    extra={"zmp_feedback": zmp_feedback, "controller": plant.config.controller},
                     wall_s=wall, setup_s=setup_s, fmu_s=fmu_s, plant_s=plant_s, fmu_path=Path(fmu_file))
 
 

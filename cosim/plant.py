@@ -153,6 +153,7 @@ from typing import Any
 import dartpy as dart
 import numpy as np
 
+from cosim import CONTROLLERS
 from cosim.id_wbc import IDGains, IDTargets, InverseDynamicsController
 from cosim.wbc import TaskTargets, WBCGains, WholeBodyController, rotz, rpy_of, yaw_of
 
@@ -185,8 +186,6 @@ PAPER_OBSTACLE_SIZE: tuple[float, float, float] = (0.04, 0.07, 0.01)
 #: obstacle spec: ((x, y) centre on the ground [m], (sx, sy, sz) size [m])
 ObstacleSpec = tuple[Sequence[float], Sequence[float]]
 
-#: the whole-body controllers of the plant (``PlantConfig.controller``)
-CONTROLLERS: tuple[str, ...] = ("velocity", "torque")
 #: DART time step [s] of each controller when ``PlantConfig.internal_dt`` is None
 DEFAULT_INTERNAL_DT: Mapping[str, float] = {"velocity": 0.005, "torque": 0.005}
 

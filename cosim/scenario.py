@@ -44,6 +44,8 @@ from typing import Any
 
 from ismpc_core import FootstepPlan, ISMPCParams
 
+from . import CONTROLLERS
+
 #: FMU parameters a scenario may override, with their types (docs/fmu.md).
 FMU_PARAMETERS: dict[str, type] = {
     **{
@@ -109,6 +111,8 @@ class Scenario:
     pushes: tuple[Push, ...] = ()
     obstacles: tuple[ObstacleBox, ...] = ()
     params: dict[str, Any] = field(default_factory=dict)
+    #: plant settings ([plant] table): ``controller`` ("velocity" or "torque")
+    plant: dict[str, Any] = field(default_factory=dict)
 
     def with_mode(self, mode: str | None) -> "Scenario":
         if mode is None:
@@ -172,7 +176,7 @@ def _phase_start(plan: FootstepPlan, step: int, phase: str) -> float:
 
 def parse_scenario(doc: dict, name: str) -> Scenario:
     """Validate a parsed TOML document into a :class:`Scenario`."""
-    _check_keys("", doc, {"name", "duration", "mode", "walk", "push", "obstacle", "params"})
+    _check_keys("", doc, {"name", "duration", "mode", "walk", "push", "obstacle", "params", "plant"})
     name = doc.get("name", name)
     if not isinstance(name, str) or not name:
         raise ScenarioError(f"name: expected a non-empty string, got {name!r}")
@@ -180,6 +184,13 @@ def parse_scenario(doc: dict, name: str) -> Scenario:
         raise ScenarioError("duration: missing (simulated time [s])")
     duration = _num("duration", doc["duration"], positive=True)
     mode = _check_mode("mode", doc.get("mode", "nonconvex"))
+
+    plant = doc.get("plant", {})
+    if not isinstance(plant, dict):
+        raise ScenarioError("plant: expected a table")
+    _check_keys("plant.", plant, {"controller"})
+    if "controller" in plant and plant["controller"] not in CONTROLLERS:
+        raise ScenarioError(f"plant.controller: must be one of {CONTROLLERS}, got {plant['controller']!r}")
 
     params = doc.get("params", {})
     if not isinstance(params, dict):
@@ -261,7 +272,8 @@ def parse_scenario(doc: dict, name: str) -> Scenario:
     if len(obstacles) > 4:
         raise ScenarioError(f"obstacle: at most 4 (the FMU's obstacle inputs), got {len(obstacles)}")
 
-    sc = Scenario(name=name, duration=duration, mode=mode, obstacles=tuple(obstacles), params=clean_params, **kw)
+    sc = Scenario(name=name, duration=duration, mode=mode, obstacles=tuple(obstacles), params=clean_params,
+                  plant=dict(plant), **kw)
     try:
         gp = sc.ismpc_params()
     except ValueError as e:

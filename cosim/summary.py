@@ -68,6 +68,7 @@ def summarize(run: CosimRun) -> dict[str, Any]:
     return {
         "scenario": run.scenario.name,
         "mode": run.mode,
+        "controller": run.extra.get("controller", "velocity"),
         "completed": bool(run.completed),
         "fell": bool(run.fell),
         "fall_time": run.fall_time,

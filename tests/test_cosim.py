@@ -74,6 +74,15 @@ def test_cli_run_writes_summary_log_and_plots(fmu, tmp_path, capsys):
     assert (out / "top_view.gif").stat().st_size > 10_000
 
 
+def test_cli_controller_option_runs_the_torque_plant(fmu, tmp_path):
+    sc = tmp_path / "short_walk.toml"
+    sc.write_text(SHORT.replace("duration = 4.5", "duration = 2.0"))
+    out = tmp_path / "out"
+    assert cli_main(["run", str(sc), "--out", str(out), "--fmu", str(fmu), "--no-plots", "--controller", "torque"]) == 0
+    s = json.loads((out / "summary.json").read_text())
+    assert s["controller"] == "torque" and s["completed"] and s["qp_infeasible_count"] == 0
+
+
 def test_cli_list_and_errors(fmu, tmp_path, capsys):
     assert cli_main(["list"]) == 0
     assert "push_recovery" in capsys.readouterr().out

@@ -71,12 +71,19 @@ footsteps = [[0.2, 0.1, "left"], [0.4, -0.1, "right"]]
         ("duration = 5.0\n[params]\ncom_height = 'tall'", "params.com_height"),
         ("duration = 5.0\n[params]\ncom_height = -0.7", "com_height"),
         ("duration = 5.0\n[params]\nnonconvex = true", "params.nonconvex"),
+        ("duration = 5.0\n[plant]\ncontroller = 'position'", "plant.controller"),
+        ("duration = 5.0\n[plant]\ndt = 0.001", "plant.dt"),
     ],
 )
 def test_bad_scenarios_name_the_key(text, key):
     with pytest.raises(ScenarioError) as e:
         _parse(text)
     assert key in str(e.value)
+
+
+def test_plant_table_selects_the_whole_body_controller():
+    assert _parse("duration = 5.0\n[plant]\ncontroller = 'torque'").plant == {"controller": "torque"}
+    assert _parse("duration = 5.0").plant == {}
 
 
 def test_unknown_scenario_name_or_unreadable_file(tmp_path):
