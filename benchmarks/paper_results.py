@@ -33,19 +33,27 @@ from ismpc_core.lip_sim import Kick, simulate_lip  # noqa: E402
 
 SCALES = [0.5, 0.6, 0.7, 0.75, 0.8, 0.85, 0.9, 0.95, 1.0]
 MASS = 40.05  # kg, the HRP-4 model
-#: DART variants of the scan: (label, scenario [params] overrides, push body or None = the scenario's)
+#: DART variants of the scan: (label, scenario [params] overrides, push body or None = the scenario's,
+#: plant whole-body controller)
 VARIANTS = [
-    ("DART", {}, None),
-    ("DART, step_height 0.03", {"step_height": 0.03}, None),
-    ("DART, direct crossing swing, step_height 0.03", {"step_height": 0.03, "crossing_swing": "direct"}, None),
-    ("DART, push on the pelvis", {}, "body"),
+    ("DART", {}, None, "velocity"),
+    ("DART, step_height 0.03", {"step_height": 0.03}, None, "velocity"),
+    ("DART, direct crossing swing, step_height 0.03", {"step_height": 0.03, "crossing_swing": "direct"}, None,
+     "velocity"),
+    ("DART, push on the pelvis", {}, "body", "velocity"),
+    ("DART torque WBC", {}, None, "torque"),
+    ("DART torque WBC, direct crossing swing", {"crossing_swing": "direct"}, None, "torque"),
+    ("DART torque WBC, push on the pelvis", {}, "body", "torque"),
 ]
 
 
-def scaled(sc: Scenario, s: float, body: str | None = None, params: dict | None = None) -> Scenario:
-    """``sc`` with every push force scaled by ``s`` (optionally on another body / with more [params])."""
+def scaled(sc: Scenario, s: float, body: str | None = None, params: dict | None = None,
+           controller: str | None = None) -> Scenario:
+    """``sc`` with every push force scaled by ``s`` (optionally on another body, with more [params],
+    another plant controller)."""
     pushes = tuple(Push(p.time, tuple(s * f for f in p.force), p.duration, body or p.body) for p in sc.pushes)
-    return Scenario(**{**sc.__dict__, "pushes": pushes, "params": {**sc.params, **(params or {})}})
+    plant = {**sc.plant, **({"controller": controller} if controller else {})}
+    return Scenario(**{**sc.__dict__, "pushes": pushes, "params": {**sc.params, **(params or {})}, "plant": plant})
 
 
 def cell(recovered: bool, infeasible: int, crossing: bool) -> str:
@@ -68,8 +76,8 @@ def lip_cell(mode: str, s: float) -> str:
     return cell(ok, bad, cross)
 
 
-def dart_cell(base: Scenario, mode: str, s: float, params: dict, body: str | None) -> str:
-    r = summarize(run_cosim(scaled(base, s, body, params), mode=mode))
+def dart_cell(base: Scenario, mode: str, s: float, params: dict, body: str | None, controller: str) -> str:
+    r = summarize(run_cosim(scaled(base, s, body, params, controller), mode=mode))
     return cell(r["completed"], r["qp_infeasible_count"], r["crossing_steps"] > 0)
 
 
@@ -98,9 +106,9 @@ def main() -> None:
     if a.no_dart_scan:
         return
     base = load_scenario("push_recovery")
-    for label, params, body in VARIANTS if a.variants else VARIANTS[:1]:
+    for label, params, body, controller in VARIANTS if a.variants else VARIANTS[:1]:
         for mode in ("standard", "nonconvex"):
-            cells = [dart_cell(base, mode, x, params, body) for x in SCALES]
+            cells = [dart_cell(base, mode, x, params, body, controller) for x in SCALES]
             print(f"| {label}: {mode} | " + " | ".join(cells) + " |", flush=True)
 
 

@@ -136,8 +136,9 @@ contact point.  Sole-sole contact is detected only: the soles do not collide
 with each other in the physics (both are driven by velocity-controlled legs of
 the same skeleton; a self-contact cannot be resolved by the contact solver and
 makes DART diverge). ``fall`` is recorded once, when the base
-height drops below ``PlantConfig.fall_base_height`` or the torso tilt exceeds
-``PlantConfig.fall_tilt_deg``; ``plant.fallen`` then stays True.  Stepping after
+height drops below ``PlantConfig.fall_base_height``, the torso tilt exceeds
+``PlantConfig.fall_tilt_deg`` or the CoM speed exceeds
+``PlantConfig.fall_com_speed``; ``plant.fallen`` then stays True.  Stepping after
 a fall is allowed (the caller decides when to stop).
 """
 
@@ -243,6 +244,8 @@ class PlantConfig:
             (nominal: about 0.73 m in the knees-bent pose).
         fall_tilt_deg: fall when the torso z axis is tilted more than this
             from the vertical [deg].
+        fall_com_speed: fall when the CoM moves faster than this [m/s] (a robot
+            thrown or tumbling, before it is low or tilted enough for the others).
         contact_threshold: normal force above which a foot is in contact and
             the ZMP is defined [N].
         friction: Coulomb friction coefficient of all shapes [-].
@@ -275,6 +278,7 @@ class PlantConfig:
     initial_pose_deg: Mapping[str, float] = field(default_factory=lambda: dict(HRP4_INITIAL_POSE_DEG))
     fall_base_height: float = 0.45
     fall_tilt_deg: float = 35.0
+    fall_com_speed: float = 3.0
     contact_threshold: float = 5.0
     friction: float = 1.0
     max_reference_offset: float = 1.0
@@ -295,7 +299,7 @@ class PlantConfig:
         if not isinstance(self.id_gains, IDGains):
             raise ValueError(f"PlantConfig.id_gains: expected an IDGains, got {type(self.id_gains).__name__}")
         positive = (
-            "control_period internal_dt fall_base_height fall_tilt_deg contact_threshold "
+            "control_period internal_dt fall_base_height fall_tilt_deg fall_com_speed contact_threshold "
             "max_reference_offset max_reference_velocity max_reference_acceleration ground_size"
         ).split()
         if not isinstance(self.contact_event_gap, (int, float)) or not self.contact_event_gap >= 0.0:
@@ -1160,6 +1164,8 @@ class HRP4Plant:
             why = f"base height {m.base_pos[2]:.3f} m < {cfg.fall_base_height} m"
         elif tilt > math.radians(cfg.fall_tilt_deg):
             why = f"torso tilt {math.degrees(tilt):.1f} deg > {cfg.fall_tilt_deg} deg"
+        elif float(np.linalg.norm(m.com_vel)) > cfg.fall_com_speed:
+            why = f"CoM speed {float(np.linalg.norm(m.com_vel)):.2f} m/s > {cfg.fall_com_speed} m/s"
         if why:
             self._fallen = True
             self._events.append(PlantEvent("fall", m.time, tuple(float(x) for x in m.base_pos), why))

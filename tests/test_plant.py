@@ -247,6 +247,18 @@ def test_large_push_without_control_is_a_fall():
     assert "tilt" in falls[0].detail or "height" in falls[0].detail
 
 
+def test_a_robot_thrown_faster_than_fall_com_speed_has_fallen():
+    plant = HRP4Plant(PlantConfig(fall_com_speed=0.3))
+    refs = TaskReferences.standing(plant.measure())
+    stand(plant, 0.1, refs)
+    assert not plant.fallen
+    plant.apply_push((0.0, 600.0, 0.0), 0.05, body="body")  # 30 N s on 40 kg: about 0.75 m/s
+    for _ in range(20):
+        plant.step(refs)
+    falls = [e for e in plant.events if e.kind == "fall"]
+    assert plant.fallen and len(falls) == 1 and "CoM speed" in falls[0].detail
+
+
 def test_apply_push_rejects_bad_input():
     plant = HRP4Plant()
     with pytest.raises(ValueError, match="body"):
