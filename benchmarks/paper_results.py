@@ -26,7 +26,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from cosim.master import run_cosim  # noqa: E402
-from cosim.scenario import Push, Scenario, load_scenario  # noqa: E402
+from cosim.scenario import Scenario, load_scenario  # noqa: E402
 from cosim.summary import summarize  # noqa: E402
 from ismpc_core import ISMPC, FootstepPlan, ISMPCParams  # noqa: E402
 from ismpc_core.lip_sim import Kick, simulate_lip  # noqa: E402
@@ -51,9 +51,7 @@ def scaled(sc: Scenario, s: float, body: str | None = None, params: dict | None 
            controller: str | None = None) -> Scenario:
     """``sc`` with every push force scaled by ``s`` (optionally on another body, with more [params],
     another plant controller)."""
-    pushes = tuple(Push(p.time, tuple(s * f for f in p.force), p.duration, body or p.body) for p in sc.pushes)
-    plant = {**sc.plant, **({"controller": controller} if controller else {})}
-    return Scenario(**{**sc.__dict__, "pushes": pushes, "params": {**sc.params, **(params or {})}, "plant": plant})
+    return sc.with_pushes_scaled(s, body).with_settings(params, {"controller": controller} if controller else None)
 
 
 def cell(recovered: bool, infeasible: int, crossing: bool) -> str:

@@ -120,6 +120,16 @@ class Scenario:
         _check_mode("--mode", mode)
         return Scenario(**{**self.__dict__, "mode": mode})
 
+    def with_pushes_scaled(self, s: float, body: str | None = None) -> "Scenario":
+        """Every push force times ``s`` (same timing), optionally applied to ``body``."""
+        pushes = tuple(Push(p.time, tuple(s * f for f in p.force), p.duration, body or p.body) for p in self.pushes)
+        return Scenario(**{**self.__dict__, "pushes": pushes})
+
+    def with_settings(self, params: dict[str, Any] | None = None, plant: dict[str, Any] | None = None) -> "Scenario":
+        """More ``[params]`` / ``[plant]`` entries (not validated here: the FMU and PlantConfig check them)."""
+        return Scenario(**{**self.__dict__, "params": {**self.params, **(params or {})},
+                           "plant": {**self.plant, **(plant or {})}})
+
     def ismpc_params(self) -> ISMPCParams:
         """The gait generator's parameters implied by ``[params]`` (for timing and plots)."""
         names = {f for f in ISMPCParams.__dataclass_fields__}

@@ -33,10 +33,13 @@ def fmu(tmp_path_factory) -> Path:
 _runs: dict = {}
 
 
-def _summary(fmu: Path, scenario: str, mode: str) -> dict:
-    key = (scenario, mode)
+def _summary(fmu: Path, scenario: str, mode: str, push_scale: float = 1.0, controller: str | None = None) -> dict:
+    key = (scenario, mode, push_scale, controller)
     if key not in _runs:
-        _runs[key] = summarize(run_cosim(load_scenario(scenario), mode=mode, fmu_path=fmu))
+        sc = load_scenario(scenario).with_pushes_scaled(push_scale)
+        if controller is not None:
+            sc = sc.with_settings(plant={"controller": controller})
+        _runs[key] = summarize(run_cosim(sc, mode=mode, fmu_path=fmu))
     return _runs[key]
 
 
@@ -139,6 +142,25 @@ def test_push_recovery_nonconvex_recovers_with_a_crossing_step(fmu):
 def test_mixed_nonconvex_recovers_and_avoids_the_obstacle(fmu):
     s = _summary(fmu, "mixed", "nonconvex")
     assert s["completed"] and not s["fell"] and s["obstacle_contacts"] == 0
+
+
+# The mechanism of Sect. V-A, reproduced in DART at a reduced push: with the torque-level plant, the
+# paper's push scaled by 0.75-0.80 (README: Results, scan) exits F^k(K1) but not F^k(K2): the
+# non-convex scheme keeps its QP feasible and recovers with a crossing step; the standard one goes
+# infeasible and falls. 0.78: the middle of that band.
+MECHANISM_SCALE = 0.78
+
+
+def test_reduced_push_torque_plant_nonconvex_recovers_with_a_crossing_step(fmu):
+    s = _summary(fmu, "push_recovery", "nonconvex", MECHANISM_SCALE, "torque")
+    assert s["completed"] and not s["fell"] and s["qp_infeasible_count"] == 0
+    assert any(f["region_kind"] in ("K2", "K3") and f["qp"] == "nominal" for f in s["footsteps"] if f["t"] > 4.0)
+
+
+def test_reduced_push_torque_plant_standard_hits_infeasibility_or_falls(fmu):
+    s = _summary(fmu, "push_recovery", "standard", MECHANISM_SCALE, "torque")
+    assert s["qp_infeasible_count"] > 0 or s["fell"]
+    assert s["crossing_steps"] == 0
 
 
 def test_mixed_nonconvex_avoids_the_obstacle_before_the_pushes(fmu):
