@@ -222,6 +222,47 @@ def skew(a: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
 
 
+# skew(r).ravel() = r @ _SKEW_MAP (exact: one +-1 term per entry)
+_SKEW_MAP = np.zeros((3, 9))
+_SKEW_MAP[2, 1], _SKEW_MAP[1, 2] = -1.0, 1.0
+_SKEW_MAP[2, 3], _SKEW_MAP[0, 5] = 1.0, -1.0
+_SKEW_MAP[1, 6], _SKEW_MAP[0, 7] = -1.0, 1.0
+
+
+def _skew_stack(r: np.ndarray) -> np.ndarray:
+    """Cross-product matrices of the rows of r (k, 3) -> (k, 3, 3)."""
+    return (r @ _SKEW_MAP).reshape(-1, 3, 3)
+
+
+@dataclass
+class _QPLayout:
+    """Buffers and constant blocks of the QP for one contact set (which feet are stance).
+
+    The QP's dimensions, its sparsity and the friction rows depend only on the
+    contact set, so they are built once per set and the per-call blocks are
+    written in place (``compute`` never reads a block it did not write in the
+    same call, except the constant ones filled here).
+    """
+
+    stance: tuple[bool, bool]
+    k: int  # contact points
+    nf: int  # force variables (3 k)
+    n_eq: int  # equality rows: floating base (6) + 6 per stance foot
+    n_task: int  # motion-task rows: 6 per swing foot + 3 torso + 3 base
+    H: np.ndarray  # (nx, nx) Hessian; the (phi, qdd) cross blocks stay 0
+    grad: np.ndarray  # (nx,)
+    A: np.ndarray  # (n_eq + 5 k, nx); friction rows constant, A[6:n_eq, :nf] = 0
+    lo: np.ndarray  # (n_eq + 5 k,)
+    hi: np.ndarray
+    sense: np.ndarray  # int32: 5 (equality) on the first n_eq rows
+    H_force: np.ndarray  # (nf, nf) constant part of the force Hessian: 2 w_com S^T S
+    diag: np.ndarray  # (nx,) regularisation and posture diagonal of H
+    A_task: np.ndarray  # (n_task, n) motion-task rows
+    b_task: np.ndarray  # (n_task,) their targets
+    w_task: np.ndarray  # (n_task,) their weights (torso / base rewritten per call)
+    Jc: np.ndarray  # (nf, n) contact-point linear Jacobians
+
+
 class InverseDynamicsController:
     """Inverse-dynamics QP whole-body controller (see the module docstring).
 
@@ -284,8 +325,9 @@ class InverseDynamicsController:
         self._mu = float(friction)
         self._zero3 = np.zeros(3)
         self._world = dart.dynamics.Frame.World()
-        self._friction_cache: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
-        self._sense_cache: dict[tuple[int, int], np.ndarray] = {}
+        # posture task on the joints, folded into the gradient: -2 w_p (Kp (q_j0 - q_j) - Kd qd_j)
+        self._w_posture2 = 2.0 * self._w_posture
+        self._layouts: dict[tuple[bool, bool], _QPLayout] = {}
 
     # ------------------------------------------------------------------ helpers
     def centroidal_momentum_matrix(self, M: np.ndarray | None = None) -> np.ndarray:
@@ -304,32 +346,55 @@ class InverseDynamicsController:
         """Centroidal angular momentum L = A_L qd (3,) [N m s], world frame."""
         if M is None:
             M = self._skel.getMassMatrix()
-        T = self._base.getWorldTransform()
-        R = T.rotation()
-        hb = np.linalg.solve(np.asarray(self._root.getRelativeJacobian()).T, M[0:6] @ self._skel.getVelocities())
-        return R @ hb[0:3] - np.cross(self._skel.getCOM() - T.translation(), R @ hb[3:6])
+        return self._angular_momentum(M, self._skel.getVelocities(), self._skel.getCOM(), self._base.getWorldTransform())
+
+    def _angular_momentum(self, M: np.ndarray, qd: np.ndarray, c: np.ndarray, T_base) -> np.ndarray:
+        """L from the mass matrix, the velocities, the CoM and the base's world transform."""
+        R = T_base.rotation()
+        hb = np.linalg.solve(self._root.getRelativeJacobian().T, M[0:6] @ qd)
+        return R @ hb[0:3] - skew(c - T_base.translation()) @ (R @ hb[3:6])
 
     # ------------------------------------------------------------------ the QP
-    def _friction_rows(self, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Friction-pyramid rows on phi (5 per corner) and their lower / upper bounds, cached by k."""
-        hit = self._friction_cache.get(k)
-        if hit is None:
-            mu = self._mu
-            A = np.zeros((5 * k, 3 * k))
-            lo = np.zeros(5 * k)
-            hi = np.zeros(5 * k)
-            for j in range(k):
-                r, ix, iy, iz = 5 * j, 3 * j, 3 * j + 1, 3 * j + 2
-                # -mu phi_z <= phi_x, phi_y <= mu phi_z as one-sided rows; phi_z >= phi_min
-                A[r, [ix, iz]] = (1.0, -mu)
-                A[r + 1, [ix, iz]] = (1.0, mu)
-                A[r + 2, [iy, iz]] = (1.0, -mu)
-                A[r + 3, [iy, iz]] = (1.0, mu)
-                A[r + 4, iz] = 1.0
-                lo[r : r + 5] = (-_INF, 0.0, -_INF, 0.0, self.gains.min_normal_force / self._mass)
-                hi[r : r + 5] = (0.0, _INF, 0.0, _INF, _INF)
-            hit = (A, lo, hi)
-            self._friction_cache[k] = hit
+    def _layout(self, stance: tuple[bool, bool]) -> _QPLayout:
+        """The QP layout of a contact set (built on first use, then reused)."""
+        hit = self._layouts.get(stance)
+        if hit is not None:
+            return hit
+        g, n = self.gains, self._n
+        n_stance = sum(stance)
+        k = 4 * n_stance
+        nf = 3 * k
+        nx = nf + n
+        n_eq = 6 + 6 * n_stance
+        n_task = 6 * (2 - n_stance) + 6
+        A = np.zeros((n_eq + 5 * k, nx))
+        lo = np.zeros(n_eq + 5 * k)
+        hi = np.zeros(n_eq + 5 * k)
+        mu = self._mu
+        for j in range(k):
+            r, ix, iy, iz = n_eq + 5 * j, 3 * j, 3 * j + 1, 3 * j + 2
+            # -mu phi_z <= phi_x, phi_y <= mu phi_z as one-sided rows; phi_z >= phi_min
+            A[r, [ix, iz]] = (1.0, -mu)
+            A[r + 1, [ix, iz]] = (1.0, mu)
+            A[r + 2, [iy, iz]] = (1.0, -mu)
+            A[r + 3, [iy, iz]] = (1.0, mu)
+            A[r + 4, iz] = 1.0
+            lo[r : r + 5] = (-_INF, 0.0, -_INF, 0.0, g.min_normal_force / self._mass)
+            hi[r : r + 5] = (0.0, _INF, 0.0, _INF, _INF)
+        sense = np.zeros(n_eq + 5 * k, dtype=np.int32)
+        sense[:n_eq] = 5  # equality
+        S = np.tile(np.eye(3), (1, k))  # the CoM task: sum phi = S phi
+        w_com = math.sqrt(g.w_com) ** 2
+        w_task = np.zeros(n_task)
+        w_task[: 6 * (2 - n_stance)] = g.w_swing
+        hit = _QPLayout(
+            stance=stance, k=k, nf=nf, n_eq=n_eq, n_task=n_task,
+            H=np.zeros((nx, nx)), grad=np.zeros(nx), A=A, lo=lo, hi=hi, sense=sense,
+            H_force=2.0 * w_com * (S.T @ S),
+            diag=2.0 * np.concatenate([np.full(nf, g.w_force), np.full(6, g.w_qdd), self._w_posture + g.w_qdd]),
+            A_task=np.zeros((n_task, n)), b_task=np.zeros(n_task), w_task=w_task, Jc=np.zeros((nf, n)),
+        )  # fmt: skip
+        self._layouts[stance] = hit
         return hit
 
     def compute(self, t: IDTargets) -> IDSolution:
@@ -343,110 +408,92 @@ class InverseDynamicsController:
         g = self.gains
         skel = self._skel
         n, m = self._n, self._mass
+        world, zero3 = self._world, self._zero3
         q = skel.getPositions()
         qd = skel.getVelocities()
         M = skel.getMassMatrix()
         h = skel.getCoriolisAndGravityForces()
         c = skel.getCOM()
         cd = skel.getCOMLinearVelocity()
-        stance = (bool(t.lfoot_stance), bool(t.rfoot_stance))
+        lay = self._layout((bool(t.lfoot_stance), bool(t.rfoot_stance)))
+        k, nf, n_eq = lay.k, lay.nf, lay.n_eq
+        A, lo, A_task, b_task, Jc = lay.A, lay.lo, lay.A_task, lay.b_task, lay.Jc
+        points = np.empty((k, 3))
 
-        # motion tasks on qdd, stacked: rows J, targets b (= desired acceleration - Jdot qd), weights w
-        Jq: list[np.ndarray] = []
-        bq: list[np.ndarray] = []
-        wq: list[float] = []
-        eq_J: list[np.ndarray] = []  # stance feet: J qdd = -Jdot qd - k_stance v
-        eq_b: list[np.ndarray] = []
-        pts: list[np.ndarray] = []
-        Jc_parts: list[np.ndarray] = []
+        # feet: stance -> equality rows J qdd = -Jdot qd - k_stance v and contact points;
+        # swing -> 6D motion task (rows of A_task, targets b = a* - Jdot qd)
+        row_eq, row_task, c4 = 6, 0, 0
         feet = (
             (t.lfoot_pos, t.lfoot_vel, t.lfoot_acc, t.lfoot_rot, t.lfoot_angvel),
             (t.rfoot_pos, t.rfoot_vel, t.rfoot_acc, t.rfoot_rot, t.rfoot_angvel),
         )
         for i, node in enumerate(self._feet):
-            J = skel.getWorldJacobian(node, self._zero3)
-            Jd_qd = skel.getJacobianClassicDeriv(node, self._zero3, self._world) @ qd
+            J = skel.getWorldJacobian(node, zero3)
+            Jd_qd = skel.getJacobianClassicDeriv(node, zero3, world) @ qd
             v = J @ qd
             T = node.getWorldTransform()
             R, p = T.rotation(), T.translation()
-            if stance[i]:
-                eq_J.append(J)
-                eq_b.append(-Jd_qd - g.k_stance * v)
+            if lay.stance[i]:
+                A[row_eq : row_eq + 6, nf:] = J
+                lo[row_eq : row_eq + 6] = -Jd_qd - g.k_stance * v
+                row_eq += 6
                 r = self._corners[i] @ R.T  # (4, 3) corner offsets, world
-                pts.append(p + r)
+                points[c4 : c4 + 4] = p + r
                 # linear Jacobian of each corner: J_v - [r]x J_w
-                Jc_parts.append(J[None, 3:6] - np.einsum("cij,jn->cin", _skew_stack(r), J[0:3]))
+                np.subtract(
+                    J[3:6], (_skew_stack(r).reshape(12, 3) @ J[0:3]).reshape(4, 3, n),
+                    out=Jc[3 * c4 : 3 * c4 + 12].reshape(4, 3, n),
+                )  # fmt: skip
+                c4 += 4
             else:
                 pos, vel, acc, rot, w_ref = feet[i]
-                ang = g.kp_foot * so3_log(rot @ R.T) + g.kd_foot * (w_ref - v[0:3])
-                lin = acc + g.kp_foot * (pos - p) + g.kd_foot * (vel - v[3:6])
-                Jq.append(J)
-                bq.append(np.concatenate([ang, lin]) - Jd_qd)
-                wq += [g.w_swing] * 6
+                A_task[row_task : row_task + 6] = J
+                b_task[row_task : row_task + 3] = g.kp_foot * so3_log(rot @ R.T) + g.kd_foot * (w_ref - v[0:3]) - Jd_qd[0:3]
+                b_task[row_task + 3 : row_task + 6] = (
+                    acc + g.kp_foot * (pos - p) + g.kd_foot * (vel - v[3:6]) - Jd_qd[3:6]
+                )
+                row_task += 6
+        # torso and base orientation (angular rows), weights growing with the error
         e0 = math.radians(g.orientation_soft_deg)
-        for node, rot, kp, kd, w in (
-            (self._torso, t.torso_rot, g.kp_torso, g.kd_torso, g.w_torso),
-            (self._base, t.base_rot, g.kp_base, g.kd_base, g.w_base),
+        T_base = self._base.getWorldTransform()
+        for node, T_node, rot, kp, kd, w in (
+            (self._torso, self._torso.getWorldTransform(), t.torso_rot, g.kp_torso, g.kd_torso, g.w_torso),
+            (self._base, T_base, t.base_rot, g.kp_base, g.kd_base, g.w_base),
         ):
-            J = skel.getWorldJacobian(node, self._zero3)[0:3]
-            Jd_qd = skel.getJacobianClassicDeriv(node, self._zero3, self._world)[0:3] @ qd
-            err = so3_log(rot @ node.getWorldTransform().rotation().T)
-            alpha = kp * err - kd * (J @ qd)
-            Jq.append(J)
-            bq.append(alpha - Jd_qd)
+            J = skel.getWorldJacobian(node, zero3)[0:3]
+            Jd_qd = skel.getJacobianClassicDeriv(node, zero3, world)[0:3] @ qd
+            err = so3_log(rot @ T_node.rotation().T)
+            A_task[row_task : row_task + 3] = J
+            b_task[row_task : row_task + 3] = kp * err - kd * (J @ qd) - Jd_qd
             if e0 > 0.0:
                 w = w * (1.0 + float(err @ err) / (e0 * e0))
-            wq += [w] * 3
-        k = 4 * len(pts)
-        nf = 3 * k
-        nx = nf + n
-        points = np.vstack(pts) if pts else np.zeros((0, 3))
-        Jc = np.concatenate(Jc_parts).reshape(nf, n) if pts else np.zeros((0, n))
+            lay.w_task[row_task : row_task + 3] = w
+            row_task += 3
 
-        H = np.zeros((nx, nx))
-        grad = np.zeros(nx)
-        A_q = np.vstack(Jq)
-        w_q = np.array(wq)
-        WA = A_q * w_q[:, None]
-        H[nf:, nf:] = 2.0 * (A_q.T @ WA)
-        grad[nf:] = -2.0 * (WA.T @ np.concatenate(bq))
+        # cost: motion tasks on qdd; CoM and angular momentum on phi; diagonal terms
+        H, grad = lay.H, lay.grad
+        WA = A_task * lay.w_task[:, None]
+        H[nf:, nf:] = 2.0 * (A_task.T @ WA)
+        grad[nf:] = -2.0 * (WA.T @ b_task)
         if k:
             # CoM acceleration (Newton: cdd = sum phi + g) and angular momentum rate (Euler, / m)
             cdd_star = t.com_acc + g.kp_com * (t.com_pos - c) + g.kd_com * (t.com_vel - cd)
-            L = self.angular_momentum(M)
+            L = self._angular_momentum(M, qd, c, T_base)
             Rx = _skew_stack(points - c).transpose(1, 0, 2).reshape(3, nf)  # [r_1]x ... [r_k]x
-            S = np.tile(np.eye(3), (1, k))
-            F = np.vstack([np.sqrt(g.w_com) * S, np.sqrt(g.w_momentum) * Rx])
-            y = np.concatenate([np.sqrt(g.w_com) * (cdd_star - _G), np.sqrt(g.w_momentum) * (-g.k_momentum * L / m)])
-            H[:nf, :nf] = 2.0 * (F.T @ F)
-            grad[:nf] = -2.0 * (F.T @ y)
-        # posture and regularisation (diagonal)
-        d = np.arange(nx)
-        H[d, d] += 2.0 * np.concatenate([np.full(nf, g.w_force), np.full(6, g.w_qdd), self._w_posture + g.w_qdd])
-        grad[nf + 6 :] -= 2.0 * self._w_posture * (g.kp_posture * (self._posture - q[6:]) - g.kd_posture * qd[6:])
+            w_mom = math.sqrt(g.w_momentum) ** 2
+            H[:nf, :nf] = lay.H_force + (2.0 * w_mom) * (Rx.T @ Rx)
+            w_com = math.sqrt(g.w_com) ** 2
+            grad[:nf] = np.tile(-2.0 * w_com * (cdd_star - _G), k) - (2.0 * w_mom) * (Rx.T @ (-g.k_momentum * L / m))
+        H.flat[:: H.shape[0] + 1] += lay.diag
+        grad[nf + 6 :] -= self._w_posture2 * (g.kp_posture * (self._posture - q[6:]) - g.kd_posture * qd[6:])
 
-        # constraints: [floating base (6); stance feet (6 each)] equalities, then friction (5 per corner)
-        n_eq = 6 + 6 * len(eq_J)
-        A = np.zeros((n_eq + 5 * k, nx))
-        lo = np.empty(n_eq + 5 * k)
+        # constraints: floating base (6 rows), then the stance feet (written above), then friction (constant)
         A[0:6, :nf] = -Jc[:, 0:6].T
         A[0:6, nf:] = M[0:6] / m
         lo[0:6] = -h[0:6] / m
-        if eq_J:
-            A[6:n_eq, nf:] = np.vstack(eq_J)
-            lo[6:n_eq] = np.concatenate(eq_b)
-        hi = lo.copy()
-        if k:
-            Af, lof, hif = self._friction_rows(k)
-            A[n_eq:, :nf] = Af
-            lo[n_eq:] = lof
-            hi[n_eq:] = hif
-        sense = self._sense_cache.get((n_eq, k))
-        if sense is None:
-            sense = np.zeros(n_eq + 5 * k, dtype=np.int32)
-            sense[:n_eq] = 5  # equality
-            self._sense_cache[(n_eq, k)] = sense
-        x, _fval, exitflag, _info = daqp.solve(H, grad, A, hi, lo, sense)
+        hi = lay.hi
+        hi[:n_eq] = lo[:n_eq]
+        x, _fval, exitflag, _info = daqp.solve(H, grad, A, hi, lo, lay.sense)
         exitflag = int(exitflag)
         if exitflag in (1, 2):
             x = np.asarray(x)
@@ -459,12 +506,3 @@ class InverseDynamicsController:
             tau = h[6:].copy()
         tau = np.clip(tau, -self._tau_max, self._tau_max)
         return IDSolution(tau=tau, qdd=qdd, forces=f.reshape(k, 3), points=points, exitflag=exitflag)
-
-
-def _skew_stack(r: np.ndarray) -> np.ndarray:
-    """Cross-product matrices of the rows of r (k, 3) -> (k, 3, 3)."""
-    out = np.zeros((len(r), 3, 3))
-    out[:, 0, 1], out[:, 0, 2] = -r[:, 2], r[:, 1]
-    out[:, 1, 0], out[:, 1, 2] = r[:, 2], -r[:, 0]
-    out[:, 2, 0], out[:, 2, 1] = -r[:, 1], r[:, 0]
-    return out
