@@ -240,24 +240,29 @@ class _QPLayout:
 
     The QP's dimensions, its sparsity and the friction rows depend only on the
     contact set, so they are built once per set and the per-call blocks are
-    written in place (``compute`` never reads a block it did not write in the
-    same call, except the constant ones filled here).
+    written in place: ``compute`` fills every block that changes, the others
+    (friction rows, the zero blocks) keep their values.
     """
 
     stance: tuple[bool, bool]
-    k: int  # contact points
+    k: int  # contact points (4 per stance foot)
     nf: int  # force variables (3 k)
     n_eq: int  # equality rows: floating base (6) + 6 per stance foot
-    n_task: int  # motion-task rows: 6 per swing foot + 3 torso + 3 base
     H: np.ndarray  # (nx, nx) Hessian; the (phi, qdd) cross blocks stay 0
+    H_diag: np.ndarray  # (nx,) view of the diagonal of H
     grad: np.ndarray  # (nx,)
     A: np.ndarray  # (n_eq + 5 k, nx); friction rows constant, A[6:n_eq, :nf] = 0
+    J_stance: np.ndarray  # (n_stance, 6, n) view of A[6:n_eq, nf:]: the stance feet's world Jacobians
+    Jd_stance: np.ndarray  # (6 n_stance, n) their classical time derivatives
+    R_stance: np.ndarray  # (n_stance, 3, 3) their rotations
+    p_stance: np.ndarray  # (n_stance, 3) their positions
+    corners: np.ndarray  # (n_stance, 4, 3) the contact points in the sole frames
     lo: np.ndarray  # (n_eq + 5 k,)
     hi: np.ndarray
     sense: np.ndarray  # int32: 5 (equality) on the first n_eq rows
     H_force: np.ndarray  # (nf, nf) constant part of the force Hessian: 2 w_com S^T S
     diag: np.ndarray  # (nx,) regularisation and posture diagonal of H
-    A_task: np.ndarray  # (n_task, n) motion-task rows
+    A_task: np.ndarray  # (n_task, n) motion-task rows: 6 per swing foot, 3 torso, 3 base
     b_task: np.ndarray  # (n_task,) their targets
     w_task: np.ndarray  # (n_task,) their weights (torso / base rewritten per call)
     Jc: np.ndarray  # (nf, n) contact-point linear Jacobians
@@ -322,6 +327,7 @@ class InverseDynamicsController:
                         self._w_posture[k] = gains.w_posture_legs
                 bn = bn.getParentBodyNode()
         self._tau_max = lim.copy()
+        self._tau_min = -self._tau_max
         self._mu = float(friction)
         self._zero3 = np.zeros(3)
         self._world = dart.dynamics.Frame.World()
@@ -361,12 +367,12 @@ class InverseDynamicsController:
         if hit is not None:
             return hit
         g, n = self.gains, self._n
-        n_stance = sum(stance)
-        k = 4 * n_stance
+        ns = sum(stance)
+        k = 4 * ns
         nf = 3 * k
         nx = nf + n
-        n_eq = 6 + 6 * n_stance
-        n_task = 6 * (2 - n_stance) + 6
+        n_eq = 6 + 6 * ns
+        n_task = 6 * (2 - ns) + 6
         A = np.zeros((n_eq + 5 * k, nx))
         lo = np.zeros(n_eq + 5 * k)
         hi = np.zeros(n_eq + 5 * k)
@@ -384,13 +390,19 @@ class InverseDynamicsController:
         sense = np.zeros(n_eq + 5 * k, dtype=np.int32)
         sense[:n_eq] = 5  # equality
         S = np.tile(np.eye(3), (1, k))  # the CoM task: sum phi = S phi
-        w_com = math.sqrt(g.w_com) ** 2
         w_task = np.zeros(n_task)
-        w_task[: 6 * (2 - n_stance)] = g.w_swing
+        w_task[: 6 * (2 - ns)] = g.w_swing
+        H = np.zeros((nx, nx))
+        J_stance = A[6:n_eq, nf:].reshape(ns, 6, n)
+        assert ns == 0 or np.shares_memory(J_stance, A)  # a view: the writes go to A
         hit = _QPLayout(
-            stance=stance, k=k, nf=nf, n_eq=n_eq, n_task=n_task,
-            H=np.zeros((nx, nx)), grad=np.zeros(nx), A=A, lo=lo, hi=hi, sense=sense,
-            H_force=2.0 * w_com * (S.T @ S),
+            stance=stance, k=k, nf=nf, n_eq=n_eq,
+            H=H, H_diag=H.reshape(-1)[:: nx + 1], grad=np.zeros(nx), A=A,
+            J_stance=J_stance, Jd_stance=np.zeros((6 * ns, n)),
+            R_stance=np.zeros((ns, 3, 3)), p_stance=np.zeros((ns, 3)),
+            corners=np.array([c for c, s in zip(self._corners, stance) if s]).reshape(ns, 4, 3),
+            lo=lo, hi=hi, sense=sense,
+            H_force=2.0 * math.sqrt(g.w_com) ** 2 * (S.T @ S),
             diag=2.0 * np.concatenate([np.full(nf, g.w_force), np.full(6, g.w_qdd), self._w_posture + g.w_qdd]),
             A_task=np.zeros((n_task, n)), b_task=np.zeros(n_task), w_task=w_task, Jc=np.zeros((nf, n)),
         )  # fmt: skip
@@ -417,74 +429,79 @@ class InverseDynamicsController:
         cd = skel.getCOMLinearVelocity()
         lay = self._layout((bool(t.lfoot_stance), bool(t.rfoot_stance)))
         k, nf, n_eq = lay.k, lay.nf, lay.n_eq
-        A, lo, A_task, b_task, Jc = lay.A, lay.lo, lay.A_task, lay.b_task, lay.Jc
-        points = np.empty((k, 3))
+        A, lo, H, grad = lay.A, lay.lo, lay.H, lay.grad
+        A_task, b_task = lay.A_task, lay.b_task
 
-        # feet: stance -> equality rows J qdd = -Jdot qd - k_stance v and contact points;
-        # swing -> 6D motion task (rows of A_task, targets b = a* - Jdot qd)
-        row_eq, row_task, c4 = 6, 0, 0
+        # feet: a stance foot's Jacobian goes to its equality rows, a swing foot's to a 6D motion task
+        # (rows of A_task, targets b = a* - Jdot qd)
+        s, row = 0, 0
         feet = (
             (t.lfoot_pos, t.lfoot_vel, t.lfoot_acc, t.lfoot_rot, t.lfoot_angvel),
             (t.rfoot_pos, t.rfoot_vel, t.rfoot_acc, t.rfoot_rot, t.rfoot_angvel),
         )
         for i, node in enumerate(self._feet):
-            J = skel.getWorldJacobian(node, zero3)
-            Jd_qd = skel.getJacobianClassicDeriv(node, zero3, world) @ qd
-            v = J @ qd
             T = node.getWorldTransform()
-            R, p = T.rotation(), T.translation()
             if lay.stance[i]:
-                A[row_eq : row_eq + 6, nf:] = J
-                lo[row_eq : row_eq + 6] = -Jd_qd - g.k_stance * v
-                row_eq += 6
-                r = self._corners[i] @ R.T  # (4, 3) corner offsets, world
-                points[c4 : c4 + 4] = p + r
-                # linear Jacobian of each corner: J_v - [r]x J_w
-                np.subtract(
-                    J[3:6], (_skew_stack(r).reshape(12, 3) @ J[0:3]).reshape(4, 3, n),
-                    out=Jc[3 * c4 : 3 * c4 + 12].reshape(4, 3, n),
-                )  # fmt: skip
-                c4 += 4
+                lay.J_stance[s] = skel.getWorldJacobian(node, zero3)
+                lay.Jd_stance[6 * s : 6 * s + 6] = skel.getJacobianClassicDeriv(node, zero3, world)
+                lay.R_stance[s] = T.rotation()
+                lay.p_stance[s] = T.translation()
+                s += 1
             else:
+                J = skel.getWorldJacobian(node, zero3)
+                Jd_qd = skel.getJacobianClassicDeriv(node, zero3, world) @ qd
+                v = J @ qd
                 pos, vel, acc, rot, w_ref = feet[i]
-                A_task[row_task : row_task + 6] = J
-                b_task[row_task : row_task + 3] = g.kp_foot * so3_log(rot @ R.T) + g.kd_foot * (w_ref - v[0:3]) - Jd_qd[0:3]
-                b_task[row_task + 3 : row_task + 6] = (
-                    acc + g.kp_foot * (pos - p) + g.kd_foot * (vel - v[3:6]) - Jd_qd[3:6]
-                )
-                row_task += 6
+                A_task[row : row + 6] = J
+                b_task[row : row + 3] = g.kp_foot * so3_log(rot @ T.rotation().T) + g.kd_foot * (w_ref - v[0:3]) - Jd_qd[0:3]
+                b_task[row + 3 : row + 6] = acc + g.kp_foot * (pos - T.translation()) + g.kd_foot * (vel - v[3:6]) - Jd_qd[3:6]
+                row += 6
         # torso and base orientation (angular rows), weights growing with the error
         e0 = math.radians(g.orientation_soft_deg)
         T_base = self._base.getWorldTransform()
-        for node, T_node, rot, kp, kd, w in (
-            (self._torso, self._torso.getWorldTransform(), t.torso_rot, g.kp_torso, g.kd_torso, g.w_torso),
-            (self._base, T_base, t.base_rot, g.kp_base, g.kd_base, g.w_base),
+        for node, R, rot, kp, kd, w in (
+            (self._torso, self._torso.getWorldTransform().rotation(), t.torso_rot, g.kp_torso, g.kd_torso, g.w_torso),
+            (self._base, T_base.rotation(), t.base_rot, g.kp_base, g.kd_base, g.w_base),
         ):
-            J = skel.getWorldJacobian(node, zero3)[0:3]
-            Jd_qd = skel.getJacobianClassicDeriv(node, zero3, world)[0:3] @ qd
-            err = so3_log(rot @ T_node.rotation().T)
-            A_task[row_task : row_task + 3] = J
-            b_task[row_task : row_task + 3] = kp * err - kd * (J @ qd) - Jd_qd
+            J = skel.getAngularJacobian(node, world)
+            err = so3_log(rot @ R.T)
+            A_task[row : row + 3] = J
+            b_task[row : row + 3] = kp * err - kd * (J @ qd) - skel.getAngularJacobianDeriv(node, world) @ qd
             if e0 > 0.0:
                 w = w * (1.0 + float(err @ err) / (e0 * e0))
-            lay.w_task[row_task : row_task + 3] = w
-            row_task += 3
+            lay.w_task[row : row + 3] = w
+            row += 3
 
         # cost: motion tasks on qdd; CoM and angular momentum on phi; diagonal terms
-        H, grad = lay.H, lay.grad
         WA = A_task * lay.w_task[:, None]
         H[nf:, nf:] = 2.0 * (A_task.T @ WA)
         grad[nf:] = -2.0 * (WA.T @ b_task)
+        Jc = lay.Jc
         if k:
+            # stance feet: J qdd = -Jdot qd - k_stance v
+            lo[6:n_eq] = -(lay.Jd_stance @ qd) - g.k_stance * (A[6:n_eq, nf:] @ qd)
+            r = lay.corners @ lay.R_stance.transpose(0, 2, 1)  # (n_stance, 4, 3) corner offsets, world
+            points = (lay.p_stance[:, None, :] + r).reshape(k, 3)
+            # linear Jacobian of each corner: J_v - [r]x J_w
+            ns = len(r)
+            np.subtract(
+                lay.J_stance[:, None, 3:6],
+                (_skew_stack(r.reshape(k, 3)).reshape(ns, 12, 3) @ lay.J_stance[:, 0:3]).reshape(ns, 4, 3, n),
+                out=Jc.reshape(ns, 4, 3, n),
+            )  # fmt: skip
             # CoM acceleration (Newton: cdd = sum phi + g) and angular momentum rate (Euler, / m)
             cdd_star = t.com_acc + g.kp_com * (t.com_pos - c) + g.kd_com * (t.com_vel - cd)
             L = self._angular_momentum(M, qd, c, T_base)
-            Rx = _skew_stack(points - c).transpose(1, 0, 2).reshape(3, nf)  # [r_1]x ... [r_k]x
-            w_mom = math.sqrt(g.w_momentum) ** 2
-            H[:nf, :nf] = lay.H_force + (2.0 * w_mom) * (Rx.T @ Rx)
-            w_com = math.sqrt(g.w_com) ** 2
-            grad[:nf] = np.tile(-2.0 * w_com * (cdd_star - _G), k) - (2.0 * w_mom) * (Rx.T @ (-g.k_momentum * L / m))
-        H.flat[:: H.shape[0] + 1] += lay.diag
+            RxT = _skew_stack(c - points).reshape(nf, 3)  # [r_1]x ... [r_k]x transposed, r = p - c
+            w_mom2 = 2.0 * math.sqrt(g.w_momentum) ** 2
+            H[:nf, :nf] = lay.H_force + w_mom2 * (RxT @ RxT.T)
+            np.subtract(
+                (-2.0 * math.sqrt(g.w_com) ** 2) * (cdd_star - _G), (RxT @ (w_mom2 * (-g.k_momentum / m) * L)).reshape(k, 3),
+                out=grad[:nf].reshape(k, 3),
+            )  # fmt: skip
+        else:
+            points = np.zeros((0, 3))
+        lay.H_diag += lay.diag
         grad[nf + 6 :] -= self._w_posture2 * (g.kp_posture * (self._posture - q[6:]) - g.kd_posture * qd[6:])
 
         # constraints: floating base (6 rows), then the stance feet (written above), then friction (constant)
@@ -504,5 +521,5 @@ class InverseDynamicsController:
             qdd = np.zeros(n)
             f = np.zeros(nf)
             tau = h[6:].copy()
-        tau = np.clip(tau, -self._tau_max, self._tau_max)
+        tau = np.minimum(np.maximum(tau, self._tau_min), self._tau_max)  # = np.clip, cheaper
         return IDSolution(tau=tau, qdd=qdd, forces=f.reshape(k, 3), points=points, exitflag=exitflag)
