@@ -352,7 +352,8 @@ class InverseDynamicsController:
         """Centroidal angular momentum L = A_L qd (3,) [N m s], world frame."""
         if M is None:
             M = self._skel.getMassMatrix()
-        return self._angular_momentum(M, self._skel.getVelocities(), self._skel.getCOM(), self._base.getWorldTransform())
+        skel = self._skel
+        return self._angular_momentum(M, skel.getVelocities(), skel.getCOM(), self._base.getWorldTransform())
 
     def _angular_momentum(self, M: np.ndarray, qd: np.ndarray, c: np.ndarray, T_base) -> np.ndarray:
         """L from the mass matrix, the velocities, the CoM and the base's world transform."""
@@ -394,7 +395,7 @@ class InverseDynamicsController:
         w_task[: 6 * (2 - ns)] = g.w_swing
         H = np.zeros((nx, nx))
         J_stance = A[6:n_eq, nf:].reshape(ns, 6, n)
-        assert ns == 0 or np.shares_memory(J_stance, A)  # a view: the writes go to A
+        assert ns == 0 or np.shares_memory(J_stance, A)  # a view: writes go to A
         hit = _QPLayout(
             stance=stance, k=k, nf=nf, n_eq=n_eq,
             H=H, H_diag=H.reshape(-1)[:: nx + 1], grad=np.zeros(nx), A=A,
@@ -402,7 +403,7 @@ class InverseDynamicsController:
             R_stance=np.zeros((ns, 3, 3)), p_stance=np.zeros((ns, 3)),
             corners=np.array([c for c, s in zip(self._corners, stance) if s]).reshape(ns, 4, 3),
             lo=lo, hi=hi, sense=sense,
-            H_force=2.0 * math.sqrt(g.w_com) ** 2 * (S.T @ S),
+            H_force=2.0 * g.w_com * (S.T @ S),
             diag=2.0 * np.concatenate([np.full(nf, g.w_force), np.full(6, g.w_qdd), self._w_posture + g.w_qdd]),
             A_task=np.zeros((n_task, n)), b_task=np.zeros(n_task), w_task=w_task, Jc=np.zeros((nf, n)),
         )  # fmt: skip
@@ -453,8 +454,10 @@ class InverseDynamicsController:
                 v = J @ qd
                 pos, vel, acc, rot, w_ref = feet[i]
                 A_task[row : row + 6] = J
-                b_task[row : row + 3] = g.kp_foot * so3_log(rot @ T.rotation().T) + g.kd_foot * (w_ref - v[0:3]) - Jd_qd[0:3]
-                b_task[row + 3 : row + 6] = acc + g.kp_foot * (pos - T.translation()) + g.kd_foot * (vel - v[3:6]) - Jd_qd[3:6]
+                ang = g.kp_foot * so3_log(rot @ T.rotation().T) + g.kd_foot * (w_ref - v[0:3])
+                lin = acc + g.kp_foot * (pos - T.translation()) + g.kd_foot * (vel - v[3:6])
+                b_task[row : row + 3] = ang - Jd_qd[0:3]
+                b_task[row + 3 : row + 6] = lin - Jd_qd[3:6]
                 row += 6
         # torso and base orientation (angular rows), weights growing with the error
         e0 = math.radians(g.orientation_soft_deg)
@@ -492,13 +495,15 @@ class InverseDynamicsController:
             # CoM acceleration (Newton: cdd = sum phi + g) and angular momentum rate (Euler, / m)
             cdd_star = t.com_acc + g.kp_com * (t.com_pos - c) + g.kd_com * (t.com_vel - cd)
             L = self._angular_momentum(M, qd, c, T_base)
-            RxT = _skew_stack(c - points).reshape(nf, 3)  # [r_1]x ... [r_k]x transposed, r = p - c
-            w_mom2 = 2.0 * math.sqrt(g.w_momentum) ** 2
-            H[:nf, :nf] = lay.H_force + w_mom2 * (RxT @ RxT.T)
-            np.subtract(
-                (-2.0 * math.sqrt(g.w_com) ** 2) * (cdd_star - _G), (RxT @ (w_mom2 * (-g.k_momentum / m) * L)).reshape(k, 3),
+            # cost w_com |S phi - (cdd* - g)|^2 + w_momentum |R_x phi + k_L L / m|^2, with
+            # R_x = [[r_1]x ... [r_k]x], r = p - c (its transpose: [-r]x = [r]x^T stacked)
+            RxT = _skew_stack(c - points).reshape(nf, 3)
+            H[:nf, :nf] = lay.H_force + (2.0 * g.w_momentum) * (RxT @ RxT.T)
+            np.add(
+                (-2.0 * g.w_com) * (cdd_star - _G),  # -2 w_com S^T (cdd* - g), one 3-block per point
+                (RxT @ ((2.0 * g.w_momentum * g.k_momentum / m) * L)).reshape(k, 3),
                 out=grad[:nf].reshape(k, 3),
-            )  # fmt: skip
+            )
         else:
             points = np.zeros((0, 3))
         lay.H_diag += lay.diag
