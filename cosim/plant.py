@@ -204,7 +204,7 @@ def _vec(name: str, value: Any, n: int) -> np.ndarray:
         raise ValueError(f"{name}: expected {n} real numbers, got {value!r}") from exc
     if a.shape != (n,):
         raise ValueError(f"{name}: expected shape ({n},), got {np.shape(value)}")
-    if not np.all(np.isfinite(a)):
+    if not np.isfinite(a).all():
         raise ValueError(f"{name}: must be finite, got {a.tolist()}")
     return a
 
@@ -886,21 +886,21 @@ class HRP4Plant:
         yaws = np.array([float(refs.lfoot_yaw), float(refs.rfoot_yaw), float(refs.torso_yaw)])
         acc_f = (np.concatenate([vecs["lfoot_vel"], vecs["rfoot_vel"]]) - prev[:6]) / T
         rate = np.array([math.remainder(y - y0, 2.0 * math.pi) for y, y0 in zip(yaws, prev[6:])]) / T
-        still = (not np.any(vecs["lfoot_vel"]), not np.any(vecs["rfoot_vel"]))
+        still = (not vecs["lfoot_vel"].any(), not vecs["rfoot_vel"].any())
         a = vecs["com_acc"]
         tau = np.zeros(self._skel.getNumDofs())
+        # per foot: position, velocity, acceleration references and yaw rate (angular velocity)
+        feet_refs = [
+            (vecs[f"{name}_pos"], vecs[f"{name}_vel"], acc_f[3 * j : 3 * j + 3], np.array([0.0, 0.0, rate[j]]))
+            for j, name in enumerate(("lfoot", "rfoot"))
+        ]
 
         def command(i: int) -> np.ndarray:
             if i % every == 0:
                 s = T - i * dt  # time left to the end of the period, where the references are
                 feet = []
-                for j, name in enumerate(("lfoot", "rfoot")):
-                    af = acc_f[3 * j : 3 * j + 3]
-                    v = vecs[f"{name}_vel"]
-                    feet += [
-                        vecs[f"{name}_pos"] - s * v + 0.5 * s * s * af, v - s * af, af,
-                        rotz(yaws[j] - s * rate[j]), np.array([0.0, 0.0, rate[j]]),
-                    ]  # fmt: skip
+                for j, (p, v, af, w) in enumerate(feet_refs):
+                    feet += [p - s * v + 0.5 * s * s * af, v - s * af, af, rotz(yaws[j] - s * rate[j]), w]
                 torso = rotz(yaws[2] - s * rate[2])
                 stance = (still[0] and self._touching[0], still[1] and self._touching[1])
                 t = IDTargets(
@@ -1138,7 +1138,7 @@ class HRP4Plant:
         """Raise if DART produced non-finite or absurd states (recording a fall first)."""
         q = self._skel.getPositions()
         v = self._skel.getVelocities()
-        if np.all(np.isfinite(q)) and np.all(np.isfinite(v)) and float(np.max(np.abs(v))) < 1.0e3:
+        if np.isfinite(q).all() and np.abs(v).max() < 1.0e3:  # False for a NaN / inf in v too
             return
         if not self._fallen:
             self._fallen = True
