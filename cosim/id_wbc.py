@@ -88,6 +88,21 @@ momentum, the torso / base orientation, the swing foot and the posture give way
 (e.g. the upper body rotates: the "hip strategy").  A foot that leaves the
 ground is a swing foot: its forces are not variables, so the QP never pulls
 on the ground.
+
+Implementation
+--------------
+The cost has no (phi, qdd) cross terms: H = blockdiag(H_phi, H_qdd) + D with
+
+    H_phi = 2 w_com S^T S + 2 w_momentum R_x^T R_x,   S = [I ... I],  R_x = [[r_1]x ... [r_k]x],
+    H_qdd = 2 A_task^T W A_task                        (swing feet, torso, base rows),
+
+r_c = p_c - c and D the diagonal of the posture and regularisation terms.  The
+QP's dimensions, sparsity, friction rows, S^T S and D depend only on the contact
+set (which feet are stance), so they are built once per set (``_QPLayout``) and
+each call writes the state-dependent blocks in place: the stance feet's
+Jacobians straight into their equality rows, the corner Jacobians
+J_v - [r]x J_w of all stance corners in one batched product.  DART is asked
+once per call for M, h, each Jacobian and each transform.
 """
 
 from __future__ import annotations
