@@ -242,6 +242,7 @@ _SKEW_MAP = np.zeros((3, 9))
 _SKEW_MAP[2, 1], _SKEW_MAP[1, 2] = -1.0, 1.0
 _SKEW_MAP[2, 3], _SKEW_MAP[0, 5] = 1.0, -1.0
 _SKEW_MAP[1, 6], _SKEW_MAP[0, 7] = -1.0, 1.0
+_SKEW_MAP.flags.writeable = False
 
 
 def _skew_stack(r: np.ndarray) -> np.ndarray:
@@ -349,6 +350,7 @@ class InverseDynamicsController:
         # posture task on the joints, folded into the gradient: -2 w_p (Kp (q_j0 - q_j) - Kd qd_j)
         self._w_posture2 = 2.0 * self._w_posture
         self._layouts: dict[tuple[bool, bool], _QPLayout] = {}
+        self._layouts_gains = gains  # the gains the cached layouts were built with
 
     # ------------------------------------------------------------------ helpers
     def centroidal_momentum_matrix(self, M: np.ndarray | None = None) -> np.ndarray:
@@ -378,7 +380,10 @@ class InverseDynamicsController:
 
     # ------------------------------------------------------------------ the QP
     def _layout(self, stance: tuple[bool, bool]) -> _QPLayout:
-        """The QP layout of a contact set (built on first use, then reused)."""
+        """The QP layout of a contact set (built on first use, then reused while ``gains`` is the same)."""
+        if self.gains is not self._layouts_gains:
+            self._layouts.clear()
+            self._layouts_gains = self.gains
         hit = self._layouts.get(stance)
         if hit is not None:
             return hit
