@@ -30,8 +30,11 @@ def main() -> None:
     ap.add_argument("--mode", default=None)
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--fmu", default=None)
+    ap.add_argument("--controller", default=None, help="plant controller (default: the scenario's, else torque)")
     a = ap.parse_args()
     sc = load_scenario(a.scenario)
+    if a.controller:
+        sc = sc.with_settings(plant={"controller": a.controller})
     rows = []
     for _ in range(a.repeat):
         run = run_cosim(sc, mode=a.mode, fmu_path=a.fmu)
@@ -44,7 +47,8 @@ def main() -> None:
             "mpc_ms_median": s["mpc_ms"]["median"], "fell": s["fell"],
         })
     med = {k: float(np.median([r[k] for r in rows])) for k in rows[0] if k != "fell"}
-    print(json.dumps({"scenario": sc.name, "mode": a.mode or sc.mode, "repeat": a.repeat, "median": med,
+    print(json.dumps({"scenario": sc.name, "mode": a.mode or sc.mode, "controller": s["controller"],
+                      "repeat": a.repeat, "median": med,
                       "runs": rows}, indent=2))
 
 

@@ -52,7 +52,7 @@ def _stats(seconds: list[float]) -> dict[str, float]:
 
 
 def run(
-    seconds: float, standing: bool, controller: str = "velocity", internal_dt: float | None = None, qp_every: int = 1
+    seconds: float, standing: bool, controller: str = "torque", internal_dt: float | None = None, qp_every: int = 1
 ) -> dict:
     plant = HRP4Plant(PlantConfig(controller=controller, internal_dt=internal_dt, id_gains=IDGains(qp_every=qp_every)))
     ctrl = plant._idc if controller == "torque" else plant._wbc
@@ -106,7 +106,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--seconds", type=float, default=10.0, help="simulated time [s]")
     ap.add_argument("--standing", action="store_true", help="stand instead of walking")
-    ap.add_argument("--controller", choices=CONTROLLERS, default="velocity", help="whole-body controller")
+    ap.add_argument("--controller", choices=CONTROLLERS, default="torque", help="whole-body controller")
     ap.add_argument("--internal-dt", type=float, default=None, help="DART step [s] (default: the controller's)")
     ap.add_argument("--qp-every", type=int, default=1, help="torque controller: DART steps per QP")
     args = ap.parse_args()

@@ -31,19 +31,18 @@ from cosim.summary import summarize  # noqa: E402
 from ismpc_core import ISMPC, FootstepPlan, ISMPCParams  # noqa: E402
 from ismpc_core.lip_sim import Kick, simulate_lip  # noqa: E402
 
-SCALES = [0.5, 0.6, 0.7, 0.75, 0.8, 0.85, 0.9, 0.95, 1.0]
+SCALES = [0.5, 0.6, 0.7, 0.75, 0.78, 0.8, 0.85, 0.9, 1.0]
 MASS = 40.05  # kg, the HRP-4 model
 #: DART variants of the scan: (label, scenario [params] overrides, push body or None = the scenario's,
 #: plant whole-body controller)
 VARIANTS = [
-    ("DART", {}, None, "velocity"),
-    ("DART, step_height 0.03", {"step_height": 0.03}, None, "velocity"),
-    ("DART, direct crossing swing, step_height 0.03", {"step_height": 0.03, "crossing_swing": "direct"}, None,
-     "velocity"),
-    ("DART, push on the pelvis", {}, "body", "velocity"),
-    ("DART torque WBC", {}, None, "torque"),
-    ("DART torque WBC, direct crossing swing", {"crossing_swing": "direct"}, None, "torque"),
-    ("DART torque WBC, push on the pelvis", {}, "body", "torque"),
+    ("DART (torque WBC, the default)", {}, None, "torque"),
+    ("DART torque, direct crossing swing", {"crossing_swing": "direct"}, None, "torque"),
+    ("DART torque, push on the pelvis", {}, "body", "torque"),
+    ("DART velocity WBC", {}, None, "velocity"),
+    ("DART velocity, step_height 0.03", {"step_height": 0.03}, None, "velocity"),
+    ("DART velocity, direct crossing swing, step_height 0.03", {"step_height": 0.03, "crossing_swing": "direct"},
+     None, "velocity"),
 ]
 
 

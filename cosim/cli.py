@@ -86,7 +86,7 @@ def main(argv: list[str] | None = None) -> int:
     c.add_argument("--no-plots", action="store_true")
     for p in (r, c):
         p.add_argument("--controller", choices=list(CONTROLLERS), default=None,
-                       help="plant whole-body controller (default: the scenario's [plant] controller, else velocity)")
+                       help="plant whole-body controller (default: the scenario's [plant] controller, else torque)")
     sub.add_parser("list", help="the built-in scenarios")
     args = ap.parse_args(argv)
 

@@ -16,7 +16,7 @@
         contact_right (bool), base_pos (3,) [m], base_rpy (3,) [rad]
         events: obstacle_contact, sole_sole_contact, fall (time, position)
         fallen (bool)
-    parameters: PlantConfig (``controller`` = "velocity" (default) or "torque")
+    parameters: PlantConfig (``controller`` = "torque" (default) or "velocity")
     state: PlantState (positions, velocities, world time, controller and
         measurement memory, pending pushes, events), see save_state/restore_state
 
@@ -25,12 +25,17 @@ Simulation
 A headless ``dart.simulation.World`` holds a static ground box (top face at
 z = 0), the robot and optional static obstacle boxes standing on the ground.  A
 control period is ``control_period / internal_dt`` DART steps (default
-0.01 / 0.005 = 2).  With the velocity controller (the default) the joint
+0.01 / 0.005 = 2).  The default is the torque controller, described under
+"Torque control" below.  With the velocity controller the joint
 velocity command of the whole-body controller (``cosim.wbc``) is computed once
 per period and held (zero-order hold); the revolute joints use DART
 ``VELOCITY`` actuators, so the robot motion comes from DART's contact dynamics
-(positions are never written while it runs).  The torque controller is
-described under "Torque control" below.
+(positions are never written while it runs).  It is the faster of the two
+(about 1 ms per period against 1.45), but its double-support load split is not
+determined by its tasks: with torque-limited stance ankles, DART's contact
+impacts pick one, and a straight walk starting with the right foot falls
+(strides 0.2 and 0.3 m; the left-foot start does not), which the torque
+controller, whose contact forces are decision variables, does not do.
 
 ``world.step(False)`` is used for every internal step: ``world.step()`` (reset
 = True) clears the commands and the external forces after each step, which
@@ -231,10 +236,10 @@ class PlantConfig:
             None (the default) = the controller's default, ``DEFAULT_INTERNAL_DT``
             (0.005 s for both controllers); after construction it always holds
             the resolved number.
-        controller: "velocity" (default): the velocity-level WBC (``cosim.wbc``)
-            with DART VELOCITY actuators; "torque": the inverse-dynamics QP
-            (``cosim.id_wbc``) with DART FORCE actuators (module docstring,
-            "Torque control").
+        controller: "torque" (default): the inverse-dynamics QP (``cosim.id_wbc``)
+            with DART FORCE actuators (module docstring, "Torque control");
+            "velocity": the velocity-level WBC (``cosim.wbc``) with DART
+            VELOCITY actuators (faster, less robust: module docstring).
         gains: velocity whole-body controller gains and weights.
         id_gains: gains, weights and QP rate of the torque controller.
         control_enabled: False = joints hold their posture (zero velocity
@@ -271,7 +276,7 @@ class PlantConfig:
     urdf_path: str | Path | None = None
     control_period: float = 0.01
     internal_dt: float | None = None
-    controller: str = "velocity"
+    controller: str = "torque"
     gains: WBCGains = field(default_factory=WBCGains)
     id_gains: IDGains = field(default_factory=IDGains)
     control_enabled: bool = True

@@ -47,10 +47,11 @@ def min_obstacle_clearance(run: CosimRun) -> float | None:
     p, log = run.params, run.log
     sole = (p.foot_length, p.foot_width)
     best = math.inf
+    upright = log.array("t") < (run.fall_time if run.fall_time is not None else math.inf)  # a fallen robot lies anywhere
     for f in ("l", "r"):
         x, y, z = log.array(f"{f}foot_x"), log.array(f"{f}foot_y"), log.array(f"{f}foot_z")
         for (cx, cy), (sx, sy, sz) in run.obstacles:
-            low = z <= sz + LOW_FOOT_MARGIN
+            low = (z <= sz + LOW_FOOT_MARGIN) & upright
             for xi, yi in zip(x[low], y[low]):
                 best = min(best, _rect_distance((xi, yi), sole, (cx, cy), (sx, sy)))
     return None if math.isinf(best) else float(best)

@@ -369,7 +369,7 @@ def test_scripted_step_moves_the_foot():
 def _single_support_push_tilt(ankle_torque_limit: bool, force) -> tuple[float, float, bool, bool]:
     """CoM over the left foot, right foot lifted 3 cm, push on the torso; (max left sole tilt
     [deg], max horizontal CoM displacement [m], single support kept, fallen) over 0.3 s."""
-    plant = HRP4Plant(PlantConfig(ankle_torque_limit=ankle_torque_limit))
+    plant = HRP4Plant(PlantConfig(controller="velocity", ankle_torque_limit=ankle_torque_limit))
     m0 = plant.measure()
     c0 = m0.com_pos.copy()
     cl = np.array([m0.lfoot_pos[0], m0.lfoot_pos[1] - 0.01, c0[2]])
@@ -421,9 +421,11 @@ def test_ankle_torque_limit_config():
             PlantConfig(ankle_cop_margin=bad)
     with pytest.raises(ValueError, match="ankle_torque_limit"):
         PlantConfig(ankle_torque_limit=1)
-    plant = HRP4Plant(PlantConfig(ankle_torque_limit=False))
+    plant = HRP4Plant(PlantConfig(controller="velocity", ankle_torque_limit=False))
     assert plant.skeleton.getJoint("L_ANKLE_P").getActuatorType() == dart.dynamics.ActuatorType.VELOCITY
-    assert HRP4Plant().skeleton.getJoint("L_ANKLE_P").getActuatorType() == dart.dynamics.ActuatorType.SERVO
+    velocity = HRP4Plant(PlantConfig(controller="velocity"))
+    assert velocity.skeleton.getJoint("L_ANKLE_P").getActuatorType() == dart.dynamics.ActuatorType.SERVO
+    assert HRP4Plant().skeleton.getJoint("L_ANKLE_P").getActuatorType() == dart.dynamics.ActuatorType.FORCE
 
 
 def test_obstacle_contact_event():
@@ -488,7 +490,7 @@ def _torque_plant(**kw) -> HRP4Plant:
 
 
 def test_torque_config():
-    assert PlantConfig().controller == "velocity"
+    assert PlantConfig().controller == "torque"
     assert PlantConfig().internal_dt == 0.005
     assert PlantConfig(controller="torque").internal_dt == 0.005
     assert PlantConfig(controller="torque", internal_dt=0.002).steps_per_period == 5

@@ -25,6 +25,17 @@ def test_builtins_are_the_papers_three_experiments():
     assert ob.size == (0.04, 0.07, 0.01) and ob.at_footstep == 4
 
 
+@pytest.mark.parametrize("name", ["push_recovery", "mixed"])
+def test_every_builtin_push_goes_from_the_swing_foot_towards_the_support_foot(name):
+    """The paper recovers these pushes with crossing steps: each pushes the DCM across the support foot."""
+    sc = load_scenario(name)
+    p = sc.ismpc_params()
+    plan = sc.plan(p, (0.0, 0.1), (0.0, -0.1))
+    for pu in sc.pushes:
+        side = 1.0 if plan.support_foot_at(pu.time + 1e-6) == "left" else -1.0
+        assert plan.phase_at(pu.time + 1e-6) == "single" and pu.force[1] * side > 0.0
+
+
 def test_gait_relative_push_time():
     sc = _parse("""
 duration = 8.0
