@@ -48,6 +48,7 @@ import numpy as np
 from ismpc_core import FootstepPlan, ISMPCParams
 
 from .fmu_host import FMUComponent, ensure_fmu
+from .id_wbc import IDGains
 from .plant import HRP4Plant, Measurement, PlantConfig, PlantEvent, TaskReferences
 from .scenario import Scenario
 
@@ -122,6 +123,14 @@ class CosimRun:
     plant_s: float  # wall time inside the plant [s]
     fmu_path: Path
     extra: dict[str, Any] = field(default_factory=dict)
+
+
+def plant_config_of(settings: dict[str, Any]) -> PlantConfig:
+    """PlantConfig from a scenario's ``[plant]`` table (``qp_every`` goes into the torque gains)."""
+    kw = dict(settings)
+    if "qp_every" in kw:
+        kw["id_gains"] = IDGains(qp_every=int(kw.pop("qp_every")))
+    return PlantConfig(**kw)
 
 
 def measurement_inputs(m: Measurement) -> dict[str, float]:
@@ -203,7 +212,7 @@ def run_cosim(
     fmu_file = ensure_fmu(fmu_path)
     wall0 = time.perf_counter()
     if plant_config is None:
-        plant_config = PlantConfig(**sc.plant)
+        plant_config = plant_config_of(sc.plant)
     plant = HRP4Plant(plant_config, obstacles=())  # obstacles placed below, once resolved
     m0 = plant.measure()
     with tempfile.TemporaryDirectory(prefix="ismpc_cosim_") as tmp:

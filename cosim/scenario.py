@@ -111,7 +111,8 @@ class Scenario:
     pushes: tuple[Push, ...] = ()
     obstacles: tuple[ObstacleBox, ...] = ()
     params: dict[str, Any] = field(default_factory=dict)
-    #: plant settings ([plant] table): ``controller`` ("velocity" or "torque")
+    #: plant settings ([plant] table): ``controller`` ("torque" or "velocity"), ``qp_every``
+    #: (DART steps per QP of the torque controller)
     plant: dict[str, Any] = field(default_factory=dict)
 
     def with_mode(self, mode: str | None) -> "Scenario":
@@ -198,9 +199,12 @@ def parse_scenario(doc: dict, name: str) -> Scenario:
     plant = doc.get("plant", {})
     if not isinstance(plant, dict):
         raise ScenarioError("plant: expected a table")
-    _check_keys("plant.", plant, {"controller"})
+    _check_keys("plant.", plant, {"controller", "qp_every"})
     if "controller" in plant and plant["controller"] not in CONTROLLERS:
         raise ScenarioError(f"plant.controller: must be one of {CONTROLLERS}, got {plant['controller']!r}")
+    q = plant.get("qp_every", 1)
+    if isinstance(q, bool) or not isinstance(q, int) or q < 1:
+        raise ScenarioError(f"plant.qp_every: expected an integer >= 1 (DART steps per torque-controller QP), got {q!r}")
 
     params = doc.get("params", {})
     if not isinstance(params, dict):

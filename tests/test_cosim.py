@@ -86,6 +86,14 @@ def test_cli_controller_option_runs_the_torque_plant(fmu, tmp_path):
     assert s["controller"] == "torque" and s["completed"] and s["qp_infeasible_count"] == 0
 
 
+def test_plant_table_reaches_the_plant_config():
+    from cosim.master import plant_config_of
+
+    c = plant_config_of({"controller": "velocity", "qp_every": 2})
+    assert c.controller == "velocity" and c.id_gains.qp_every == 2
+    assert plant_config_of({}).controller == "torque" and plant_config_of({}).id_gains.qp_every == 1
+
+
 def test_cli_list_and_errors(fmu, tmp_path, capsys):
     assert cli_main(["list"]) == 0
     assert "push_recovery" in capsys.readouterr().out
@@ -123,11 +131,12 @@ def test_obstacle_nonconvex_never_touches_it(fmu):
     assert "K1b" in kinds and "K1f" in kinds  # lands behind it, then steps over it (paper Sect. V-B)
 
 
-# Not reproduced in this co-simulation (see the README's "Results"): on the ideal LIP the paper's full
-# push at t = 4 s lies just outside F^k(K2) (nonconvex recovers up to ~0.9x of it, standard up to
-# ~0.75x), and the DART HRP-4 under velocity-level kinematic control falls from ~0.6x in both modes
-# without ever reaching a state where a crossing region is the only feasible one. strict=True: these
-# fail the suite as soon as they start passing, so the README must then be updated.
+# Not reproduced at the paper's full push (see the README's "Results"): on the ideal LIP the push at
+# t = 4 s puts the DCM about 1 cm outside F^k(K2) as well as F^k(K1) (the non-convex scheme keeps a
+# feasible QP up to 0.9x of it; the sole fallback then still recovers it with a crossing step), and
+# the DART HRP-4 falls from 0.81x (torque plant) in both modes; the mixed scenario's two pushes make
+# it take two crossing steps and fall. The mechanism is reproduced at 0.78x (tests above). strict=True:
+# these fail the suite as soon as they start passing, so the README must then be updated.
 NOT_REPRODUCED = "paper claim not reproduced by the DART co-simulation (README: Results)"
 
 

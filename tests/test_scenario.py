@@ -84,6 +84,7 @@ footsteps = [[0.2, 0.1, "left"], [0.4, -0.1, "right"]]
         ("duration = 5.0\n[params]\nnonconvex = true", "params.nonconvex"),
         ("duration = 5.0\n[plant]\ncontroller = 'position'", "plant.controller"),
         ("duration = 5.0\n[plant]\ndt = 0.001", "plant.dt"),
+        ("duration = 5.0\n[plant]\nqp_every = 0", "plant.qp_every"),
     ],
 )
 def test_bad_scenarios_name_the_key(text, key):
