@@ -13,21 +13,23 @@ Signals are exchanged by the FMU's variable names (docs/fmu.md).
 ZMP feedback (``zmp_feedback``): the measured CoM position and velocity always
 close the loop (the DCM, hence every feasibility check, comes from the
 plant). The ZMP input can be the plant's measurement (``"measured"``), or the
-generator's own previous ZMP reference (``"reference"``, the default). With
-velocity-level kinematic control the HRP-4's measured ZMP (from contact
-forces) departs from the LIP's by 2-3 cm rms with spikes of over 10 cm at
-contact changes, while the moving ZMP box is only +-4 cm: fed back as the
-initial ZMP of the horizon it drives the QP out of its feasibility region
-within seconds of walking, so the default keeps it out of the loop (the
-measured ZMP is still logged and plotted).
+generator's own previous ZMP reference (``"reference"``, the default). The
+HRP-4's measured ZMP (from contact forces) departs from the generator's
+reference by 2-3 cm rms with spikes of over 10 cm at contact changes with the
+velocity plant, and by 6 cm rms with the torque plant (whose QP moves the CoP
+within the sole freely as long as the CoM acceleration is met), while the
+moving ZMP box is only +-4 cm: fed back as the initial ZMP of the horizon it
+drives the QP out of its feasibility region within seconds of walking (a
+plain walk falls at 2.4 s with the torque plant), so the default keeps it out
+of the loop (the measured ZMP is still logged and plotted).
 
 CoM feedback gain (``com_feedback_gain``, default 1 = the measured CoM
 position and velocity): with ``g < 1`` the generator gets
 ``ref + g (measured - ref)`` (its own previous reference corrected by a
 fraction of the tracking error), so the stiff whole-body controller keeps
-resisting a push instead of following it. Measured on push_recovery with the
-paper's push scaled by s: g = 1 survives s = 0.5 and falls from 0.6; g = 0.2
-survives s = 0.8 and falls from 0.85, in both modes. Three
+resisting a push instead of following it. Measured with the velocity plant on
+push_recovery with the paper's push scaled by s: g = 1 survives s = 0.5 and
+falls from 0.6; g = 0.2 survives s = 0.8 and falls from 0.85, in both modes. Three
 separate pieces, as in fmpy's own master: the scenario's inputs
 (:mod:`cosim.scenario`), the :class:`Recorder`, and the stepping loop
 :func:`run_cosim`.
