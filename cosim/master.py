@@ -16,8 +16,8 @@ plant). The ZMP input can be the plant's measurement (``"measured"``), or the
 generator's own previous ZMP reference (``"reference"``, the default). The
 HRP-4's measured ZMP (from contact forces) departs from the generator's
 reference by 2-3 cm rms with spikes of over 10 cm at contact changes with the
-velocity plant, and by 6 cm rms with the torque plant (whose QP moves the CoP
-within the sole freely as long as the CoM acceleration is met), while the
+velocity plant, and by 6 cm rms with the torque plant (its CoP departs from
+the LIP's ZMP by the angular-momentum rate its QP lets the body take), while the
 moving ZMP box is only +-4 cm: fed back as the initial ZMP of the horizon it
 drives the QP out of its feasibility region within seconds of walking (a
 plain walk falls at 2.4 s with the torque plant), so the default keeps it out
