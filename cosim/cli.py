@@ -57,7 +57,7 @@ def _run_one(scenario, mode: str | None, out: Path, fmu: str | None, plots: bool
 
 
 def _table(summaries: list[dict[str, Any]]) -> str:
-    keys = ["mode", "completed", "fell", "fall_time", "qp_infeasible_count", "first_infeasible_time",
+    keys = ["mode", "controller", "completed", "fell", "fall_time", "qp_infeasible_count", "first_infeasible_time",
             "steps_taken", "crossing_steps", "obstacle_contacts", "min_obstacle_clearance", "real_time_factor"]
     rows = [keys] + [[_fmt(s.get(k)) for k in keys] for s in summaries]
     widths = [max(len(r[i]) for r in rows) for i in range(len(keys))]

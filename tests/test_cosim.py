@@ -86,6 +86,19 @@ def test_cli_controller_option_runs_the_torque_plant(fmu, tmp_path):
     assert s["controller"] == "torque" and s["completed"] and s["qp_infeasible_count"] == 0
 
 
+def test_cli_compare_runs_both_modes_side_by_side(fmu, tmp_path, capsys):
+    sc = tmp_path / "short_walk.toml"
+    sc.write_text(SHORT.replace("duration = 4.5", "duration = 2.0"))
+    out = tmp_path / "cmp"
+    assert cli_main(["compare", str(sc), "--out", str(out), "--fmu", str(fmu)]) == 0
+    summaries = json.loads((out / "compare.json").read_text())
+    assert [x["mode"] for x in summaries] == ["standard", "nonconvex"]
+    assert all(x["completed"] for x in summaries)
+    assert (out / "com_zmp_compare.png").stat().st_size > 10_000
+    assert (out / "standard" / "summary.json").is_file() and (out / "nonconvex" / "log.csv").is_file()
+    assert "nonconvex" in (out / "compare.txt").read_text() and "nonconvex" in capsys.readouterr().out
+
+
 def test_plant_table_reaches_the_plant_config():
     from cosim.master import plant_config_of
 
