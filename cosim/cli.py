@@ -87,11 +87,14 @@ def main(argv: list[str] | None = None) -> int:
     for p in (r, c):
         p.add_argument("--controller", choices=list(CONTROLLERS), default=None,
                        help="plant whole-body controller (default: the scenario's [plant] controller, else torque)")
+        p.add_argument("--push-scale", type=float, default=None, metavar="S",
+                       help="multiply every push force by S (same timing), e.g. 0.78 for the band in which the "
+                            "paper's push-recovery mechanism shows in DART (README: Results)")
     sub.add_parser("list", help="the built-in scenarios")
     args = ap.parse_args(argv)
 
     try:
-        from .scenario import Scenario, ScenarioError, builtin_names, load_scenario
+        from .scenario import ScenarioError, builtin_names, load_scenario
     except ImportError as e:  # a missing dependency of the project itself
         print(f"ismpc-cosim: missing dependency: {e.name} (pip install -e .)", file=sys.stderr)
         return 3
@@ -102,8 +105,12 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     try:
         scenario = load_scenario(args.scenario)
-        if args.cmd != "list" and args.controller is not None:
-            scenario = Scenario(**{**scenario.__dict__, "plant": {**scenario.plant, "controller": args.controller}})
+        if args.controller is not None:
+            scenario = scenario.with_settings(plant={"controller": args.controller})
+        if args.push_scale is not None:
+            if not (args.push_scale >= 0.0 and args.push_scale < float("inf")):
+                raise ScenarioError(f"--push-scale: must be a finite number >= 0, got {args.push_scale!r}")
+            scenario = scenario.with_pushes_scaled(args.push_scale)
     except ScenarioError as e:
         print(f"ismpc-cosim: bad scenario: {e}", file=sys.stderr)
         return 2

@@ -86,6 +86,17 @@ def test_cli_controller_option_runs_the_torque_plant(fmu, tmp_path):
     assert s["controller"] == "torque" and s["completed"] and s["qp_infeasible_count"] == 0
 
 
+
+def test_cli_push_scale_scales_every_push(fmu, tmp_path):
+    sc = tmp_path / "short_push.toml"
+    sc.write_text(SHORT.replace("duration = 4.5", "duration = 1.6")
+                  + "[[push]]\ntime = 1.5\nforce = [10.0, -20.0, 0.0]\nduration = 0.05\n")
+    out = tmp_path / "out"
+    assert cli_main(["run", str(sc), "--out", str(out), "--fmu", str(fmu), "--no-plots", "--push-scale", "0.5"]) == 0
+    s = json.loads((out / "summary.json").read_text())
+    assert s["pushes"] == [{"time": 1.5, "force": [5.0, -10.0, 0.0], "duration": 0.05, "body": "torso"}]
+
+
 def test_cli_compare_runs_both_modes_side_by_side(fmu, tmp_path, capsys):
     sc = tmp_path / "short_walk.toml"
     sc.write_text(SHORT.replace("duration = 4.5", "duration = 2.0"))
@@ -115,6 +126,8 @@ def test_cli_list_and_errors(fmu, tmp_path, capsys):
     assert cli_main(["run", str(bad), "--fmu", str(fmu)]) == 2
     assert "walk.strides" in capsys.readouterr().err
     assert cli_main(["run", "push_recovery", "--fmu", str(tmp_path / "missing.fmu")]) == 3
+    assert cli_main(["run", "push_recovery", "--push-scale", "-1", "--fmu", str(fmu)]) == 2
+    assert "--push-scale" in capsys.readouterr().err
 
 
 def test_references_beyond_the_plant_limits_stop_the_run_naming_the_limit(fmu):
