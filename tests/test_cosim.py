@@ -161,7 +161,8 @@ def test_obstacle_nonconvex_never_touches_it(fmu):
 # t = 4 s puts the DCM about 1 cm outside F^k(K2) as well as F^k(K1) (the non-convex scheme keeps a
 # feasible QP up to 0.9x of it; the sole fallback then still recovers it with a crossing step), and
 # the DART HRP-4 falls from 0.81x (torque plant) in both modes; the mixed scenario's two pushes make
-# it take two crossing steps and fall. The mechanism is reproduced at 0.78x (tests above). strict=True:
+# it take two crossing steps and fall. The mechanisms are reproduced at 0.78x (push_recovery) and
+# 0.65x (mixed) (tests below). strict=True:
 # these fail the suite as soon as they start passing, so the README must then be updated.
 NOT_REPRODUCED = "paper claim not reproduced by the DART co-simulation (README: Results)"
 
@@ -196,6 +197,26 @@ def test_reduced_push_torque_plant_standard_hits_infeasibility_or_falls(fmu):
     s = _summary(fmu, "push_recovery", "standard", MECHANISM_SCALE, "torque")
     assert s["qp_infeasible_count"] > 0 or s["fell"]
     assert s["crossing_steps"] == 0
+
+
+# The mixed scenario's claim (Sect. V-C) at reduced pushes: with both pushes scaled by 0.60-0.70 (a
+# scan, README: Results) the non-convex scheme completes without an obstacle contact or an
+# infeasible QP, while the standard one steps on the obstacle and falls after the pushes. 0.65: the
+# middle of that band (at 0.70 it also takes a K2 crossing step; from 0.72 it falls).
+MIXED_MECHANISM_SCALE = 0.65
+
+
+def test_reduced_pushes_mixed_nonconvex_completes_without_touching_the_obstacle(fmu):
+    s = _summary(fmu, "mixed", "nonconvex", MIXED_MECHANISM_SCALE, "torque")
+    assert s["completed"] and not s["fell"] and s["qp_infeasible_count"] == 0
+    assert s["obstacle_contacts"] == 0
+    assert "K1b" in [f["region_kind"] for f in s["footsteps"]]
+
+
+def test_reduced_pushes_mixed_standard_steps_on_the_obstacle_and_falls(fmu):
+    s = _summary(fmu, "mixed", "standard", MIXED_MECHANISM_SCALE, "torque")
+    assert s["obstacle_contacts"] > 0
+    assert s["fell"] and s["fall_time"] > 6.0  # after the pushes (they start in the 6th step)
 
 
 def test_mixed_nonconvex_avoids_the_obstacle_before_the_pushes(fmu):
