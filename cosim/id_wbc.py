@@ -62,8 +62,12 @@ Cost (sum of weighted squared residuals; every feedback term is a PD):
   so with R the base rotation
       (L_o, P) = blockdiag(R, R) J_rel^{-T} M_b qd,     L = L_o - (c - o) x P.
   (dartpy 6.20's FreeJoint uses world-frame [w; v] velocities, J_rel =
-  blockdiag(R^T, R^T): then A_L = M[0:3] - [c - o]x M[3:6]; the general form
-  above works for either convention.)  The residual is divided by m;
+  blockdiag(R^T, R^T): then (L_o, P) = M_b qd, A_L = M[0:3] - [c - o]x M[3:6]
+  and L = (M_b qd)[0:3] - (c - o) x (M_b qd)[3:6], without the 6 x 6 solve.
+  The controller checks this convention once, at construction, on the actual
+  root joint (``_root_velocities_are_world_twist``: J_rel(q) against
+  blockdiag(R(q)^T, R(q)^T) at probe poses, without touching the skeleton's
+  state) and uses the general form otherwise.)  The residual is divided by m;
 * swing foot (6D): J_f qdd + Jdot_f qd = a_f*, linear part
   a* = a_ref + Kp (p_ref - p) + Kd (v_ref - v), angular part
   alpha* = Kp log(R_ref R^T) + Kd (w_ref - w);
@@ -232,6 +236,33 @@ class IDSolution:
     exitflag: int
 
 
+def _root_velocities_are_world_twist(root, probes: int = 3, tol: float = 1.0e-12) -> bool:
+    """True if the root joint's velocities are the base's world twist [w; v].
+
+    That is J_rel(q) = blockdiag(R(q)^T, R(q)^T), with J_rel the joint's
+    relative Jacobian (in the child body frame) and R(q) the base's world
+    rotation, checked at a few fixed, non-trivial probe positions of the joint
+    (``getRelativeJacobian(q)`` and ``convertToTransform(q)`` do not touch the
+    skeleton's state).  Then the generalised momentum of the root coordinates,
+    M_b qd, is the spatial momentum about the base origin in world coordinates
+    (module docstring).  False for any other joint or convention.
+    """
+    if not isinstance(root, dart.dynamics.FreeJoint):
+        return False
+    T_parent = root.getTransformFromParentBodyNode().matrix()
+    T_child_inv = np.linalg.inv(root.getTransformFromChildBodyNode().matrix())
+    rng = np.random.default_rng(20240611)  # fixed probes: the check is deterministic
+    for _ in range(probes):
+        q = rng.uniform(-1.0, 1.0, 6)
+        R = (T_parent @ dart.dynamics.FreeJoint.convertToTransform(q).matrix() @ T_child_inv)[:3, :3]
+        expected = np.zeros((6, 6))
+        expected[0:3, 0:3] = expected[3:6, 3:6] = R.T
+        J = np.asarray(root.getRelativeJacobian(q))
+        if J.shape != (6, 6) or not np.allclose(J, expected, rtol=0.0, atol=tol):
+            return False
+    return True
+
+
 def skew(a: np.ndarray) -> np.ndarray:
     """Cross-product matrix [a]x with [a]x b = a x b."""
     return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
@@ -351,6 +382,8 @@ class InverseDynamicsController:
         self._w_posture2 = 2.0 * self._w_posture
         self._layouts: dict[tuple[bool, bool], _QPLayout] = {}
         self._layouts_gains = gains  # the gains the cached layouts were built with
+        # the free joint's velocities are the base's world twist: L without the 6 x 6 solve
+        self._world_twist = _root_velocities_are_world_twist(self._root)
 
     # ------------------------------------------------------------------ helpers
     def centroidal_momentum_matrix(self, M: np.ndarray | None = None) -> np.ndarray:
@@ -373,7 +406,23 @@ class InverseDynamicsController:
         return self._angular_momentum(M, skel.getVelocities(), skel.getCOM(), self._base.getWorldTransform())
 
     def _angular_momentum(self, M: np.ndarray, qd: np.ndarray, c: np.ndarray, T_base) -> np.ndarray:
-        """L from the mass matrix, the velocities, the CoM and the base's world transform."""
+        """L from the mass matrix, the velocities, the CoM and the base's world transform.
+
+        With world-twist free-joint velocities (checked at construction) the
+        spatial momentum about the base origin o is M_b qd itself; otherwise the
+        general form (module docstring) maps it through J_rel^{-T}.
+        """
+        if not self._world_twist:
+            return self._angular_momentum_general(M, qd, c, T_base)
+        # (L_o, P) = M_b qd; L = L_o - (c - o) x P, on Python floats (3-vectors)
+        lx, ly, lz, px, py, pz = (M[0:6] @ qd).tolist()
+        cx, cy, cz = c.tolist()
+        ox, oy, oz = T_base.translation().tolist()
+        rx, ry, rz = cx - ox, cy - oy, cz - oz
+        return np.array([lx - (ry * pz - rz * py), ly - (rz * px - rx * pz), lz - (rx * py - ry * px)])
+
+    def _angular_momentum_general(self, M: np.ndarray, qd: np.ndarray, c: np.ndarray, T_base) -> np.ndarray:
+        """L for any free-joint velocity convention: (L_o, P) = blockdiag(R, R) J_rel^{-T} M_b qd."""
         R = T_base.rotation()
         hb = np.linalg.solve(self._root.getRelativeJacobian().T, M[0:6] @ qd)
         return R @ hb[0:3] - skew(c - T_base.translation()) @ (R @ hb[3:6])

@@ -522,6 +522,33 @@ def test_centroidal_momentum_matrix_matches_body_sum():
         L += R @ bn.getInertia().getMoment() @ R.T @ bn.getAngularVelocity()
         L += bn.getMass() * np.cross(bn.getCOM() - c, bn.getCOMLinearVelocity())
     np.testing.assert_allclose(plant._idc.angular_momentum(), L, atol=1e-9)
+    # the fast path (world-twist free joint, checked at construction) and the general form agree
+    idc = plant._idc
+    assert idc._world_twist
+    args = (skel.getMassMatrix(), skel.getVelocities(), c, skel.getRootBodyNode().getWorldTransform())
+    np.testing.assert_allclose(idc._angular_momentum_general(*args), L, atol=1e-9)
+    np.testing.assert_allclose(idc._angular_momentum(*args), idc._angular_momentum_general(*args), atol=1e-12)
+    np.testing.assert_allclose(idc.centroidal_momentum_matrix() @ skel.getVelocities(), L, atol=1e-9)
+
+
+def test_world_twist_check_rejects_other_conventions():
+    """The fast angular momentum is used only for a free joint whose J_rel is blockdiag(R^T, R^T)."""
+    from cosim.id_wbc import _root_velocities_are_world_twist
+
+    plant = _torque_plant()
+    root = plant.skeleton.getRootJoint()
+    assert _root_velocities_are_world_twist(root)
+    assert not _root_velocities_are_world_twist(plant.skeleton.getJoint(1))  # a revolute joint
+    # a child transform that is not the identity: J_rel is then no longer blockdiag(R^T, R^T)
+    T = dart.math.Isometry3()
+    T.set_translation(np.array([0.1, 0.0, 0.0]))
+    T0 = root.getTransformFromChildBodyNode()
+    root.setTransformFromChildBodyNode(T)
+    try:
+        assert not _root_velocities_are_world_twist(root)
+    finally:
+        root.setTransformFromChildBodyNode(T0)
+    assert _root_velocities_are_world_twist(root)
 
 
 def test_torque_stands_still_zmp_under_com():
