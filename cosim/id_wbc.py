@@ -519,14 +519,19 @@ class InverseDynamicsController:
                 s += 1
             else:
                 J = skel.getWorldJacobian(node, zero3)
-                Jd_qd = skel.getJacobianClassicDeriv(node, zero3, world) @ qd
-                v = J @ qd
-                pos, vel, acc, rot, w_ref = feet[i]
                 A_task[row : row + 6] = J
-                ang = g.kp_foot * so3_log(rot @ T.rotation().T) + g.kd_foot * (w_ref - v[0:3])
-                lin = acc + g.kp_foot * (pos - T.translation()) + g.kd_foot * (vel - v[3:6])
-                b_task[row : row + 3] = ang - Jd_qd[0:3]
-                b_task[row + 3 : row + 6] = lin - Jd_qd[3:6]
+                pos, vel, acc, rot, w_ref = feet[i]
+                pos, vel, acc, w_ref = (np.asarray(x, dtype=float).tolist() for x in (pos, vel, acc, w_ref))
+                # b = [Kp log(R_ref R^T) + Kd (w_ref - w); a_ref + Kp (p_ref - p) + Kd (v_ref - v)] - Jdot qd,
+                # element by element on Python floats (6- and 3-vectors: one numpy call each costs more)
+                jd = (skel.getJacobianClassicDeriv(node, zero3, world) @ qd).tolist()
+                v = (J @ qd).tolist()
+                e = so3_log(rot @ T.rotation().T).tolist()
+                kp, kd = g.kp_foot, g.kd_foot
+                b_task[row : row + 6] = [kp * e[j] + kd * (w_ref[j] - v[j]) - jd[j] for j in range(3)] + [
+                    acc[j] + kp * (pos[j] - p) + kd * (vel[j] - v[3 + j]) - jd[3 + j]
+                    for j, p in enumerate(T.translation().tolist())
+                ]  # fmt: skip
                 row += 6
         # torso and base orientation (angular rows), weights growing with the error
         e0 = math.radians(g.orientation_soft_deg)
@@ -536,9 +541,12 @@ class InverseDynamicsController:
             (self._base, T_base.rotation(), t.base_rot, g.kp_base, g.kd_base, g.w_base),
         ):
             J = skel.getAngularJacobian(node, world)
-            err = so3_log(rot @ R.T)
             A_task[row : row + 3] = J
-            b_task[row : row + 3] = kp * err - kd * (J @ qd) - skel.getAngularJacobianDeriv(node, world) @ qd
+            err = so3_log(rot @ R.T)
+            e = err.tolist()
+            v = (J @ qd).tolist()
+            jd = (skel.getAngularJacobianDeriv(node, world) @ qd).tolist()
+            b_task[row : row + 3] = [kp * e[j] - kd * v[j] - jd[j] for j in range(3)]  # Kp e - Kd w - Jdot qd
             if e0 > 0.0:
                 w = w * (1.0 + float(err @ err) / (e0 * e0))
             lay.w_task[row : row + 3] = w

@@ -141,13 +141,23 @@ def rotz(yaw: float) -> np.ndarray:
 
 
 def so3_log(R: np.ndarray) -> np.ndarray:
-    """Rotation vector [rad] (axis * angle) of the rotation matrix ``R``."""
-    cos_a = max(-1.0, min(1.0, 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)))
-    w = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    """Rotation vector [rad] (axis * angle) of the rotation matrix ``R``.
+
+    With the angle a from cos a = (trace R - 1) / 2 and the skew part
+    w = (R_21 - R_12, R_02 - R_20, R_10 - R_01) = 2 sin(a) axis, the result is
+    a / (2 sin a) w (w / 2 for a ~ 0; near a = pi the axis comes from the
+    diagonal instead).  The common case works on Python floats (one numpy call
+    per 3-vector is the cost of this function otherwise).
+    """
+    R = np.asarray(R, dtype=float)
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R.tolist()
+    cos_a = max(-1.0, min(1.0, 0.5 * (r00 + r11 + r22 - 1.0)))
+    wx, wy, wz = r21 - r12, r02 - r20, r10 - r01
     angle = math.acos(cos_a)
     if angle < 1.0e-6:
-        return 0.5 * w
+        return np.array([0.5 * wx, 0.5 * wy, 0.5 * wz])
     if angle > math.pi - 1.0e-4:
+        w = np.array([wx, wy, wz])
         # near pi: axis from the diagonal (sign fixed by the small skew part)
         axis = np.sqrt(np.maximum((np.diag(R) + 1.0) * 0.5, 0.0))
         k = int(np.argmax(axis))
@@ -157,7 +167,8 @@ def so3_log(R: np.ndarray) -> np.ndarray:
         if w[k] < 0.0:
             axis = -axis
         return angle * axis / np.linalg.norm(axis)
-    return (angle / (2.0 * math.sin(angle))) * w
+    scale = angle / (2.0 * math.sin(angle))
+    return np.array([scale * wx, scale * wy, scale * wz])
 
 
 def yaw_of(R: np.ndarray) -> float:
