@@ -122,7 +122,7 @@ from cosim.wbc import so3_log
 
 __all__ = ["IDGains", "IDSolution", "IDTargets", "InverseDynamicsController", "skew"]
 
-_G = np.array([0.0, 0.0, -9.81])
+_G = (0.0, 0.0, -9.81)  # gravity [m/s^2]
 _INF = 1.0e30  # DAQP's "no bound"
 
 
@@ -569,15 +569,22 @@ class InverseDynamicsController:
                 (_skew_stack(r.reshape(k, 3)).reshape(ns, 12, 3) @ lay.J_stance[:, 0:3]).reshape(ns, 4, 3, n),
                 out=Jc.reshape(ns, 4, 3, n),
             )  # fmt: skip
-            # CoM acceleration (Newton: cdd = sum phi + g) and angular momentum rate (Euler, / m)
-            cdd_star = t.com_acc + g.kp_com * (t.com_pos - c) + g.kd_com * (t.com_vel - cd)
+            # CoM acceleration (Newton: cdd = sum phi + g) and angular momentum rate (Euler, / m);
+            # -2 w_com (cdd* - g) with cdd* = a_ref + Kp (c_ref - c) + Kd (cd_ref - cd), on Python floats
+            w2 = -2.0 * g.w_com
+            com_grad = [
+                w2 * (a + g.kp_com * (p - ci) + g.kd_com * (v - vi) - gz)
+                for a, p, ci, v, vi, gz in zip(
+                    t.com_acc.tolist(), t.com_pos.tolist(), c.tolist(), t.com_vel.tolist(), cd.tolist(), _G
+                )
+            ]  # fmt: skip
             L = self._angular_momentum(M, qd, c, T_base)
             # cost w_com |S phi - (cdd* - g)|^2 + w_momentum |R_x phi + k_L L / m|^2, with
             # R_x = [[r_1]x ... [r_k]x], r = p - c (its transpose: [-r]x = [r]x^T stacked)
             RxT = _skew_stack(c - points).reshape(nf, 3)
             H[:nf, :nf] = lay.H_force + (2.0 * g.w_momentum) * (RxT @ RxT.T)
             np.add(
-                (-2.0 * g.w_com) * (cdd_star - _G),  # -2 w_com S^T (cdd* - g), one 3-block per point
+                com_grad,  # -2 w_com S^T (cdd* - g): the same 3-block for every point
                 (RxT @ ((2.0 * g.w_momentum * g.k_momentum / m) * L)).reshape(k, 3),
                 out=grad[:nf].reshape(k, 3),
             )
@@ -587,9 +594,9 @@ class InverseDynamicsController:
         grad[nf + 6 :] -= self._w_posture2 * (g.kp_posture * (self._posture - q[6:]) - g.kd_posture * qd[6:])
 
         # constraints: floating base (6 rows), then the stance feet (written above), then friction (constant)
-        A[0:6, :nf] = -Jc[:, 0:6].T
-        A[0:6, nf:] = M[0:6] / m
-        lo[0:6] = -h[0:6] / m
+        np.negative(Jc[:, 0:6].T, out=A[0:6, :nf])
+        np.divide(M[0:6], m, out=A[0:6, nf:])
+        np.divide(h[0:6], -m, out=lo[0:6])  # = -h_b / m exactly
         hi = lay.hi
         hi[:n_eq] = lo[:n_eq]
         x, _fval, exitflag, _info = daqp.solve(H, grad, A, hi, lo, lay.sense)
