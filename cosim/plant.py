@@ -214,6 +214,22 @@ def _vec(name: str, value: Any, n: int) -> np.ndarray:
     return a
 
 
+def _vectors_3(obj: Any, names: Sequence[str], owner: str) -> dict[str, np.ndarray]:
+    """The attributes ``names`` of ``obj`` as finite float (3,) arrays (copies), by name.
+
+    All of them are converted in one (len(names), 3) array (the rows are
+    returned); if that fails (a wrong shape, a non-number, a non-finite value)
+    ``_vec`` converts them one by one and raises with the offending name.
+    """
+    try:
+        stacked = np.array([getattr(obj, name) for name in names], dtype=float)
+    except (TypeError, ValueError):
+        stacked = None
+    if stacked is not None and stacked.shape == (len(names), 3) and np.isfinite(stacked).all():
+        return dict(zip(names, stacked))
+    return {name: _vec(f"{owner}.{name}", getattr(obj, name), 3) for name in names}
+
+
 def _scalar(name: str, value: Any) -> float:
     try:
         v = float(value)
@@ -385,8 +401,8 @@ class TaskReferences:
     _SCALARS = ("lfoot_yaw", "rfoot_yaw", "torso_yaw")
 
     def __post_init__(self) -> None:
-        for name in self._VECTORS:
-            setattr(self, name, _vec(f"TaskReferences.{name}", getattr(self, name), 3))
+        for name, v in _vectors_3(self, self._VECTORS, "TaskReferences").items():
+            setattr(self, name, v)
         for name in self._SCALARS:
             setattr(self, name, _scalar(f"TaskReferences.{name}", getattr(self, name)))
 
@@ -477,6 +493,22 @@ def _copy_measurement(m: Measurement) -> Measurement:
 
 def _mean_angle(a: float, b: float) -> float:
     return a + 0.5 * math.atan2(math.sin(b - a), math.cos(b - a))
+
+
+@dataclass
+class _ContactSums:
+    """Sums over the robot-environment contacts of the DART steps of one period (world frame).
+
+    ``fz`` = sum f_z [N], ``mx`` = sum (x f_z - z f_x), ``my`` = sum (y f_z - z f_y)
+    [N m] (the ZMP numerators, module docstring), ``grf`` the total force and
+    ``feet`` the force on the left / right sole [N]; Python floats.
+    """
+
+    fz: float = 0.0
+    mx: float = 0.0
+    my: float = 0.0
+    grf: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    feet: list[list[float]] = field(default_factory=lambda: [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
 
 
 # --------------------------------------------------------------------------- the plant
@@ -886,30 +918,40 @@ class HRP4Plant:
         cfg = self.config
         T, dt = cfg.control_period, cfg.internal_dt
         every = cfg.id_gains.qp_every
-        m = self._measurement
-        prev = self._prev_refs
-        yaws = np.array([float(refs.lfoot_yaw), float(refs.rfoot_yaw), float(refs.torso_yaw)])
-        acc_f = (np.concatenate([vecs["lfoot_vel"], vecs["rfoot_vel"]]) - prev[:6]) / T
-        rate = np.array([math.remainder(y - y0, 2.0 * math.pi) for y, y0 in zip(yaws, prev[6:])]) / T
-        still = (not vecs["lfoot_vel"].any(), not vecs["rfoot_vel"].any())
-        a = vecs["com_acc"]
+        # the references' 3-vectors and the controller memory as Python floats: the targets of
+        # each QP are a few element-wise operations on them (numpy calls on 3-vectors cost more)
+        r = {name: v.tolist() for name, v in vecs.items()}
+        prev = self._prev_refs.tolist()
+        yaws = [float(refs.lfoot_yaw), float(refs.rfoot_yaw), float(refs.torso_yaw)]
+        # feed-forward foot accelerations a_f = (v_ref - v_ref,prev) / T and yaw rates (module docstring)
+        vel_f = (r["lfoot_vel"], r["rfoot_vel"])
+        acc_f = [[(v - v0) / T for v, v0 in zip(vel, prev[3 * j : 3 * j + 3])] for j, vel in enumerate(vel_f)]
+        rate = [math.remainder(y - y0, 2.0 * math.pi) / T for y, y0 in zip(yaws, prev[6:9])]
+        still = (not any(vel_f[0]), not any(vel_f[1]))
+        c, cv, a = r["com_pos"], r["com_vel"], r["com_acc"]
         tau = np.zeros(self._skel.getNumDofs())
         # per foot: position, velocity, acceleration references and yaw rate (angular velocity)
         feet_refs = [
-            (vecs[f"{name}_pos"], vecs[f"{name}_vel"], acc_f[3 * j : 3 * j + 3], np.array([0.0, 0.0, rate[j]]))
+            (r[f"{name}_pos"], vel_f[j], acc_f[j], np.array(acc_f[j]), np.array([0.0, 0.0, rate[j]]))
             for j, name in enumerate(("lfoot", "rfoot"))
         ]
 
         def command(i: int) -> np.ndarray:
             if i % every == 0:
                 s = T - i * dt  # time left to the end of the period, where the references are
+                h = 0.5 * s * s
                 feet = []
-                for j, (p, v, af, w) in enumerate(feet_refs):
-                    feet += [p - s * v + 0.5 * s * s * af, v - s * af, af, rotz(yaws[j] - s * rate[j]), w]
+                for j, (p, v, af, af_array, w) in enumerate(feet_refs):
+                    feet += [
+                        np.array([p[k] - s * v[k] + h * af[k] for k in range(3)]),  # p - s v + s^2/2 a_f
+                        np.array([v[k] - s * af[k] for k in range(3)]),  # v - s a_f
+                        af_array, rotz(yaws[j] - s * rate[j]), w,
+                    ]  # fmt: skip
                 torso = rotz(yaws[2] - s * rate[2])
                 stance = (still[0] and self._touching[0], still[1] and self._touching[1])
                 t = IDTargets(
-                    vecs["com_pos"] - s * vecs["com_vel"] + 0.5 * s * s * a, vecs["com_vel"] - s * a, a,
+                    np.array([c[k] - s * cv[k] + h * a[k] for k in range(3)]),  # c - s v + s^2/2 a
+                    np.array([cv[k] - s * a[k] for k in range(3)]), vecs["com_acc"],
                     *feet, torso_rot=torso, base_rot=torso, lfoot_stance=stance[0], rfoot_stance=stance[1],
                 )  # fmt: skip
                 self._last_id = self._idc.compute(t)
@@ -917,7 +959,7 @@ class HRP4Plant:
             return tau
 
         self._simulate_period(command)
-        self._prev_refs = np.concatenate([vecs["lfoot_vel"], vecs["rfoot_vel"], yaws])
+        self._prev_refs = np.array(vel_f[0] + vel_f[1] + yaws)
         return self.measure()
 
     def save_state(self) -> PlantState:
@@ -989,31 +1031,36 @@ class HRP4Plant:
         )
 
     def _validated(self, r: TaskReferences) -> dict[str, np.ndarray]:
-        """Check the references (types, finiteness, magnitudes); return the vectors by name."""
+        """Check the references (types, finiteness, magnitudes); return the vectors by name.
+
+        The fields were checked on construction but may have been replaced
+        since, so they are checked again (``_vectors_3``: one numpy conversion
+        for the 7 vectors).  The magnitudes are Euclidean norms on Python floats.
+        """
         if not isinstance(r, TaskReferences):
             raise ValueError(f"step: expected TaskReferences, got {type(r).__name__}")
         cfg = self.config
         m = self._measurement
-        vecs = {name: _vec(f"TaskReferences.{name}", getattr(r, name), 3) for name in TaskReferences._VECTORS}
+        vecs = _vectors_3(r, TaskReferences._VECTORS, "TaskReferences")
         for name in TaskReferences._SCALARS:
             y = _scalar(f"TaskReferences.{name}", getattr(r, name))
             if abs(y) > 1.0e3:
                 raise ValueError(f"TaskReferences.{name}: |yaw| = {abs(y):.3g} rad is absurd (limit 1e3 rad)")
         for name, current in (("com_pos", m.com_pos), ("lfoot_pos", m.lfoot_pos), ("rfoot_pos", m.rfoot_pos)):
-            d = float(np.linalg.norm(vecs[name] - current))
+            d = math.dist(vecs[name].tolist(), current.tolist())
             if d > cfg.max_reference_offset:
                 raise ValueError(
                     f"TaskReferences.{name} = {vecs[name].tolist()} is {d:.3g} m from the measured "
                     f"{current.tolist()} (limit PlantConfig.max_reference_offset = {cfg.max_reference_offset} m)"
                 )
         for name in ("com_vel", "lfoot_vel", "rfoot_vel"):
-            v = float(np.linalg.norm(vecs[name]))
+            v = math.hypot(*vecs[name].tolist())
             if v > cfg.max_reference_velocity:
                 raise ValueError(
                     f"TaskReferences.{name}: |v| = {v:.3g} m/s exceeds "
                     f"PlantConfig.max_reference_velocity = {cfg.max_reference_velocity} m/s"
                 )
-        a = float(np.linalg.norm(vecs["com_acc"]))
+        a = math.hypot(*vecs["com_acc"].tolist())
         if a > cfg.max_reference_acceleration:
             raise ValueError(
                 f"TaskReferences.com_acc: |a| = {a:.3g} m/s^2 exceeds "
@@ -1037,9 +1084,7 @@ class HRP4Plant:
     def _simulate_period(self, command: Callable[[int], np.ndarray] | None = None) -> None:
         """The DART steps of one period; ``command(i)`` gives step i's commands (default: ``_commands[i]``)."""
         n = self.config.steps_per_period
-        acc = np.zeros(7)  # sum f_z, sum (x f_z - z f_x), sum (y f_z - z f_y), fz_left, fz_right, (unused)
-        grf = np.zeros(3)
-        feet = np.zeros((2, 3))  # ground force on the left / right sole, summed over the steps
+        sums = _ContactSums()
         if self._ankles:
             self._set_ankle_limits()
         for i in range(n):
@@ -1047,48 +1092,64 @@ class HRP4Plant:
             self._apply_pushes()
             self._world.step(False)
             self._step_count += 1
-            self._process_contacts(acc, grf, feet)
+            self._process_contacts(sums)
         self._skel.clearExternalForces()
         self._check_diverged()
-        acc /= n
-        self._last_grf = grf / n
-        self._foot_forces = feet / n
+        fz, mx, my = sums.fz / n, sums.mx / n, sums.my / n
+        self._last_grf = np.array(sums.grf) / n
+        self._foot_forces = np.array(sums.feet) / n
         thr = self.config.contact_threshold
-        if acc[0] > thr:
-            self._last_zmp = np.array([acc[1] / acc[0], acc[2] / acc[0]])
-        self._contact = (bool(acc[3] > thr), bool(acc[4] > thr))
+        if fz > thr:
+            self._last_zmp = np.array([mx / fz, my / fz])
+        self._contact = (bool(self._foot_forces[0, 2] > thr), bool(self._foot_forces[1, 2] > thr))
         self._measurement = self._measure()
         self._check_fall()
 
-    def _process_contacts(self, acc: np.ndarray, grf: np.ndarray, feet: np.ndarray) -> None:
-        """Accumulate ZMP sums / foot forces of the last DART step and detect contact events."""
+    def _process_contacts(self, sums: _ContactSums) -> None:
+        """Add the last DART step's robot-environment contacts to ``sums``; detect contact events.
+
+        The force of each contact is taken on the sole (sign flipped when the
+        sole is ``collisionObject2``, module docstring) and its moment terms
+        x f_z - z f_x, y f_z - z f_y are added in contact order, on Python floats
+        (a handful of contacts: numpy calls on 3-vectors would cost more).
+        """
         res = self._world.getLastCollisionResult()
         now: set[tuple[str, str]] = set()
         t = float(self._world.getTime())
         touching = [False, False]
+        roles = self._role_cache
+        grf = sums.grf
         for c in res.getContacts():
-            r1 = self._role(c.collisionObject1)
-            r2 = self._role(c.collisionObject2)
+            o1, o2 = c.collisionObject1, c.collisionObject2
+            r1 = roles[o1] if o1 in roles else self._role(o1)
+            r2 = roles[o2] if o2 in roles else self._role(o2)
             if r1 is None or r2 is None:
                 continue
             if r1[0] == _SOLE:
-                sole, env, f = r1, r2, np.asarray(c.force)
+                sole, env = r1, r2
+                fx, fy, fz = c.force.tolist()
             elif r2[0] == _SOLE:
-                sole, env, f = r2, r1, -np.asarray(c.force)
+                sole, env = r2, r1
+                fx, fy, fz = c.force.tolist()
+                fx, fy, fz = -fx, -fy, -fz
             else:
                 continue
-            p = np.asarray(c.point)
-            acc[0] += f[2]
-            acc[1] += p[0] * f[2] - p[2] * f[0]
-            acc[2] += p[1] * f[2] - p[2] * f[1]
+            px, py, pz = c.point.tolist()
+            sums.fz += fz
+            sums.mx += px * fz - pz * fx
+            sums.my += py * fz - pz * fy
             side = 0 if sole[1] == "left" else 1
             touching[side] = True
-            acc[3 + side] += f[2]
-            feet[side] += f
-            grf += f
+            foot = sums.feet[side]
+            foot[0] += fx
+            foot[1] += fy
+            foot[2] += fz
+            grf[0] += fx
+            grf[1] += fy
+            grf[2] += fz
             if env[0] == _OBSTACLE:
                 key = (sole[1], f"obstacle_{env[1]}")
-                self._onset(now, key, "obstacle_contact", t, p, f"{sole[1]} sole - obstacle {env[1]}")
+                self._onset(now, key, "obstacle_contact", t, (px, py, pz), f"{sole[1]} sole - obstacle {env[1]}")
         self._touching = (touching[0], touching[1])
         res = self._sole_result
         res.clear()
@@ -1169,8 +1230,8 @@ class HRP4Plant:
             why = f"base height {m.base_pos[2]:.3f} m < {cfg.fall_base_height} m"
         elif tilt > math.radians(cfg.fall_tilt_deg):
             why = f"torso tilt {math.degrees(tilt):.1f} deg > {cfg.fall_tilt_deg} deg"
-        elif float(np.linalg.norm(m.com_vel)) > cfg.fall_com_speed:
-            why = f"CoM speed {float(np.linalg.norm(m.com_vel)):.2f} m/s > {cfg.fall_com_speed} m/s"
+        elif math.hypot(*m.com_vel.tolist()) > cfg.fall_com_speed:
+            why = f"CoM speed {math.hypot(*m.com_vel.tolist()):.2f} m/s > {cfg.fall_com_speed} m/s"
         if why:
             self._fallen = True
             self._events.append(PlantEvent("fall", m.time, tuple(float(x) for x in m.base_pos), why))
