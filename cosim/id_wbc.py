@@ -106,7 +106,12 @@ set (which feet are stance), so they are built once per set (``_QPLayout``) and
 each call writes the state-dependent blocks in place: the stance feet's
 Jacobians straight into their equality rows, the corner Jacobians
 J_v - [r]x J_w of all stance corners in one batched product.  DART is asked
-once per call for M, h, each Jacobian and each transform.
+once per call for M, h, each Jacobian and each transform (world transforms
+with ``Frame.getTransform()``, whose default frame is the world: the same
+matrix as ``getWorldTransform()``, whose dartpy binding costs ~2 us more per
+call).  Small 3- and 6-vector arithmetic is done on Python floats, in the
+same order as the vector expressions it stands for (numpy costs 1-5 us per
+call on such vectors).
 """
 
 from __future__ import annotations
@@ -510,7 +515,7 @@ class InverseDynamicsController:
             (t.rfoot_pos, t.rfoot_vel, t.rfoot_acc, t.rfoot_rot, t.rfoot_angvel),
         )
         for i, node in enumerate(self._feet):
-            T = node.getWorldTransform()
+            T = node.getTransform()  # = getWorldTransform() (world is the default frame), cheaper in dartpy
             if lay.stance[i]:
                 lay.J_stance[s] = skel.getWorldJacobian(node, zero3)
                 lay.Jd_stance[6 * s : 6 * s + 6] = skel.getJacobianClassicDeriv(node, zero3, world)
@@ -535,9 +540,9 @@ class InverseDynamicsController:
                 row += 6
         # torso and base orientation (angular rows), weights growing with the error
         e0 = math.radians(g.orientation_soft_deg)
-        T_base = self._base.getWorldTransform()
+        T_base = self._base.getTransform()
         for node, R, rot, kp, kd, w in (
-            (self._torso, self._torso.getWorldTransform().rotation(), t.torso_rot, g.kp_torso, g.kd_torso, g.w_torso),
+            (self._torso, self._torso.getTransform().rotation(), t.torso_rot, g.kp_torso, g.kd_torso, g.w_torso),
             (self._base, T_base.rotation(), t.base_rot, g.kp_base, g.kd_base, g.w_base),
         ):
             J = skel.getAngularJacobian(node, world)

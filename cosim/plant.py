@@ -770,7 +770,7 @@ class HRP4Plant:
         """Ankle torque limits of this period from the feet's ground forces of the last one."""
         thr = self.config.contact_threshold
         for i, (pdof, psign, (x0, x1), rdof, rsign, (y0, y1), h, sole) in enumerate(self._ankles):
-            f = sole.getWorldTransform().rotation().T @ self._foot_forces[i]
+            f = sole.getTransform().rotation().T @ self._foot_forces[i]  # world rotation
             if f[2] > thr:
                 lo_p, hi_p = x0 * f[2] + h * f[0], x1 * f[2] + h * f[0]
                 lo_r, hi_r = -y1 * f[2] - h * f[1], -y0 * f[2] - h * f[1]
@@ -1182,9 +1182,10 @@ class HRP4Plant:
 
     def _measure(self) -> Measurement:
         skel = self._skel
-        lT = self._lsole.getWorldTransform()
-        rT = self._rsole.getWorldTransform()
-        bT = self._base.getWorldTransform()
+        # getTransform() = the world transform (default frame), cheaper than dartpy's getWorldTransform()
+        lT = self._lsole.getTransform()
+        rT = self._rsole.getTransform()
+        bT = self._base.getTransform()
         return Measurement(
             time=float(self._world.getTime()),
             com_pos=np.array(skel.getCOM()),
@@ -1216,7 +1217,7 @@ class HRP4Plant:
 
     def torso_tilt(self) -> float:
         """Angle between the torso z axis and the vertical [rad]."""
-        R = self._torso.getWorldTransform().rotation()
+        R = self._torso.getTransform().rotation()  # world transform
         return math.acos(max(-1.0, min(1.0, float(R[2, 2]))))
 
     def _check_fall(self) -> None:

@@ -238,7 +238,7 @@ class WholeBodyController:
             (self._lfoot, t.lfoot_pos, t.lfoot_vel, t.lfoot_rot, t.lfoot_stance),
             (self._rfoot, t.rfoot_pos, t.rfoot_vel, t.rfoot_rot, t.rfoot_stance),
         ):
-            T = node.getWorldTransform()
+            T = node.getTransform()  # = getWorldTransform() (world is the default frame), cheaper in dartpy
             k = g.k_stance_foot if stance else g.k_foot
             rows.append(skel.getWorldJacobian(node, self._zero3))
             rhs.append(k * so3_log(rot @ T.rotation().T))
@@ -247,7 +247,7 @@ class WholeBodyController:
         rhs.append(t.com_vel + g.k_com * (t.com_pos - skel.getCOM()))
         for node, rot, k in ((self._torso, t.torso_rot, g.k_torso), (self._base, t.base_rot, g.k_base)):
             rows.append(skel.getWorldJacobian(node, self._zero3)[:3])
-            rhs.append(k * so3_log(rot @ node.getWorldTransform().rotation().T))
+            rhs.append(k * so3_log(rot @ node.getTransform().rotation().T))
         return np.vstack(rows), np.concatenate(rhs)
 
     def compute(self, targets: TaskTargets, substeps: int = 1, dt: float = 0.0) -> np.ndarray:

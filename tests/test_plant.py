@@ -531,6 +531,17 @@ def test_centroidal_momentum_matrix_matches_body_sum():
     np.testing.assert_allclose(idc.centroidal_momentum_matrix() @ skel.getVelocities(), L, atol=1e-9)
 
 
+def test_get_transform_is_the_world_transform():
+    """The controllers read world transforms with Frame.getTransform() (cheaper binding): same matrix."""
+    plant = _torque_plant()
+    skel = plant.skeleton
+    rng = np.random.default_rng(3)
+    skel.setPositions(skel.getPositions() + 0.2 * rng.standard_normal(skel.getNumDofs()))
+    for i in range(skel.getNumBodyNodes()):
+        bn = skel.getBodyNode(i)
+        np.testing.assert_array_equal(bn.getTransform().matrix(), bn.getWorldTransform().matrix())
+
+
 def test_world_twist_check_rejects_other_conventions():
     """The fast angular momentum is used only for a free joint whose J_rel is blockdiag(R^T, R^T)."""
     from cosim.id_wbc import _root_velocities_are_world_twist
