@@ -318,6 +318,33 @@ class _QPLayout:
     b_task: np.ndarray  # (n_task,) their targets
     w_task: np.ndarray  # (n_task,) their weights (torso / base rewritten per call)
     Jc: np.ndarray  # (nf, n) contact-point linear Jacobians
+    views: _QPViews  # named views of the blocks above that ``compute`` writes
+
+
+@dataclass
+class _QPViews:
+    """Views into the buffers of a ``_QPLayout``, made once (each costs ~0.3-1 us per call otherwise)."""
+
+    H_phi: np.ndarray  # H[:nf, :nf]
+    H_qdd: np.ndarray  # H[nf:, nf:]
+    grad_phi: np.ndarray  # grad[:nf] as (k, 3)
+    grad_qdd: np.ndarray  # grad[nf:]
+    grad_joints: np.ndarray  # grad[nf + 6:]
+    A_base_phi: np.ndarray  # A[0:6, :nf]
+    A_base_qdd: np.ndarray  # A[0:6, nf:]
+    A_stance_qdd: np.ndarray  # A[6:n_eq, nf:] (= J_stance as (6 n_stance, n))
+    lo_base: np.ndarray  # lo[0:6]
+    lo_stance: np.ndarray  # lo[6:n_eq]
+    lo_eq: np.ndarray  # lo[:n_eq]
+    hi_eq: np.ndarray  # hi[:n_eq]
+    w_col: np.ndarray  # w_task[:, None]
+    WA: np.ndarray  # (n_task, n) buffer: the weighted task rows
+    R_stance_T: np.ndarray  # R_stance transposed per foot (n_stance, 3, 3)
+    p_col: np.ndarray  # p_stance[:, None, :]
+    J_lin: np.ndarray  # J_stance[:, None, 3:6]: the linear rows, broadcast over the 4 corners
+    J_ang: np.ndarray  # J_stance[:, 0:3]: the angular rows
+    Jc4: np.ndarray  # Jc as (n_stance, 4, 3, n)
+    Jc_base_T: np.ndarray  # Jc[:, 0:6].T
 
 
 class InverseDynamicsController:
@@ -470,16 +497,26 @@ class InverseDynamicsController:
         H = np.zeros((nx, nx))
         J_stance = A[6:n_eq, nf:].reshape(ns, 6, n)
         assert ns == 0 or np.shares_memory(J_stance, A)  # a view: writes go to A
+        grad = np.zeros(nx)
+        R_stance, p_stance, Jc = np.zeros((ns, 3, 3)), np.zeros((ns, 3)), np.zeros((nf, n))
+        views = _QPViews(
+            H_phi=H[:nf, :nf], H_qdd=H[nf:, nf:], grad_phi=grad[:nf].reshape(k, 3), grad_qdd=grad[nf:],
+            grad_joints=grad[nf + 6 :], A_base_phi=A[0:6, :nf], A_base_qdd=A[0:6, nf:], A_stance_qdd=A[6:n_eq, nf:],
+            lo_base=lo[0:6], lo_stance=lo[6:n_eq], lo_eq=lo[:n_eq], hi_eq=hi[:n_eq],
+            w_col=w_task[:, None], WA=np.zeros((n_task, n)), R_stance_T=R_stance.transpose(0, 2, 1),
+            p_col=p_stance[:, None, :], J_lin=J_stance[:, None, 3:6], J_ang=J_stance[:, 0:3],
+            Jc4=Jc.reshape(ns, 4, 3, n), Jc_base_T=Jc[:, 0:6].T,
+        )  # fmt: skip
         hit = _QPLayout(
             stance=stance, k=k, nf=nf, n_eq=n_eq,
-            H=H, H_diag=H.reshape(-1)[:: nx + 1], grad=np.zeros(nx), A=A,
+            H=H, H_diag=H.reshape(-1)[:: nx + 1], grad=grad, A=A,
             J_stance=J_stance, Jd_stance=np.zeros((6 * ns, n)),
-            R_stance=np.zeros((ns, 3, 3)), p_stance=np.zeros((ns, 3)),
+            R_stance=R_stance, p_stance=p_stance,
             corners=np.array([c for c, s in zip(self._corners, stance) if s]).reshape(ns, 4, 3),
             lo=lo, hi=hi, sense=sense,
             H_force=2.0 * g.w_com * (S.T @ S),
             diag=2.0 * np.concatenate([np.full(nf, g.w_force), np.full(6, g.w_qdd), self._w_posture + g.w_qdd]),
-            A_task=np.zeros((n_task, n)), b_task=np.zeros(n_task), w_task=w_task, Jc=np.zeros((nf, n)),
+            A_task=np.zeros((n_task, n)), b_task=np.zeros(n_task), w_task=w_task, Jc=Jc, views=views,
         )  # fmt: skip
         self._layouts[stance] = hit
         return hit
@@ -558,22 +595,20 @@ class InverseDynamicsController:
             row += 3
 
         # cost: motion tasks on qdd; CoM and angular momentum on phi; diagonal terms
-        WA = A_task * lay.w_task[:, None]
-        H[nf:, nf:] = 2.0 * (A_task.T @ WA)
-        grad[nf:] = -2.0 * (WA.T @ b_task)
-        Jc = lay.Jc
+        V = lay.views
+        WA = np.multiply(A_task, V.w_col, out=V.WA)
+        np.multiply(A_task.T @ WA, 2.0, out=V.H_qdd)  # 2 A^T W A
+        np.multiply(WA.T @ b_task, -2.0, out=V.grad_qdd)  # -2 A^T W b
         if k:
             # stance feet: J qdd = -Jdot qd - k_stance v
-            lo[6:n_eq] = -(lay.Jd_stance @ qd) - g.k_stance * (A[6:n_eq, nf:] @ qd)
-            r = lay.corners @ lay.R_stance.transpose(0, 2, 1)  # (n_stance, 4, 3) corner offsets, world
-            points = (lay.p_stance[:, None, :] + r).reshape(k, 3)
+            np.subtract(-(lay.Jd_stance @ qd), g.k_stance * (V.A_stance_qdd @ qd), out=V.lo_stance)
+            r = lay.corners @ V.R_stance_T  # (n_stance, 4, 3) corner offsets, world
+            points = (V.p_col + r).reshape(k, 3)
             # linear Jacobian of each corner: J_v - [r]x J_w
             ns = len(r)
             np.subtract(
-                lay.J_stance[:, None, 3:6],
-                (_skew_stack(r.reshape(k, 3)).reshape(ns, 12, 3) @ lay.J_stance[:, 0:3]).reshape(ns, 4, 3, n),
-                out=Jc.reshape(ns, 4, 3, n),
-            )  # fmt: skip
+                V.J_lin, (_skew_stack(r.reshape(k, 3)).reshape(ns, 12, 3) @ V.J_ang).reshape(ns, 4, 3, n), out=V.Jc4
+            )
             # CoM acceleration (Newton: cdd = sum phi + g) and angular momentum rate (Euler, / m);
             # -2 w_com (cdd* - g) with cdd* = a_ref + Kp (c_ref - c) + Kd (cd_ref - cd), on Python floats
             w2 = -2.0 * g.w_com
@@ -587,23 +622,24 @@ class InverseDynamicsController:
             # cost w_com |S phi - (cdd* - g)|^2 + w_momentum |R_x phi + k_L L / m|^2, with
             # R_x = [[r_1]x ... [r_k]x], r = p - c (its transpose: [-r]x = [r]x^T stacked)
             RxT = _skew_stack(c - points).reshape(nf, 3)
-            H[:nf, :nf] = lay.H_force + (2.0 * g.w_momentum) * (RxT @ RxT.T)
+            np.add(lay.H_force, (2.0 * g.w_momentum) * (RxT @ RxT.T), out=V.H_phi)
             np.add(
                 com_grad,  # -2 w_com S^T (cdd* - g): the same 3-block for every point
                 (RxT @ ((2.0 * g.w_momentum * g.k_momentum / m) * L)).reshape(k, 3),
-                out=grad[:nf].reshape(k, 3),
+                out=V.grad_phi,
             )
         else:
             points = np.zeros((0, 3))
         lay.H_diag += lay.diag
-        grad[nf + 6 :] -= self._w_posture2 * (g.kp_posture * (self._posture - q[6:]) - g.kd_posture * qd[6:])
+        V.grad_joints -= self._w_posture2 * (g.kp_posture * (self._posture - q[6:]) - g.kd_posture * qd[6:])
 
         # constraints: floating base (6 rows), then the stance feet (written above), then friction (constant)
-        np.negative(Jc[:, 0:6].T, out=A[0:6, :nf])
-        np.divide(M[0:6], m, out=A[0:6, nf:])
-        np.divide(h[0:6], -m, out=lo[0:6])  # = -h_b / m exactly
+        np.negative(V.Jc_base_T, out=V.A_base_phi)
+        np.divide(M[0:6], m, out=V.A_base_qdd)
+        np.divide(h[0:6], -m, out=V.lo_base)  # = -h_b / m exactly
         hi = lay.hi
-        hi[:n_eq] = lo[:n_eq]
+        V.hi_eq[:] = V.lo_eq
+        Jc = lay.Jc
         x, _fval, exitflag, _info = daqp.solve(H, grad, A, hi, lo, lay.sense)
         exitflag = int(exitflag)
         if exitflag in (1, 2):
