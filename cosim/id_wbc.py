@@ -67,7 +67,10 @@ Cost (sum of weighted squared residuals; every feedback term is a PD):
   The controller checks this convention once, at construction, on the actual
   root joint (``_root_velocities_are_world_twist``: J_rel(q) against
   blockdiag(R(q)^T, R(q)^T) at probe poses, without touching the skeleton's
-  state) and uses the general form otherwise.)  The residual is divided by m;
+  state) and uses the general form otherwise.  With that convention the base's
+  angular velocity is qd[0:3] as well: its angular Jacobian is [I 0] and its
+  time derivative 0, so the base orientation task below does not ask DART
+  for them.)  The residual is divided by m;
 * swing foot (6D): J_f qdd + Jdot_f qd = a_f*, linear part
   a* = a_ref + Kp (p_ref - p) + Kd (v_ref - v), angular part
   alpha* = Kp log(R_ref R^T) + Kd (w_ref - w);
@@ -495,6 +498,9 @@ class InverseDynamicsController:
         w_task = np.zeros(n_task)
         w_task[: 6 * (2 - ns)] = g.w_swing
         H = np.zeros((nx, nx))
+        A_task = np.zeros((n_task, n))  # rows: swing foot (6, if any), torso (3), base (3)
+        if self._world_twist:  # the base's angular Jacobian is constant: [I 0] (see compute)
+            A_task[n_task - 3 :, 0:3] = np.eye(3)
         J_stance = A[6:n_eq, nf:].reshape(ns, 6, n)
         assert ns == 0 or np.shares_memory(J_stance, A)  # a view: writes go to A
         grad = np.zeros(nx)
@@ -516,7 +522,7 @@ class InverseDynamicsController:
             lo=lo, hi=hi, sense=sense,
             H_force=2.0 * g.w_com * (S.T @ S),
             diag=2.0 * np.concatenate([np.full(nf, g.w_force), np.full(6, g.w_qdd), self._w_posture + g.w_qdd]),
-            A_task=np.zeros((n_task, n)), b_task=np.zeros(n_task), w_task=w_task, Jc=Jc, views=views,
+            A_task=A_task, b_task=np.zeros(n_task), w_task=w_task, Jc=Jc, views=views,
         )  # fmt: skip
         self._layouts[stance] = hit
         return hit
@@ -582,12 +588,18 @@ class InverseDynamicsController:
             (self._torso, self._torso.getTransform().rotation(), t.torso_rot, g.kp_torso, g.kd_torso, g.w_torso),
             (self._base, T_base.rotation(), t.base_rot, g.kp_base, g.kd_base, g.w_base),
         ):
-            J = skel.getAngularJacobian(node, world)
-            A_task[row : row + 3] = J
             err = so3_log(rot @ R.T)
             e = err.tolist()
-            v = (J @ qd).tolist()
-            jd = (skel.getAngularJacobianDeriv(node, world) @ qd).tolist()
+            if node is self._base and self._world_twist:
+                # the root's velocities are the base's world twist: w = qd[0:3], J = [I 0] (set by
+                # _layout), Jdot = 0 (DART's own products R R^T give these up to ~1e-13 round-off)
+                v = qd[0:3].tolist()
+                jd = (0.0, 0.0, 0.0)
+            else:
+                J = skel.getAngularJacobian(node, world)
+                A_task[row : row + 3] = J
+                v = (J @ qd).tolist()
+                jd = (skel.getAngularJacobianDeriv(node, world) @ qd).tolist()
             b_task[row : row + 3] = [kp * e[j] - kd * v[j] - jd[j] for j in range(3)]  # Kp e - Kd w - Jdot qd
             if e0 > 0.0:
                 w = w * (1.0 + float(err @ err) / (e0 * e0))
