@@ -569,7 +569,7 @@ class InverseDynamicsController:
                 J = skel.getWorldJacobian(node, zero3)
                 A_task[row : row + 6] = J
                 pos, vel, acc, rot, w_ref = feet[i]
-                pos, vel, acc, w_ref = (np.asarray(x, dtype=float).tolist() for x in (pos, vel, acc, w_ref))
+                pos, vel, acc, w_ref = pos.tolist(), vel.tolist(), acc.tolist(), w_ref.tolist()
                 # b = [Kp log(R_ref R^T) + Kd (w_ref - w); a_ref + Kp (p_ref - p) + Kd (v_ref - v)] - Jdot qd,
                 # element by element on Python floats (6- and 3-vectors: one numpy call each costs more)
                 jd = (skel.getJacobianClassicDeriv(node, zero3, world) @ qd).tolist()

@@ -161,7 +161,7 @@ import numpy as np
 
 from cosim import CONTROLLERS
 from cosim.id_wbc import IDGains, IDTargets, InverseDynamicsController
-from cosim.wbc import TaskTargets, WBCGains, WholeBodyController, rotz, rpy_of, yaw_of
+from cosim.wbc import TaskTargets, WBCGains, WholeBodyController, rotz, rotz_stack, rpy_of, yaw_of
 
 __all__ = [
     "CONTROLLERS",
@@ -930,7 +930,7 @@ class HRP4Plant:
         still = (not any(vel_f[0]), not any(vel_f[1]))
         c, cv, a = r["com_pos"], r["com_vel"], r["com_acc"]
         tau = np.zeros(self._skel.getNumDofs())
-        # per foot: position, velocity, acceleration references and yaw rate (angular velocity)
+        # per foot: position and velocity references, feed-forward acceleration (list and array), angular velocity
         feet_refs = [
             (r[f"{name}_pos"], vel_f[j], acc_f[j], np.array(acc_f[j]), np.array([0.0, 0.0, rate[j]]))
             for j, name in enumerate(("lfoot", "rfoot"))
@@ -940,19 +940,20 @@ class HRP4Plant:
             if i % every == 0:
                 s = T - i * dt  # time left to the end of the period, where the references are
                 h = 0.5 * s * s
-                feet = []
-                for j, (p, v, af, af_array, w) in enumerate(feet_refs):
-                    feet += [
-                        np.array([p[k] - s * v[k] + h * af[k] for k in range(3)]),  # p - s v + s^2/2 a_f
-                        np.array([v[k] - s * af[k] for k in range(3)]),  # v - s a_f
-                        af_array, rotz(yaws[j] - s * rate[j]), w,
-                    ]  # fmt: skip
-                torso = rotz(yaws[2] - s * rate[2])
+                # references shifted back by s (constant acceleration): x - s v + s^2/2 a and v - s a, for the
+                # CoM and each foot, built as one (6, 3) array (rows: CoM, left, right foot; position, velocity)
+                rows = [[c[k] - s * cv[k] + h * a[k] for k in range(3)], [cv[k] - s * a[k] for k in range(3)]]
+                for p, v, af, _, _ in feet_refs:
+                    rows += [[p[k] - s * v[k] + h * af[k] for k in range(3)], [v[k] - s * af[k] for k in range(3)]]
+                com_p, com_v, lfoot_p, lfoot_v, rfoot_p, rfoot_v = np.array(rows)
+                lfoot_r, rfoot_r, torso_r = rotz_stack([yaws[j] - s * rate[j] for j in range(3)])
+                (_, _, _, lfoot_a, lfoot_w), (_, _, _, rfoot_a, rfoot_w) = feet_refs
                 stance = (still[0] and self._touching[0], still[1] and self._touching[1])
                 t = IDTargets(
-                    np.array([c[k] - s * cv[k] + h * a[k] for k in range(3)]),  # c - s v + s^2/2 a
-                    np.array([cv[k] - s * a[k] for k in range(3)]), vecs["com_acc"],
-                    *feet, torso_rot=torso, base_rot=torso, lfoot_stance=stance[0], rfoot_stance=stance[1],
+                    com_p, com_v, vecs["com_acc"],
+                    lfoot_p, lfoot_v, lfoot_a, lfoot_r, lfoot_w,
+                    rfoot_p, rfoot_v, rfoot_a, rfoot_r, rfoot_w,
+                    torso_rot=torso_r, base_rot=torso_r, lfoot_stance=stance[0], rfoot_stance=stance[1],
                 )  # fmt: skip
                 self._last_id = self._idc.compute(t)
                 tau[6:] = self._last_id.tau
@@ -1188,16 +1189,16 @@ class HRP4Plant:
         bT = self._base.getTransform()
         return Measurement(
             time=float(self._world.getTime()),
-            com_pos=np.array(skel.getCOM()),
-            com_vel=np.array(skel.getCOMLinearVelocity()),
+            com_pos=skel.getCOM(),  # dartpy returns new arrays (by value): no copies needed
+            com_vel=skel.getCOMLinearVelocity(),
             zmp=self._last_zmp.copy(),
-            lfoot_pos=np.array(lT.translation()),
-            rfoot_pos=np.array(rT.translation()),
+            lfoot_pos=lT.translation(),
+            rfoot_pos=rT.translation(),
             lfoot_yaw=yaw_of(lT.rotation()),
             rfoot_yaw=yaw_of(rT.rotation()),
             contact_left=self._contact[0],
             contact_right=self._contact[1],
-            base_pos=np.array(bT.translation()),
+            base_pos=bT.translation(),
             base_rpy=rpy_of(bT.rotation()),
         )
 

@@ -74,6 +74,7 @@ __all__ = [
     "TaskTargets",
     "WholeBodyController",
     "rotz",
+    "rotz_stack",
     "so3_log",
     "yaw_of",
     "rpy_of",
@@ -138,6 +139,15 @@ def rotz(yaw: float) -> np.ndarray:
     """Rotation matrix about z by ``yaw`` [rad]."""
     c, s = math.cos(yaw), math.sin(yaw)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def rotz_stack(yaws: list[float]) -> np.ndarray:
+    """Rotation matrices about z, one per yaw [rad]: (len(yaws), 3, 3), the same as ``rotz`` each."""
+    rows = []
+    for yaw in yaws:
+        c, s = math.cos(yaw), math.sin(yaw)
+        rows.append([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    return np.array(rows)
 
 
 def so3_log(R: np.ndarray) -> np.ndarray:
