@@ -126,7 +126,7 @@ import daqp
 import dartpy as dart
 import numpy as np
 
-from cosim.wbc import so3_log
+from cosim.wbc import so3_log_xyz
 
 __all__ = ["IDGains", "IDSolution", "IDTargets", "InverseDynamicsController", "skew"]
 
@@ -574,7 +574,7 @@ class InverseDynamicsController:
                 # element by element on Python floats (6- and 3-vectors: one numpy call each costs more)
                 jd = (skel.getJacobianClassicDeriv(node, zero3, world) @ qd).tolist()
                 v = (J @ qd).tolist()
-                e = so3_log(rot @ T.rotation().T).tolist()
+                e = so3_log_xyz(rot @ T.rotation().T)
                 kp, kd = g.kp_foot, g.kd_foot
                 b_task[row : row + 6] = [kp * e[j] + kd * (w_ref[j] - v[j]) - jd[j] for j in range(3)] + [
                     acc[j] + kp * (pos[j] - p) + kd * (vel[j] - v[3 + j]) - jd[3 + j]
@@ -588,8 +588,7 @@ class InverseDynamicsController:
             (self._torso, self._torso.getTransform().rotation(), t.torso_rot, g.kp_torso, g.kd_torso, g.w_torso),
             (self._base, T_base.rotation(), t.base_rot, g.kp_base, g.kd_base, g.w_base),
         ):
-            err = so3_log(rot @ R.T)
-            e = err.tolist()
+            e = so3_log_xyz(rot @ R.T)
             if node is self._base and self._world_twist:
                 # the root's velocities are the base's world twist: w = qd[0:3], J = [I 0] (set by
                 # _layout), Jdot = 0 (DART's own products R R^T give these up to ~1e-13 round-off)
@@ -602,6 +601,7 @@ class InverseDynamicsController:
                 jd = (skel.getAngularJacobianDeriv(node, world) @ qd).tolist()
             b_task[row : row + 3] = [kp * e[j] - kd * v[j] - jd[j] for j in range(3)]  # Kp e - Kd w - Jdot qd
             if e0 > 0.0:
+                err = np.array(e)
                 w = w * (1.0 + float(err @ err) / (e0 * e0))
             lay.w_task[row : row + 3] = w
             row += 3

@@ -76,6 +76,7 @@ __all__ = [
     "rotz",
     "rotz_stack",
     "so3_log",
+    "so3_log_xyz",
     "yaw_of",
     "rpy_of",
 ]
@@ -156,8 +157,17 @@ def so3_log(R: np.ndarray) -> np.ndarray:
     With the angle a from cos a = (trace R - 1) / 2 and the skew part
     w = (R_21 - R_12, R_02 - R_20, R_10 - R_01) = 2 sin(a) axis, the result is
     a / (2 sin a) w (w / 2 for a ~ 0; near a = pi the axis comes from the
-    diagonal instead).  The common case works on Python floats (one numpy call
-    per 3-vector is the cost of this function otherwise).
+    diagonal instead).
+    """
+    return np.array(so3_log_xyz(R))
+
+
+def so3_log_xyz(R: np.ndarray) -> tuple[float, float, float]:
+    """``so3_log(R)`` as three Python floats.
+
+    The common case works on Python floats (numpy calls on 3-vectors would be
+    most of the cost of this function); callers that go on with float
+    arithmetic save the array round trip.
     """
     R = np.asarray(R, dtype=float)
     (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R.tolist()
@@ -165,10 +175,10 @@ def so3_log(R: np.ndarray) -> np.ndarray:
     wx, wy, wz = r21 - r12, r02 - r20, r10 - r01
     angle = math.acos(cos_a)
     if angle < 1.0e-6:
-        return np.array([0.5 * wx, 0.5 * wy, 0.5 * wz])
+        return (0.5 * wx, 0.5 * wy, 0.5 * wz)
     if angle > math.pi - 1.0e-4:
-        w = np.array([wx, wy, wz])
         # near pi: axis from the diagonal (sign fixed by the small skew part)
+        w = (wx, wy, wz)
         axis = np.sqrt(np.maximum((np.diag(R) + 1.0) * 0.5, 0.0))
         k = int(np.argmax(axis))
         for i in range(3):
@@ -176,9 +186,10 @@ def so3_log(R: np.ndarray) -> np.ndarray:
                 axis[i] = math.copysign(axis[i], R[k, i] + R[i, k])
         if w[k] < 0.0:
             axis = -axis
-        return angle * axis / np.linalg.norm(axis)
+        x, y, z = (angle * axis / np.linalg.norm(axis)).tolist()
+        return (x, y, z)
     scale = angle / (2.0 * math.sin(angle))
-    return np.array([scale * wx, scale * wy, scale * wz])
+    return (scale * wx, scale * wy, scale * wz)
 
 
 def yaw_of(R: np.ndarray) -> float:
