@@ -309,8 +309,9 @@ class _QPLayout:
     A: np.ndarray  # (n_eq + 5 k, nx); friction rows constant, A[6:n_eq, :nf] = 0
     J_stance: np.ndarray  # (n_stance, 6, n) view of A[6:n_eq, nf:]: the stance feet's world Jacobians
     Jd_stance: np.ndarray  # (6 n_stance, n) their classical time derivatives
-    R_stance: np.ndarray  # (n_stance, 3, 3) their rotations
-    p_stance: np.ndarray  # (n_stance, 3) their positions
+    T_stance: np.ndarray  # (n_stance, 4, 4) their world transforms
+    R_stance: np.ndarray  # (n_stance, 3, 3) view of T_stance: their rotations
+    p_stance: np.ndarray  # (n_stance, 3) view of T_stance: their positions
     corners: np.ndarray  # (n_stance, 4, 3) the contact points in the sole frames
     lo: np.ndarray  # (n_eq + 5 k,)
     hi: np.ndarray
@@ -504,7 +505,8 @@ class InverseDynamicsController:
         J_stance = A[6:n_eq, nf:].reshape(ns, 6, n)
         assert ns == 0 or np.shares_memory(J_stance, A)  # a view: writes go to A
         grad = np.zeros(nx)
-        R_stance, p_stance, Jc = np.zeros((ns, 3, 3)), np.zeros((ns, 3)), np.zeros((nf, n))
+        T_stance, Jc = np.zeros((ns, 4, 4)), np.zeros((nf, n))
+        R_stance, p_stance = T_stance[:, 0:3, 0:3], T_stance[:, 0:3, 3]
         views = _QPViews(
             H_phi=H[:nf, :nf], H_qdd=H[nf:, nf:], grad_phi=grad[:nf].reshape(k, 3), grad_qdd=grad[nf:],
             grad_joints=grad[nf + 6 :], A_base_phi=A[0:6, :nf], A_base_qdd=A[0:6, nf:], A_stance_qdd=A[6:n_eq, nf:],
@@ -517,7 +519,7 @@ class InverseDynamicsController:
             stance=stance, k=k, nf=nf, n_eq=n_eq,
             H=H, H_diag=H.reshape(-1)[:: nx + 1], grad=grad, A=A,
             J_stance=J_stance, Jd_stance=np.zeros((6 * ns, n)),
-            R_stance=R_stance, p_stance=p_stance,
+            T_stance=T_stance, R_stance=R_stance, p_stance=p_stance,
             corners=np.array([c for c, s in zip(self._corners, stance) if s]).reshape(ns, 4, 3),
             lo=lo, hi=hi, sense=sense,
             H_force=2.0 * g.w_com * (S.T @ S),
@@ -562,8 +564,7 @@ class InverseDynamicsController:
             if lay.stance[i]:
                 lay.J_stance[s] = skel.getWorldJacobian(node, zero3)
                 lay.Jd_stance[6 * s : 6 * s + 6] = skel.getJacobianClassicDeriv(node, zero3, world)
-                lay.R_stance[s] = T.rotation()
-                lay.p_stance[s] = T.translation()
+                lay.T_stance[s] = T.matrix()
                 s += 1
             else:
                 J = skel.getWorldJacobian(node, zero3)

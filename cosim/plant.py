@@ -1119,7 +1119,8 @@ class HRP4Plant:
         t = float(self._world.getTime())
         touching = [False, False]
         roles = self._role_cache
-        grf = sums.grf
+        grf, feet = sums.grf, sums.feet
+        fz_sum, mx_sum, my_sum = sums.fz, sums.mx, sums.my  # locals in the loop, stored back below
         for c in res.getContacts():
             o1, o2 = c.collisionObject1, c.collisionObject2
             r1 = roles[o1] if o1 in roles else self._role(o1)
@@ -1136,12 +1137,12 @@ class HRP4Plant:
             else:
                 continue
             px, py, pz = c.point.tolist()
-            sums.fz += fz
-            sums.mx += px * fz - pz * fx
-            sums.my += py * fz - pz * fy
+            fz_sum += fz
+            mx_sum += px * fz - pz * fx
+            my_sum += py * fz - pz * fy
             side = 0 if sole[1] == "left" else 1
             touching[side] = True
-            foot = sums.feet[side]
+            foot = feet[side]
             foot[0] += fx
             foot[1] += fy
             foot[2] += fz
@@ -1151,6 +1152,7 @@ class HRP4Plant:
             if env[0] == _OBSTACLE:
                 key = (sole[1], f"obstacle_{env[1]}")
                 self._onset(now, key, "obstacle_contact", t, (px, py, pz), f"{sole[1]} sole - obstacle {env[1]}")
+        sums.fz, sums.mx, sums.my = fz_sum, mx_sum, my_sum
         self._touching = (touching[0], touching[1])
         res = self._sole_result
         res.clear()
