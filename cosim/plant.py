@@ -41,7 +41,9 @@ controller, whose contact forces are decision variables, does not do.
 = True) clears the commands and the external forces after each step, which
 would leave the second internal step of a period without command.  The plant
 therefore clears external forces itself and re-applies the active pushes before
-every internal step (with ``setExtForce``, which replaces instead of adding).
+every internal step (with ``setExtForce``, which replaces instead of adding);
+the plant is the only one that sets them, so the clearing is skipped while none
+are set.
 
 Contact forces and the ZMP
 --------------------------
@@ -562,6 +564,7 @@ class HRP4Plant:
         # one row of DART commands per internal step (floating base: 0)
         self._commands = np.zeros((self.config.steps_per_period, self._skel.getNumDofs()))
         self._pushes: list[_Push] = []
+        self._ext_forces = False  # the plant has set external forces since it last cleared them
         self._events: list[PlantEvent] = []
         # last time [s] each (sole, obstacle) / sole-sole contact was seen
         self._active_contacts: dict[tuple[str, str], float] = {}
@@ -988,6 +991,7 @@ class HRP4Plant:
         if np.shape(s.positions) != (self._skel.getNumDofs(),):
             raise ValueError("restore_state: the state comes from a robot with a different number of DoFs")
         self._skel.clearExternalForces()
+        self._ext_forces = False
         self._skel.resetCommands()
         self._skel.setPositions(np.array(s.positions, dtype=float))
         self._skel.setVelocities(np.array(s.velocities, dtype=float))
@@ -1069,8 +1073,14 @@ class HRP4Plant:
             )
         return vecs
 
+    def _clear_external_forces(self) -> None:
+        """Clear the robot's external forces, if the plant set any (none are set otherwise)."""
+        if self._ext_forces:
+            self._skel.clearExternalForces()
+            self._ext_forces = False
+
     def _apply_pushes(self) -> None:
-        self._skel.clearExternalForces()
+        self._clear_external_forces()
         if not self._pushes:
             return
         total: dict[str, np.ndarray] = {}
@@ -1080,6 +1090,7 @@ class HRP4Plant:
         for name, f in total.items():
             bn = self._skel.getBodyNode(name)
             bn.setExtForce(f, bn.getLocalCOM(), False, True)
+            self._ext_forces = True
         self._pushes = [p for p in self._pushes if p.remaining_steps > 0]
 
     def _simulate_period(self, command: Callable[[int], np.ndarray] | None = None) -> None:
@@ -1094,7 +1105,7 @@ class HRP4Plant:
             self._world.step(False)
             self._step_count += 1
             self._process_contacts(sums)
-        self._skel.clearExternalForces()
+        self._clear_external_forces()
         self._check_diverged()
         fz, mx, my = sums.fz / n, sums.mx / n, sums.my / n
         self._last_grf = np.array(sums.grf) / n
