@@ -412,7 +412,6 @@ class InverseDynamicsController:
         self._tau_max = lim.copy()
         self._tau_min = -self._tau_max
         self._mu = float(friction)
-        self._zero3 = np.zeros(3)
         self._world = dart.dynamics.Frame.World()
         # posture task on the joints, folded into the gradient: -2 w_p (Kp (q_j0 - q_j) - Kd qd_j)
         self._w_posture2 = 2.0 * self._w_posture
@@ -540,7 +539,7 @@ class InverseDynamicsController:
         g = self.gains
         skel = self._skel
         n, m = self._n, self._mass
-        world, zero3 = self._world, self._zero3
+        world = self._world
         q = skel.getPositions()
         qd = skel.getVelocities()
         M = skel.getMassMatrix()
@@ -562,18 +561,18 @@ class InverseDynamicsController:
         for i, node in enumerate(self._feet):
             T = node.getTransform()  # = getWorldTransform() (world is the default frame), cheaper in dartpy
             if lay.stance[i]:
-                lay.J_stance[s] = skel.getWorldJacobian(node, zero3)
-                lay.Jd_stance[6 * s : 6 * s + 6] = skel.getJacobianClassicDeriv(node, zero3, world)
+                lay.J_stance[s] = skel.getWorldJacobian(node)  # at the frame origin (no offset argument)
+                lay.Jd_stance[6 * s : 6 * s + 6] = skel.getJacobianClassicDeriv(node, world)
                 lay.T_stance[s] = T.matrix()
                 s += 1
             else:
-                J = skel.getWorldJacobian(node, zero3)
+                J = skel.getWorldJacobian(node)
                 A_task[row : row + 6] = J
                 pos, vel, acc, rot, w_ref = feet[i]
                 pos, vel, acc, w_ref = pos.tolist(), vel.tolist(), acc.tolist(), w_ref.tolist()
                 # b = [Kp log(R_ref R^T) + Kd (w_ref - w); a_ref + Kp (p_ref - p) + Kd (v_ref - v)] - Jdot qd,
                 # element by element on Python floats (6- and 3-vectors: one numpy call each costs more)
-                jd = (skel.getJacobianClassicDeriv(node, zero3, world) @ qd).tolist()
+                jd = (skel.getJacobianClassicDeriv(node, world) @ qd).tolist()
                 v = (J @ qd).tolist()
                 e = so3_log_xyz(rot @ T.rotation().T)
                 kp, kd = g.kp_foot, g.kd_foot

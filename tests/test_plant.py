@@ -531,15 +531,23 @@ def test_centroidal_momentum_matrix_matches_body_sum():
     np.testing.assert_allclose(idc.centroidal_momentum_matrix() @ skel.getVelocities(), L, atol=1e-9)
 
 
-def test_get_transform_is_the_world_transform():
-    """The controllers read world transforms with Frame.getTransform() (cheaper binding): same matrix."""
+def test_cheaper_dart_overloads_give_the_same_numbers():
+    """The controllers use Frame.getTransform() for world transforms and the Jacobian overloads
+    without a (zero) offset argument (cheaper bindings): the same numbers."""
     plant = _torque_plant()
     skel = plant.skeleton
     rng = np.random.default_rng(3)
     skel.setPositions(skel.getPositions() + 0.2 * rng.standard_normal(skel.getNumDofs()))
+    skel.setVelocities(rng.standard_normal(skel.getNumDofs()))
+    world, zero = dart.dynamics.Frame.World(), np.zeros(3)
     for i in range(skel.getNumBodyNodes()):
         bn = skel.getBodyNode(i)
         np.testing.assert_array_equal(bn.getTransform().matrix(), bn.getWorldTransform().matrix())
+    for sole in (plant._lsole, plant._rsole):
+        np.testing.assert_array_equal(skel.getWorldJacobian(sole), skel.getWorldJacobian(sole, zero))
+        np.testing.assert_array_equal(
+            skel.getJacobianClassicDeriv(sole, world), skel.getJacobianClassicDeriv(sole, zero, world)
+        )
 
 
 def test_world_twist_check_rejects_other_conventions():
