@@ -216,20 +216,20 @@ def _vec(name: str, value: Any, n: int) -> np.ndarray:
     return a
 
 
-def _vectors_3(obj: Any, names: Sequence[str], owner: str) -> dict[str, np.ndarray]:
-    """The attributes ``names`` of ``obj`` as finite float (3,) arrays (copies), by name.
+def _vectors_3(obj: Any, names: Sequence[str], owner: str) -> np.ndarray:
+    """The attributes ``names`` of ``obj`` as finite floats, one row each: (len(names), 3) (a copy).
 
-    All of them are converted in one (len(names), 3) array (the rows are
-    returned); if that fails (a wrong shape, a non-number, a non-finite value)
-    ``_vec`` converts them one by one and raises with the offending name.
+    All of them are converted in one numpy call; if that fails (a wrong shape,
+    a non-number, a non-finite value) ``_vec`` converts them one by one and
+    raises with the offending name.
     """
     try:
         stacked = np.array([getattr(obj, name) for name in names], dtype=float)
     except (TypeError, ValueError):
         stacked = None
     if stacked is not None and stacked.shape == (len(names), 3) and np.isfinite(stacked).all():
-        return dict(zip(names, stacked))
-    return {name: _vec(f"{owner}.{name}", getattr(obj, name), 3) for name in names}
+        return stacked
+    return np.array([_vec(f"{owner}.{name}", getattr(obj, name), 3) for name in names])
 
 
 def _scalar(name: str, value: Any) -> float:
@@ -403,7 +403,7 @@ class TaskReferences:
     _SCALARS = ("lfoot_yaw", "rfoot_yaw", "torso_yaw")
 
     def __post_init__(self) -> None:
-        for name, v in _vectors_3(self, self._VECTORS, "TaskReferences").items():
+        for name, v in zip(self._VECTORS, _vectors_3(self, self._VECTORS, "TaskReferences")):
             setattr(self, name, v)
         for name in self._SCALARS:
             setattr(self, name, _scalar(f"TaskReferences.{name}", getattr(self, name)))
@@ -911,7 +911,7 @@ class HRP4Plant:
 
     def _step_torque(self, refs: TaskReferences) -> Measurement:
         """``step`` with the inverse-dynamics controller (module docstring, "Torque control")."""
-        vecs = self._validated(refs)
+        vecs, r = self._validated(refs)
         if not self.control_enabled:
             self._set_joint_actuators("velocity")
             self._commands[:] = 0.0
@@ -921,9 +921,8 @@ class HRP4Plant:
         cfg = self.config
         T, dt = cfg.control_period, cfg.internal_dt
         every = cfg.id_gains.qp_every
-        # the references' 3-vectors and the controller memory as Python floats: the targets of
-        # each QP are a few element-wise operations on them (numpy calls on 3-vectors cost more)
-        r = {name: v.tolist() for name, v in vecs.items()}
+        # the references' 3-vectors (r) and the controller memory as Python floats: the targets
+        # of each QP are a few element-wise operations on them (numpy calls on 3-vectors cost more)
         prev = self._prev_refs.tolist()
         yaws = [float(refs.lfoot_yaw), float(refs.rfoot_yaw), float(refs.torso_yaw)]
         # feed-forward foot accelerations a_f = (v_ref - v_ref,prev) / T and yaw rates (module docstring)
@@ -1012,7 +1011,7 @@ class HRP4Plant:
     # ------------------------------------------------------------------ internals
     def _targets(self, r: TaskReferences) -> TaskTargets:
         """Validate the references and turn them into WBC targets at the current time."""
-        vecs = self._validated(r)
+        vecs, _ = self._validated(r)
         m = self._measurement
         T = self.config.control_period
         acc = vecs["com_acc"]
@@ -1035,43 +1034,48 @@ class HRP4Plant:
             rfoot_stance=bool(m.contact_right and not np.any(vecs["rfoot_vel"])),
         )
 
-    def _validated(self, r: TaskReferences) -> dict[str, np.ndarray]:
+    def _validated(self, r: TaskReferences) -> tuple[dict[str, np.ndarray], dict[str, list[float]]]:
         """Check the references (types, finiteness, magnitudes); return the vectors by name.
 
         The fields were checked on construction but may have been replaced
         since, so they are checked again (``_vectors_3``: one numpy conversion
-        for the 7 vectors).  The magnitudes are Euclidean norms on Python floats.
+        for the 7 vectors).  Returns the vectors as (3,) arrays and as lists of
+        Python floats (the magnitudes here and the targets of the torque
+        controller are float arithmetic).
         """
         if not isinstance(r, TaskReferences):
             raise ValueError(f"step: expected TaskReferences, got {type(r).__name__}")
         cfg = self.config
         m = self._measurement
-        vecs = _vectors_3(r, TaskReferences._VECTORS, "TaskReferences")
+        names = TaskReferences._VECTORS
+        stacked = _vectors_3(r, names, "TaskReferences")
+        vecs = dict(zip(names, stacked))
+        floats = dict(zip(names, stacked.tolist()))
         for name in TaskReferences._SCALARS:
             y = _scalar(f"TaskReferences.{name}", getattr(r, name))
             if abs(y) > 1.0e3:
                 raise ValueError(f"TaskReferences.{name}: |yaw| = {abs(y):.3g} rad is absurd (limit 1e3 rad)")
         for name, current in (("com_pos", m.com_pos), ("lfoot_pos", m.lfoot_pos), ("rfoot_pos", m.rfoot_pos)):
-            d = math.dist(vecs[name].tolist(), current.tolist())
+            d = math.dist(floats[name], current.tolist())
             if d > cfg.max_reference_offset:
                 raise ValueError(
-                    f"TaskReferences.{name} = {vecs[name].tolist()} is {d:.3g} m from the measured "
+                    f"TaskReferences.{name} = {floats[name]} is {d:.3g} m from the measured "
                     f"{current.tolist()} (limit PlantConfig.max_reference_offset = {cfg.max_reference_offset} m)"
                 )
         for name in ("com_vel", "lfoot_vel", "rfoot_vel"):
-            v = math.hypot(*vecs[name].tolist())
+            v = math.hypot(*floats[name])
             if v > cfg.max_reference_velocity:
                 raise ValueError(
                     f"TaskReferences.{name}: |v| = {v:.3g} m/s exceeds "
                     f"PlantConfig.max_reference_velocity = {cfg.max_reference_velocity} m/s"
                 )
-        a = math.hypot(*vecs["com_acc"].tolist())
+        a = math.hypot(*floats["com_acc"])
         if a > cfg.max_reference_acceleration:
             raise ValueError(
                 f"TaskReferences.com_acc: |a| = {a:.3g} m/s^2 exceeds "
                 f"PlantConfig.max_reference_acceleration = {cfg.max_reference_acceleration} m/s^2"
             )
-        return vecs
+        return vecs, floats
 
     def _clear_external_forces(self) -> None:
         """Clear the robot's external forces, if the plant set any (none are set otherwise)."""
