@@ -944,10 +944,10 @@ class HRP4Plant:
                 h = 0.5 * s * s
                 # references shifted back by s (constant acceleration): x - s v + s^2/2 a and v - s a, for the
                 # CoM and each foot, built as one (6, 3) array (rows: CoM, left, right foot; position, velocity)
-                rows = [[c[k] - s * cv[k] + h * a[k] for k in range(3)], [cv[k] - s * a[k] for k in range(3)]]
+                flat = [c[k] - s * cv[k] + h * a[k] for k in range(3)] + [cv[k] - s * a[k] for k in range(3)]
                 for p, v, af, _, _ in feet_refs:
-                    rows += [[p[k] - s * v[k] + h * af[k] for k in range(3)], [v[k] - s * af[k] for k in range(3)]]
-                com_p, com_v, lfoot_p, lfoot_v, rfoot_p, rfoot_v = np.array(rows)
+                    flat += [p[k] - s * v[k] + h * af[k] for k in range(3)] + [v[k] - s * af[k] for k in range(3)]
+                com_p, com_v, lfoot_p, lfoot_v, rfoot_p, rfoot_v = np.array(flat).reshape(6, 3)
                 lfoot_r, rfoot_r, torso_r = rotz_stack([yaws[j] - s * rate[j] for j in range(3)])
                 (_, _, _, lfoot_a, lfoot_w), (_, _, _, rfoot_a, rfoot_w) = feet_refs
                 stance = (still[0] and self._touching[0], still[1] and self._touching[1])
@@ -1113,7 +1113,7 @@ class HRP4Plant:
         self._check_diverged()
         fz, mx, my = sums.fz / n, sums.mx / n, sums.my / n
         self._last_grf = np.array(sums.grf) / n
-        self._foot_forces = np.array(sums.feet) / n
+        self._foot_forces = np.array(sums.feet[0] + sums.feet[1]).reshape(2, 3) / n
         thr = self.config.contact_threshold
         if fz > thr:
             self._last_zmp = np.array([mx / fz, my / fz])

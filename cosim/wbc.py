@@ -143,12 +143,15 @@ def rotz(yaw: float) -> np.ndarray:
 
 
 def rotz_stack(yaws: list[float]) -> np.ndarray:
-    """Rotation matrices about z, one per yaw [rad]: (len(yaws), 3, 3), the same as ``rotz`` each."""
-    rows = []
+    """Rotation matrices about z, one per yaw [rad]: (len(yaws), 3, 3), the same as ``rotz`` each.
+
+    Built from one flat list (numpy converts nested lists element by element, ~3x slower).
+    """
+    flat: list[float] = []
     for yaw in yaws:
         c, s = math.cos(yaw), math.sin(yaw)
-        rows.append([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-    return np.array(rows)
+        flat += (c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0)
+    return np.array(flat).reshape(len(yaws), 3, 3)
 
 
 def so3_log(R: np.ndarray) -> np.ndarray:
