@@ -576,10 +576,15 @@ class InverseDynamicsController:
                 v = (J @ qd).tolist()
                 e = so3_log_xyz(rot @ T.rotation().T)
                 kp, kd = g.kp_foot, g.kd_foot
-                b_task[row : row + 6] = [kp * e[j] + kd * (w_ref[j] - v[j]) - jd[j] for j in range(3)] + [
-                    acc[j] + kp * (pos[j] - p) + kd * (vel[j] - v[3 + j]) - jd[3 + j]
-                    for j, p in enumerate(T.translation().tolist())
-                ]  # fmt: skip
+                p = T.translation().tolist()
+                b_task[row : row + 6] = (
+                    kp * e[0] + kd * (w_ref[0] - v[0]) - jd[0],
+                    kp * e[1] + kd * (w_ref[1] - v[1]) - jd[1],
+                    kp * e[2] + kd * (w_ref[2] - v[2]) - jd[2],
+                    acc[0] + kp * (pos[0] - p[0]) + kd * (vel[0] - v[3]) - jd[3],
+                    acc[1] + kp * (pos[1] - p[1]) + kd * (vel[1] - v[4]) - jd[4],
+                    acc[2] + kp * (pos[2] - p[2]) + kd * (vel[2] - v[5]) - jd[5],
+                )
                 row += 6
         # torso and base orientation (angular rows), weights growing with the error
         e0 = math.radians(g.orientation_soft_deg)
@@ -599,7 +604,11 @@ class InverseDynamicsController:
                 A_task[row : row + 3] = J
                 v = (J @ qd).tolist()
                 jd = (skel.getAngularJacobianDeriv(node, world) @ qd).tolist()
-            b_task[row : row + 3] = [kp * e[j] - kd * v[j] - jd[j] for j in range(3)]  # Kp e - Kd w - Jdot qd
+            b_task[row : row + 3] = (  # Kp e - Kd w - Jdot qd
+                kp * e[0] - kd * v[0] - jd[0],
+                kp * e[1] - kd * v[1] - jd[1],
+                kp * e[2] - kd * v[2] - jd[2],
+            )
             if e0 > 0.0:
                 err = np.array(e)
                 w = w * (1.0 + float(err @ err) / (e0 * e0))
