@@ -632,13 +632,13 @@ class InverseDynamicsController:
             )
             # CoM acceleration (Newton: cdd = sum phi + g) and angular momentum rate (Euler, / m);
             # -2 w_com (cdd* - g) with cdd* = a_ref + Kp (c_ref - c) + Kd (cd_ref - cd), on Python floats
-            w2 = -2.0 * g.w_com
-            com_grad = [
-                w2 * (a + g.kp_com * (p - ci) + g.kd_com * (v - vi) - gz)
-                for a, p, ci, v, vi, gz in zip(
-                    t.com_acc.tolist(), t.com_pos.tolist(), c.tolist(), t.com_vel.tolist(), cd.tolist(), _G
-                )
-            ]  # fmt: skip
+            w2, kp, kd = -2.0 * g.w_com, g.kp_com, g.kd_com
+            a, p, v, ci, vi = t.com_acc.tolist(), t.com_pos.tolist(), t.com_vel.tolist(), c.tolist(), cd.tolist()
+            com_grad = (
+                w2 * (a[0] + kp * (p[0] - ci[0]) + kd * (v[0] - vi[0]) - _G[0]),
+                w2 * (a[1] + kp * (p[1] - ci[1]) + kd * (v[1] - vi[1]) - _G[1]),
+                w2 * (a[2] + kp * (p[2] - ci[2]) + kd * (v[2] - vi[2]) - _G[2]),
+            )
             L = self._angular_momentum(M, qd, c, T_base)
             # cost w_com |S phi - (cdd* - g)|^2 + w_momentum |R_x phi + k_L L / m|^2, with
             # R_x = [[r_1]x ... [r_k]x], r = p - c (its transpose: [-r]x = [r]x^T stacked)

@@ -493,6 +493,14 @@ def _copy_measurement(m: Measurement) -> Measurement:
     )  # fmt: skip
 
 
+def _shifted(p: list[float], v: list[float], a: list[float], s: float, h: float) -> list[float]:
+    """Position and velocity s earlier under the constant acceleration a: p - s v + h a, v - s a (h = s^2 / 2)."""
+    return [
+        p[0] - s * v[0] + h * a[0], p[1] - s * v[1] + h * a[1], p[2] - s * v[2] + h * a[2],
+        v[0] - s * a[0], v[1] - s * a[1], v[2] - s * a[2],
+    ]  # fmt: skip
+
+
 def _mean_angle(a: float, b: float) -> float:
     return a + 0.5 * math.atan2(math.sin(b - a), math.cos(b - a))
 
@@ -944,9 +952,9 @@ class HRP4Plant:
                 h = 0.5 * s * s
                 # references shifted back by s (constant acceleration): x - s v + s^2/2 a and v - s a, for the
                 # CoM and each foot, built as one (6, 3) array (rows: CoM, left, right foot; position, velocity)
-                flat = [c[k] - s * cv[k] + h * a[k] for k in range(3)] + [cv[k] - s * a[k] for k in range(3)]
+                flat = _shifted(c, cv, a, s, h)
                 for p, v, af, _, _ in feet_refs:
-                    flat += [p[k] - s * v[k] + h * af[k] for k in range(3)] + [v[k] - s * af[k] for k in range(3)]
+                    flat += _shifted(p, v, af, s, h)
                 com_p, com_v, lfoot_p, lfoot_v, rfoot_p, rfoot_v = np.array(flat).reshape(6, 3)
                 lfoot_r, rfoot_r, torso_r = rotz_stack([yaws[j] - s * rate[j] for j in range(3)])
                 (_, _, _, lfoot_a, lfoot_w), (_, _, _, rfoot_a, rfoot_w) = feet_refs
