@@ -941,9 +941,10 @@ class HRP4Plant:
         c, cv, a = r["com_pos"], r["com_vel"], r["com_acc"]
         tau = np.zeros(self._skel.getNumDofs())
         # per foot: position and velocity references, feed-forward acceleration (list and array), angular velocity
+        acc_l, w_l, acc_r, w_r = np.array(acc_f[0] + [0.0, 0.0, rate[0]] + acc_f[1] + [0.0, 0.0, rate[1]]).reshape(4, 3)
         feet_refs = [
-            (r[f"{name}_pos"], vel_f[j], acc_f[j], np.array(acc_f[j]), np.array([0.0, 0.0, rate[j]]))
-            for j, name in enumerate(("lfoot", "rfoot"))
+            (r["lfoot_pos"], vel_f[0], acc_f[0], acc_l, w_l),
+            (r["rfoot_pos"], vel_f[1], acc_f[1], acc_r, w_r),
         ]
 
         def command(i: int) -> np.ndarray:
@@ -1120,8 +1121,8 @@ class HRP4Plant:
         self._clear_external_forces()
         self._check_diverged()
         fz, mx, my = sums.fz / n, sums.mx / n, sums.my / n
-        self._last_grf = np.array(sums.grf) / n
-        self._foot_forces = np.array(sums.feet[0] + sums.feet[1]).reshape(2, 3) / n
+        forces = np.array(sums.grf + sums.feet[0] + sums.feet[1]).reshape(3, 3) / n  # total, left, right
+        self._last_grf, self._foot_forces = forces[0], forces[1:]
         thr = self.config.contact_threshold
         if fz > thr:
             self._last_zmp = np.array([mx / fz, my / fz])
