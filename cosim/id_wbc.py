@@ -547,7 +547,7 @@ class InverseDynamicsController:
         c = skel.getCOM()
         cd = skel.getCOMLinearVelocity()
         lay = self._layout((bool(t.lfoot_stance), bool(t.rfoot_stance)))
-        k, nf, n_eq = lay.k, lay.nf, lay.n_eq
+        k, nf = lay.k, lay.nf
         A, lo, H, grad = lay.A, lay.lo, lay.H, lay.grad
         A_task, b_task = lay.A_task, lay.b_task
 

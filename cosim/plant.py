@@ -941,7 +941,8 @@ class HRP4Plant:
         c, cv, a = r["com_pos"], r["com_vel"], r["com_acc"]
         tau = np.zeros(self._skel.getNumDofs())
         # per foot: position and velocity references, feed-forward acceleration (list and array), angular velocity
-        acc_l, w_l, acc_r, w_r = np.array(acc_f[0] + [0.0, 0.0, rate[0]] + acc_f[1] + [0.0, 0.0, rate[1]]).reshape(4, 3)
+        ff = acc_f[0] + [0.0, 0.0, rate[0]] + acc_f[1] + [0.0, 0.0, rate[1]]
+        acc_l, w_l, acc_r, w_r = np.array(ff).reshape(4, 3)
         feet_refs = [
             (r["lfoot_pos"], vel_f[0], acc_f[0], acc_l, w_l),
             (r["rfoot_pos"], vel_f[1], acc_f[1], acc_r, w_r),
