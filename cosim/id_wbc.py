@@ -62,8 +62,15 @@ Cost (sum of weighted squared residuals; every feedback term is a PD):
   so with R the base rotation
       (L_o, P) = blockdiag(R, R) J_rel^{-T} M_b qd,     L = L_o - (c - o) x P.
   (dartpy 6.20's FreeJoint uses world-frame [w; v] velocities, J_rel =
-  blockdiag(R^T, R^T): then A_L = M[0:3] - [c - o]x M[3:6]; the general form
-  above works for either convention.)  The residual is divided by m;
+  blockdiag(R^T, R^T): then (L_o, P) = M_b qd, A_L = M[0:3] - [c - o]x M[3:6]
+  and L = (M_b qd)[0:3] - (c - o) x (M_b qd)[3:6], without the 6 x 6 solve.
+  The controller checks this convention once, at construction, on the actual
+  root joint (``_root_velocities_are_world_twist``: J_rel(q) against
+  blockdiag(R(q)^T, R(q)^T) at probe poses, without touching the skeleton's
+  state) and uses the general form otherwise.  With that convention the base's
+  angular velocity is qd[0:3] as well: its angular Jacobian is [I 0] and its
+  time derivative 0, so the base orientation task below does not ask DART
+  for them.)  The residual is divided by m;
 * swing foot (6D): J_f qdd + Jdot_f qd = a_f*, linear part
   a* = a_ref + Kp (p_ref - p) + Kd (v_ref - v), angular part
   alpha* = Kp log(R_ref R^T) + Kd (w_ref - w);
@@ -102,7 +109,12 @@ set (which feet are stance), so they are built once per set (``_QPLayout``) and
 each call writes the state-dependent blocks in place: the stance feet's
 Jacobians straight into their equality rows, the corner Jacobians
 J_v - [r]x J_w of all stance corners in one batched product.  DART is asked
-once per call for M, h, each Jacobian and each transform.
+once per call for M, h, each Jacobian and each transform (world transforms
+with ``Frame.getTransform()``, whose default frame is the world: the same
+matrix as ``getWorldTransform()``, whose dartpy binding costs ~2 us more per
+call).  Small 3- and 6-vector arithmetic is done on Python floats, in the
+same order as the vector expressions it stands for (numpy costs 1-5 us per
+call on such vectors).
 """
 
 from __future__ import annotations
@@ -114,11 +126,11 @@ import daqp
 import dartpy as dart
 import numpy as np
 
-from cosim.wbc import so3_log
+from cosim.wbc import so3_log_xyz
 
 __all__ = ["IDGains", "IDSolution", "IDTargets", "InverseDynamicsController", "skew"]
 
-_G = np.array([0.0, 0.0, -9.81])
+_G = (0.0, 0.0, -9.81)  # gravity [m/s^2]
 _INF = 1.0e30  # DAQP's "no bound"
 
 
@@ -232,6 +244,33 @@ class IDSolution:
     exitflag: int
 
 
+def _root_velocities_are_world_twist(root, probes: int = 3, tol: float = 1.0e-12) -> bool:
+    """True if the root joint's velocities are the base's world twist [w; v].
+
+    That is J_rel(q) = blockdiag(R(q)^T, R(q)^T), with J_rel the joint's
+    relative Jacobian (in the child body frame) and R(q) the base's world
+    rotation, checked at a few fixed, non-trivial probe positions of the joint
+    (``getRelativeJacobian(q)`` and ``convertToTransform(q)`` do not touch the
+    skeleton's state).  Then the generalised momentum of the root coordinates,
+    M_b qd, is the spatial momentum about the base origin in world coordinates
+    (module docstring).  False for any other joint or convention.
+    """
+    if not isinstance(root, dart.dynamics.FreeJoint):
+        return False
+    T_parent = root.getTransformFromParentBodyNode().matrix()
+    T_child_inv = np.linalg.inv(root.getTransformFromChildBodyNode().matrix())
+    rng = np.random.default_rng(20240611)  # fixed probes: the check is deterministic
+    for _ in range(probes):
+        q = rng.uniform(-1.0, 1.0, 6)
+        R = (T_parent @ dart.dynamics.FreeJoint.convertToTransform(q).matrix() @ T_child_inv)[:3, :3]
+        expected = np.zeros((6, 6))
+        expected[0:3, 0:3] = expected[3:6, 3:6] = R.T
+        J = np.asarray(root.getRelativeJacobian(q))
+        if J.shape != (6, 6) or not np.allclose(J, expected, rtol=0.0, atol=tol):
+            return False
+    return True
+
+
 def skew(a: np.ndarray) -> np.ndarray:
     """Cross-product matrix [a]x with [a]x b = a x b."""
     return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
@@ -270,8 +309,9 @@ class _QPLayout:
     A: np.ndarray  # (n_eq + 5 k, nx); friction rows constant, A[6:n_eq, :nf] = 0
     J_stance: np.ndarray  # (n_stance, 6, n) view of A[6:n_eq, nf:]: the stance feet's world Jacobians
     Jd_stance: np.ndarray  # (6 n_stance, n) their classical time derivatives
-    R_stance: np.ndarray  # (n_stance, 3, 3) their rotations
-    p_stance: np.ndarray  # (n_stance, 3) their positions
+    T_stance: np.ndarray  # (n_stance, 4, 4) their world transforms
+    R_stance: np.ndarray  # (n_stance, 3, 3) view of T_stance: their rotations
+    p_stance: np.ndarray  # (n_stance, 3) view of T_stance: their positions
     corners: np.ndarray  # (n_stance, 4, 3) the contact points in the sole frames
     lo: np.ndarray  # (n_eq + 5 k,)
     hi: np.ndarray
@@ -282,6 +322,33 @@ class _QPLayout:
     b_task: np.ndarray  # (n_task,) their targets
     w_task: np.ndarray  # (n_task,) their weights (torso / base rewritten per call)
     Jc: np.ndarray  # (nf, n) contact-point linear Jacobians
+    views: _QPViews  # named views of the blocks above that ``compute`` writes
+
+
+@dataclass
+class _QPViews:
+    """Views into the buffers of a ``_QPLayout``, made once (each costs ~0.3-1 us per call otherwise)."""
+
+    H_phi: np.ndarray  # H[:nf, :nf]
+    H_qdd: np.ndarray  # H[nf:, nf:]
+    grad_phi: np.ndarray  # grad[:nf] as (k, 3)
+    grad_qdd: np.ndarray  # grad[nf:]
+    grad_joints: np.ndarray  # grad[nf + 6:]
+    A_base_phi: np.ndarray  # A[0:6, :nf]
+    A_base_qdd: np.ndarray  # A[0:6, nf:]
+    A_stance_qdd: np.ndarray  # A[6:n_eq, nf:] (= J_stance as (6 n_stance, n))
+    lo_base: np.ndarray  # lo[0:6]
+    lo_stance: np.ndarray  # lo[6:n_eq]
+    lo_eq: np.ndarray  # lo[:n_eq]
+    hi_eq: np.ndarray  # hi[:n_eq]
+    w_col: np.ndarray  # w_task[:, None]
+    WA: np.ndarray  # (n_task, n) buffer: the weighted task rows
+    R_stance_T: np.ndarray  # R_stance transposed per foot (n_stance, 3, 3)
+    p_col: np.ndarray  # p_stance[:, None, :]
+    J_lin: np.ndarray  # J_stance[:, None, 3:6]: the linear rows, broadcast over the 4 corners
+    J_ang: np.ndarray  # J_stance[:, 0:3]: the angular rows
+    Jc4: np.ndarray  # Jc as (n_stance, 4, 3, n)
+    Jc_base_T: np.ndarray  # Jc[:, 0:6].T
 
 
 class InverseDynamicsController:
@@ -345,12 +412,13 @@ class InverseDynamicsController:
         self._tau_max = lim.copy()
         self._tau_min = -self._tau_max
         self._mu = float(friction)
-        self._zero3 = np.zeros(3)
         self._world = dart.dynamics.Frame.World()
         # posture task on the joints, folded into the gradient: -2 w_p (Kp (q_j0 - q_j) - Kd qd_j)
         self._w_posture2 = 2.0 * self._w_posture
         self._layouts: dict[tuple[bool, bool], _QPLayout] = {}
         self._layouts_gains = gains  # the gains the cached layouts were built with
+        # the free joint's velocities are the base's world twist: L without the 6 x 6 solve
+        self._world_twist = _root_velocities_are_world_twist(self._root)
 
     # ------------------------------------------------------------------ helpers
     def centroidal_momentum_matrix(self, M: np.ndarray | None = None) -> np.ndarray:
@@ -373,7 +441,23 @@ class InverseDynamicsController:
         return self._angular_momentum(M, skel.getVelocities(), skel.getCOM(), self._base.getWorldTransform())
 
     def _angular_momentum(self, M: np.ndarray, qd: np.ndarray, c: np.ndarray, T_base) -> np.ndarray:
-        """L from the mass matrix, the velocities, the CoM and the base's world transform."""
+        """L from the mass matrix, the velocities, the CoM and the base's world transform.
+
+        With world-twist free-joint velocities (checked at construction) the
+        spatial momentum about the base origin o is M_b qd itself; otherwise the
+        general form (module docstring) maps it through J_rel^{-T}.
+        """
+        if not self._world_twist:
+            return self._angular_momentum_general(M, qd, c, T_base)
+        # (L_o, P) = M_b qd; L = L_o - (c - o) x P, on Python floats (3-vectors)
+        lx, ly, lz, px, py, pz = (M[0:6] @ qd).tolist()
+        cx, cy, cz = c.tolist()
+        ox, oy, oz = T_base.translation().tolist()
+        rx, ry, rz = cx - ox, cy - oy, cz - oz
+        return np.array([lx - (ry * pz - rz * py), ly - (rz * px - rx * pz), lz - (rx * py - ry * px)])
+
+    def _angular_momentum_general(self, M: np.ndarray, qd: np.ndarray, c: np.ndarray, T_base) -> np.ndarray:
+        """L for any free-joint velocity convention: (L_o, P) = blockdiag(R, R) J_rel^{-T} M_b qd."""
         R = T_base.rotation()
         hb = np.linalg.solve(self._root.getRelativeJacobian().T, M[0:6] @ qd)
         return R @ hb[0:3] - skew(c - T_base.translation()) @ (R @ hb[3:6])
@@ -414,18 +498,32 @@ class InverseDynamicsController:
         w_task = np.zeros(n_task)
         w_task[: 6 * (2 - ns)] = g.w_swing
         H = np.zeros((nx, nx))
+        A_task = np.zeros((n_task, n))  # rows: swing foot (6, if any), torso (3), base (3)
+        if self._world_twist:  # the base's angular Jacobian is constant: [I 0] (see compute)
+            A_task[n_task - 3 :, 0:3] = np.eye(3)
         J_stance = A[6:n_eq, nf:].reshape(ns, 6, n)
         assert ns == 0 or np.shares_memory(J_stance, A)  # a view: writes go to A
+        grad = np.zeros(nx)
+        T_stance, Jc = np.zeros((ns, 4, 4)), np.zeros((nf, n))
+        R_stance, p_stance = T_stance[:, 0:3, 0:3], T_stance[:, 0:3, 3]
+        views = _QPViews(
+            H_phi=H[:nf, :nf], H_qdd=H[nf:, nf:], grad_phi=grad[:nf].reshape(k, 3), grad_qdd=grad[nf:],
+            grad_joints=grad[nf + 6 :], A_base_phi=A[0:6, :nf], A_base_qdd=A[0:6, nf:], A_stance_qdd=A[6:n_eq, nf:],
+            lo_base=lo[0:6], lo_stance=lo[6:n_eq], lo_eq=lo[:n_eq], hi_eq=hi[:n_eq],
+            w_col=w_task[:, None], WA=np.zeros((n_task, n)), R_stance_T=R_stance.transpose(0, 2, 1),
+            p_col=p_stance[:, None, :], J_lin=J_stance[:, None, 3:6], J_ang=J_stance[:, 0:3],
+            Jc4=Jc.reshape(ns, 4, 3, n), Jc_base_T=Jc[:, 0:6].T,
+        )  # fmt: skip
         hit = _QPLayout(
             stance=stance, k=k, nf=nf, n_eq=n_eq,
-            H=H, H_diag=H.reshape(-1)[:: nx + 1], grad=np.zeros(nx), A=A,
+            H=H, H_diag=H.reshape(-1)[:: nx + 1], grad=grad, A=A,
             J_stance=J_stance, Jd_stance=np.zeros((6 * ns, n)),
-            R_stance=np.zeros((ns, 3, 3)), p_stance=np.zeros((ns, 3)),
+            T_stance=T_stance, R_stance=R_stance, p_stance=p_stance,
             corners=np.array([c for c, s in zip(self._corners, stance) if s]).reshape(ns, 4, 3),
             lo=lo, hi=hi, sense=sense,
             H_force=2.0 * g.w_com * (S.T @ S),
             diag=2.0 * np.concatenate([np.full(nf, g.w_force), np.full(6, g.w_qdd), self._w_posture + g.w_qdd]),
-            A_task=np.zeros((n_task, n)), b_task=np.zeros(n_task), w_task=w_task, Jc=np.zeros((nf, n)),
+            A_task=A_task, b_task=np.zeros(n_task), w_task=w_task, Jc=Jc, views=views,
         )  # fmt: skip
         self._layouts[stance] = hit
         return hit
@@ -441,7 +539,7 @@ class InverseDynamicsController:
         g = self.gains
         skel = self._skel
         n, m = self._n, self._mass
-        world, zero3 = self._world, self._zero3
+        world = self._world
         q = skel.getPositions()
         qd = skel.getVelocities()
         M = skel.getMassMatrix()
@@ -449,7 +547,7 @@ class InverseDynamicsController:
         c = skel.getCOM()
         cd = skel.getCOMLinearVelocity()
         lay = self._layout((bool(t.lfoot_stance), bool(t.rfoot_stance)))
-        k, nf, n_eq = lay.k, lay.nf, lay.n_eq
+        k, nf = lay.k, lay.nf
         A, lo, H, grad = lay.A, lay.lo, lay.H, lay.grad
         A_task, b_task = lay.A_task, lay.b_task
 
@@ -461,80 +559,108 @@ class InverseDynamicsController:
             (t.rfoot_pos, t.rfoot_vel, t.rfoot_acc, t.rfoot_rot, t.rfoot_angvel),
         )
         for i, node in enumerate(self._feet):
-            T = node.getWorldTransform()
+            T = node.getTransform()  # = getWorldTransform() (world is the default frame), cheaper in dartpy
             if lay.stance[i]:
-                lay.J_stance[s] = skel.getWorldJacobian(node, zero3)
-                lay.Jd_stance[6 * s : 6 * s + 6] = skel.getJacobianClassicDeriv(node, zero3, world)
-                lay.R_stance[s] = T.rotation()
-                lay.p_stance[s] = T.translation()
+                lay.J_stance[s] = skel.getWorldJacobian(node)  # at the frame origin (no offset argument)
+                lay.Jd_stance[6 * s : 6 * s + 6] = skel.getJacobianClassicDeriv(node, world)
+                lay.T_stance[s] = T.matrix()
                 s += 1
             else:
-                J = skel.getWorldJacobian(node, zero3)
-                Jd_qd = skel.getJacobianClassicDeriv(node, zero3, world) @ qd
-                v = J @ qd
-                pos, vel, acc, rot, w_ref = feet[i]
+                J = skel.getWorldJacobian(node)
                 A_task[row : row + 6] = J
-                ang = g.kp_foot * so3_log(rot @ T.rotation().T) + g.kd_foot * (w_ref - v[0:3])
-                lin = acc + g.kp_foot * (pos - T.translation()) + g.kd_foot * (vel - v[3:6])
-                b_task[row : row + 3] = ang - Jd_qd[0:3]
-                b_task[row + 3 : row + 6] = lin - Jd_qd[3:6]
+                pos, vel, acc, rot, w_ref = feet[i]
+                pos, vel, acc, w_ref = pos.tolist(), vel.tolist(), acc.tolist(), w_ref.tolist()
+                # b = [Kp log(R_ref R^T) + Kd (w_ref - w); a_ref + Kp (p_ref - p) + Kd (v_ref - v)] - Jdot qd,
+                # element by element on Python floats (6- and 3-vectors: one numpy call each costs more)
+                jd = (skel.getJacobianClassicDeriv(node, world) @ qd).tolist()
+                v = (J @ qd).tolist()
+                e = so3_log_xyz(rot @ T.rotation().T)
+                kp, kd = g.kp_foot, g.kd_foot
+                p = T.translation().tolist()
+                b_task[row : row + 6] = (
+                    kp * e[0] + kd * (w_ref[0] - v[0]) - jd[0],
+                    kp * e[1] + kd * (w_ref[1] - v[1]) - jd[1],
+                    kp * e[2] + kd * (w_ref[2] - v[2]) - jd[2],
+                    acc[0] + kp * (pos[0] - p[0]) + kd * (vel[0] - v[3]) - jd[3],
+                    acc[1] + kp * (pos[1] - p[1]) + kd * (vel[1] - v[4]) - jd[4],
+                    acc[2] + kp * (pos[2] - p[2]) + kd * (vel[2] - v[5]) - jd[5],
+                )
                 row += 6
         # torso and base orientation (angular rows), weights growing with the error
         e0 = math.radians(g.orientation_soft_deg)
-        T_base = self._base.getWorldTransform()
+        T_base = self._base.getTransform()
         for node, R, rot, kp, kd, w in (
-            (self._torso, self._torso.getWorldTransform().rotation(), t.torso_rot, g.kp_torso, g.kd_torso, g.w_torso),
+            (self._torso, self._torso.getTransform().rotation(), t.torso_rot, g.kp_torso, g.kd_torso, g.w_torso),
             (self._base, T_base.rotation(), t.base_rot, g.kp_base, g.kd_base, g.w_base),
         ):
-            J = skel.getAngularJacobian(node, world)
-            err = so3_log(rot @ R.T)
-            A_task[row : row + 3] = J
-            b_task[row : row + 3] = kp * err - kd * (J @ qd) - skel.getAngularJacobianDeriv(node, world) @ qd
+            e = so3_log_xyz(rot @ R.T)
+            if node is self._base and self._world_twist:
+                # the root's velocities are the base's world twist: w = qd[0:3], J = [I 0] (set by
+                # _layout), Jdot = 0 (DART's own products R R^T give these up to ~1e-13 round-off)
+                v = qd[0:3].tolist()
+                jd = (0.0, 0.0, 0.0)
+            else:
+                J = skel.getAngularJacobian(node, world)
+                A_task[row : row + 3] = J
+                v = (J @ qd).tolist()
+                jd = (skel.getAngularJacobianDeriv(node, world) @ qd).tolist()
+            b_task[row : row + 3] = (  # Kp e - Kd w - Jdot qd
+                kp * e[0] - kd * v[0] - jd[0],
+                kp * e[1] - kd * v[1] - jd[1],
+                kp * e[2] - kd * v[2] - jd[2],
+            )
             if e0 > 0.0:
+                err = np.array(e)
                 w = w * (1.0 + float(err @ err) / (e0 * e0))
             lay.w_task[row : row + 3] = w
             row += 3
 
         # cost: motion tasks on qdd; CoM and angular momentum on phi; diagonal terms
-        WA = A_task * lay.w_task[:, None]
-        H[nf:, nf:] = 2.0 * (A_task.T @ WA)
-        grad[nf:] = -2.0 * (WA.T @ b_task)
-        Jc = lay.Jc
+        V = lay.views
+        WA = np.multiply(A_task, V.w_col, out=V.WA)
+        np.multiply(A_task.T @ WA, 2.0, out=V.H_qdd)  # 2 A^T W A
+        np.multiply(WA.T @ b_task, -2.0, out=V.grad_qdd)  # -2 A^T W b
         if k:
             # stance feet: J qdd = -Jdot qd - k_stance v
-            lo[6:n_eq] = -(lay.Jd_stance @ qd) - g.k_stance * (A[6:n_eq, nf:] @ qd)
-            r = lay.corners @ lay.R_stance.transpose(0, 2, 1)  # (n_stance, 4, 3) corner offsets, world
-            points = (lay.p_stance[:, None, :] + r).reshape(k, 3)
+            np.subtract(-(lay.Jd_stance @ qd), g.k_stance * (V.A_stance_qdd @ qd), out=V.lo_stance)
+            r = lay.corners @ V.R_stance_T  # (n_stance, 4, 3) corner offsets, world
+            points = (V.p_col + r).reshape(k, 3)
             # linear Jacobian of each corner: J_v - [r]x J_w
             ns = len(r)
             np.subtract(
-                lay.J_stance[:, None, 3:6],
-                (_skew_stack(r.reshape(k, 3)).reshape(ns, 12, 3) @ lay.J_stance[:, 0:3]).reshape(ns, 4, 3, n),
-                out=Jc.reshape(ns, 4, 3, n),
-            )  # fmt: skip
-            # CoM acceleration (Newton: cdd = sum phi + g) and angular momentum rate (Euler, / m)
-            cdd_star = t.com_acc + g.kp_com * (t.com_pos - c) + g.kd_com * (t.com_vel - cd)
+                V.J_lin, (_skew_stack(r.reshape(k, 3)).reshape(ns, 12, 3) @ V.J_ang).reshape(ns, 4, 3, n), out=V.Jc4
+            )
+            # CoM acceleration (Newton: cdd = sum phi + g) and angular momentum rate (Euler, / m);
+            # -2 w_com (cdd* - g) with cdd* = a_ref + Kp (c_ref - c) + Kd (cd_ref - cd), on Python floats
+            w2, kp, kd = -2.0 * g.w_com, g.kp_com, g.kd_com
+            a, p, v, ci, vi = t.com_acc.tolist(), t.com_pos.tolist(), t.com_vel.tolist(), c.tolist(), cd.tolist()
+            com_grad = (
+                w2 * (a[0] + kp * (p[0] - ci[0]) + kd * (v[0] - vi[0]) - _G[0]),
+                w2 * (a[1] + kp * (p[1] - ci[1]) + kd * (v[1] - vi[1]) - _G[1]),
+                w2 * (a[2] + kp * (p[2] - ci[2]) + kd * (v[2] - vi[2]) - _G[2]),
+            )
             L = self._angular_momentum(M, qd, c, T_base)
             # cost w_com |S phi - (cdd* - g)|^2 + w_momentum |R_x phi + k_L L / m|^2, with
             # R_x = [[r_1]x ... [r_k]x], r = p - c (its transpose: [-r]x = [r]x^T stacked)
             RxT = _skew_stack(c - points).reshape(nf, 3)
-            H[:nf, :nf] = lay.H_force + (2.0 * g.w_momentum) * (RxT @ RxT.T)
+            np.add(lay.H_force, (2.0 * g.w_momentum) * (RxT @ RxT.T), out=V.H_phi)
             np.add(
-                (-2.0 * g.w_com) * (cdd_star - _G),  # -2 w_com S^T (cdd* - g), one 3-block per point
+                com_grad,  # -2 w_com S^T (cdd* - g): the same 3-block for every point
                 (RxT @ ((2.0 * g.w_momentum * g.k_momentum / m) * L)).reshape(k, 3),
-                out=grad[:nf].reshape(k, 3),
+                out=V.grad_phi,
             )
         else:
             points = np.zeros((0, 3))
         lay.H_diag += lay.diag
-        grad[nf + 6 :] -= self._w_posture2 * (g.kp_posture * (self._posture - q[6:]) - g.kd_posture * qd[6:])
+        V.grad_joints -= self._w_posture2 * (g.kp_posture * (self._posture - q[6:]) - g.kd_posture * qd[6:])
 
         # constraints: floating base (6 rows), then the stance feet (written above), then friction (constant)
-        A[0:6, :nf] = -Jc[:, 0:6].T
-        A[0:6, nf:] = M[0:6] / m
-        lo[0:6] = -h[0:6] / m
+        np.negative(V.Jc_base_T, out=V.A_base_phi)
+        np.divide(M[0:6], m, out=V.A_base_qdd)
+        np.divide(h[0:6], -m, out=V.lo_base)  # = -h_b / m exactly
         hi = lay.hi
-        hi[:n_eq] = lo[:n_eq]
+        V.hi_eq[:] = V.lo_eq
+        Jc = lay.Jc
         x, _fval, exitflag, _info = daqp.solve(H, grad, A, hi, lo, lay.sense)
         exitflag = int(exitflag)
         if exitflag in (1, 2):

@@ -41,7 +41,9 @@ controller, whose contact forces are decision variables, does not do.
 = True) clears the commands and the external forces after each step, which
 would leave the second internal step of a period without command.  The plant
 therefore clears external forces itself and re-applies the active pushes before
-every internal step (with ``setExtForce``, which replaces instead of adding).
+every internal step (with ``setExtForce``, which replaces instead of adding);
+the plant is the only one that sets them, so the clearing is skipped while none
+are set.
 
 Contact forces and the ZMP
 --------------------------
@@ -161,7 +163,7 @@ import numpy as np
 
 from cosim import CONTROLLERS
 from cosim.id_wbc import IDGains, IDTargets, InverseDynamicsController
-from cosim.wbc import TaskTargets, WBCGains, WholeBodyController, rotz, rpy_of, yaw_of
+from cosim.wbc import TaskTargets, WBCGains, WholeBodyController, rotz, rotz_stack, rpy_of, yaw_of
 
 __all__ = [
     "CONTROLLERS",
@@ -212,6 +214,22 @@ def _vec(name: str, value: Any, n: int) -> np.ndarray:
     if not np.isfinite(a).all():
         raise ValueError(f"{name}: must be finite, got {a.tolist()}")
     return a
+
+
+def _vectors_3(obj: Any, names: Sequence[str], owner: str) -> np.ndarray:
+    """The attributes ``names`` of ``obj`` as finite floats, one row each: (len(names), 3) (a copy).
+
+    All of them are converted in one numpy call; if that fails (a wrong shape,
+    a non-number, a non-finite value) ``_vec`` converts them one by one and
+    raises with the offending name.
+    """
+    try:
+        stacked = np.array([getattr(obj, name) for name in names], dtype=float)
+    except (TypeError, ValueError):
+        stacked = None
+    if stacked is not None and stacked.shape == (len(names), 3) and np.isfinite(stacked).all():
+        return stacked
+    return np.array([_vec(f"{owner}.{name}", getattr(obj, name), 3) for name in names])
 
 
 def _scalar(name: str, value: Any) -> float:
@@ -385,8 +403,8 @@ class TaskReferences:
     _SCALARS = ("lfoot_yaw", "rfoot_yaw", "torso_yaw")
 
     def __post_init__(self) -> None:
-        for name in self._VECTORS:
-            setattr(self, name, _vec(f"TaskReferences.{name}", getattr(self, name), 3))
+        for name, v in zip(self._VECTORS, _vectors_3(self, self._VECTORS, "TaskReferences")):
+            setattr(self, name, v)
         for name in self._SCALARS:
             setattr(self, name, _scalar(f"TaskReferences.{name}", getattr(self, name)))
 
@@ -475,8 +493,32 @@ def _copy_measurement(m: Measurement) -> Measurement:
     )  # fmt: skip
 
 
+def _shifted(p: list[float], v: list[float], a: list[float], s: float, h: float) -> list[float]:
+    """Position and velocity s earlier under the constant acceleration a: p - s v + h a, v - s a (h = s^2 / 2)."""
+    return [
+        p[0] - s * v[0] + h * a[0], p[1] - s * v[1] + h * a[1], p[2] - s * v[2] + h * a[2],
+        v[0] - s * a[0], v[1] - s * a[1], v[2] - s * a[2],
+    ]  # fmt: skip
+
+
 def _mean_angle(a: float, b: float) -> float:
     return a + 0.5 * math.atan2(math.sin(b - a), math.cos(b - a))
+
+
+@dataclass
+class _ContactSums:
+    """Sums over the robot-environment contacts of the DART steps of one period (world frame).
+
+    ``fz`` = sum f_z [N], ``mx`` = sum (x f_z - z f_x), ``my`` = sum (y f_z - z f_y)
+    [N m] (the ZMP numerators, module docstring), ``grf`` the total force and
+    ``feet`` the force on the left / right sole [N]; Python floats.
+    """
+
+    fz: float = 0.0
+    mx: float = 0.0
+    my: float = 0.0
+    grf: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    feet: list[list[float]] = field(default_factory=lambda: [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
 
 
 # --------------------------------------------------------------------------- the plant
@@ -530,6 +572,7 @@ class HRP4Plant:
         # one row of DART commands per internal step (floating base: 0)
         self._commands = np.zeros((self.config.steps_per_period, self._skel.getNumDofs()))
         self._pushes: list[_Push] = []
+        self._ext_forces = False  # the plant has set external forces since it last cleared them
         self._events: list[PlantEvent] = []
         # last time [s] each (sole, obstacle) / sole-sole contact was seen
         self._active_contacts: dict[tuple[str, str], float] = {}
@@ -738,7 +781,7 @@ class HRP4Plant:
         """Ankle torque limits of this period from the feet's ground forces of the last one."""
         thr = self.config.contact_threshold
         for i, (pdof, psign, (x0, x1), rdof, rsign, (y0, y1), h, sole) in enumerate(self._ankles):
-            f = sole.getWorldTransform().rotation().T @ self._foot_forces[i]
+            f = sole.getTransform().rotation().T @ self._foot_forces[i]  # world rotation
             if f[2] > thr:
                 lo_p, hi_p = x0 * f[2] + h * f[0], x1 * f[2] + h * f[0]
                 lo_r, hi_r = -y1 * f[2] - h * f[1], -y0 * f[2] - h * f[1]
@@ -876,7 +919,7 @@ class HRP4Plant:
 
     def _step_torque(self, refs: TaskReferences) -> Measurement:
         """``step`` with the inverse-dynamics controller (module docstring, "Torque control")."""
-        vecs = self._validated(refs)
+        vecs, r = self._validated(refs)
         if not self.control_enabled:
             self._set_joint_actuators("velocity")
             self._commands[:] = 0.0
@@ -886,38 +929,50 @@ class HRP4Plant:
         cfg = self.config
         T, dt = cfg.control_period, cfg.internal_dt
         every = cfg.id_gains.qp_every
-        m = self._measurement
-        prev = self._prev_refs
-        yaws = np.array([float(refs.lfoot_yaw), float(refs.rfoot_yaw), float(refs.torso_yaw)])
-        acc_f = (np.concatenate([vecs["lfoot_vel"], vecs["rfoot_vel"]]) - prev[:6]) / T
-        rate = np.array([math.remainder(y - y0, 2.0 * math.pi) for y, y0 in zip(yaws, prev[6:])]) / T
-        still = (not vecs["lfoot_vel"].any(), not vecs["rfoot_vel"].any())
-        a = vecs["com_acc"]
+        # the references' 3-vectors (r) and the controller memory as Python floats: the targets
+        # of each QP are a few element-wise operations on them (numpy calls on 3-vectors cost more)
+        prev = self._prev_refs.tolist()
+        yaws = [float(refs.lfoot_yaw), float(refs.rfoot_yaw), float(refs.torso_yaw)]
+        # feed-forward foot accelerations a_f = (v_ref - v_ref,prev) / T and yaw rates (module docstring)
+        vel_f = (r["lfoot_vel"], r["rfoot_vel"])
+        acc_f = [[(v - v0) / T for v, v0 in zip(vel, prev[3 * j : 3 * j + 3])] for j, vel in enumerate(vel_f)]
+        rate = [math.remainder(y - y0, 2.0 * math.pi) / T for y, y0 in zip(yaws, prev[6:9])]
+        still = (not any(vel_f[0]), not any(vel_f[1]))
+        c, cv, a = r["com_pos"], r["com_vel"], r["com_acc"]
         tau = np.zeros(self._skel.getNumDofs())
-        # per foot: position, velocity, acceleration references and yaw rate (angular velocity)
+        # per foot: position and velocity references, feed-forward acceleration (list and array), angular velocity
+        ff = acc_f[0] + [0.0, 0.0, rate[0]] + acc_f[1] + [0.0, 0.0, rate[1]]
+        acc_l, w_l, acc_r, w_r = np.array(ff).reshape(4, 3)
         feet_refs = [
-            (vecs[f"{name}_pos"], vecs[f"{name}_vel"], acc_f[3 * j : 3 * j + 3], np.array([0.0, 0.0, rate[j]]))
-            for j, name in enumerate(("lfoot", "rfoot"))
+            (r["lfoot_pos"], vel_f[0], acc_f[0], acc_l, w_l),
+            (r["rfoot_pos"], vel_f[1], acc_f[1], acc_r, w_r),
         ]
 
         def command(i: int) -> np.ndarray:
             if i % every == 0:
                 s = T - i * dt  # time left to the end of the period, where the references are
-                feet = []
-                for j, (p, v, af, w) in enumerate(feet_refs):
-                    feet += [p - s * v + 0.5 * s * s * af, v - s * af, af, rotz(yaws[j] - s * rate[j]), w]
-                torso = rotz(yaws[2] - s * rate[2])
+                h = 0.5 * s * s
+                # references shifted back by s (constant acceleration): x - s v + s^2/2 a and v - s a, for the
+                # CoM and each foot, built as one (6, 3) array (rows: CoM, left, right foot; position, velocity)
+                flat = _shifted(c, cv, a, s, h)
+                for p, v, af, _, _ in feet_refs:
+                    flat += _shifted(p, v, af, s, h)
+                com_p, com_v, lfoot_p, lfoot_v, rfoot_p, rfoot_v = np.array(flat).reshape(6, 3)
+                lfoot_r, rfoot_r, torso_r = rotz_stack([yaws[j] - s * rate[j] for j in range(3)])
+                (_, _, _, lfoot_a, lfoot_w), (_, _, _, rfoot_a, rfoot_w) = feet_refs
                 stance = (still[0] and self._touching[0], still[1] and self._touching[1])
                 t = IDTargets(
-                    vecs["com_pos"] - s * vecs["com_vel"] + 0.5 * s * s * a, vecs["com_vel"] - s * a, a,
-                    *feet, torso_rot=torso, base_rot=torso, lfoot_stance=stance[0], rfoot_stance=stance[1],
+                    com_p, com_v, vecs["com_acc"],
+                    lfoot_p, lfoot_v, lfoot_a, lfoot_r, lfoot_w,
+                    rfoot_p, rfoot_v, rfoot_a, rfoot_r, rfoot_w,
+                    torso_rot=torso_r, base_rot=torso_r, lfoot_stance=stance[0], rfoot_stance=stance[1],
                 )  # fmt: skip
                 self._last_id = self._idc.compute(t)
                 tau[6:] = self._last_id.tau
             return tau
 
         self._simulate_period(command)
-        self._prev_refs = np.concatenate([vecs["lfoot_vel"], vecs["rfoot_vel"], yaws])
+        self._prev_refs = np.array(vel_f[0] + vel_f[1] + yaws)
         return self.measure()
 
     def save_state(self) -> PlantState:
@@ -945,6 +1000,7 @@ class HRP4Plant:
         if np.shape(s.positions) != (self._skel.getNumDofs(),):
             raise ValueError("restore_state: the state comes from a robot with a different number of DoFs")
         self._skel.clearExternalForces()
+        self._ext_forces = False
         self._skel.resetCommands()
         self._skel.setPositions(np.array(s.positions, dtype=float))
         self._skel.setVelocities(np.array(s.velocities, dtype=float))
@@ -965,7 +1021,7 @@ class HRP4Plant:
     # ------------------------------------------------------------------ internals
     def _targets(self, r: TaskReferences) -> TaskTargets:
         """Validate the references and turn them into WBC targets at the current time."""
-        vecs = self._validated(r)
+        vecs, _ = self._validated(r)
         m = self._measurement
         T = self.config.control_period
         acc = vecs["com_acc"]
@@ -988,41 +1044,57 @@ class HRP4Plant:
             rfoot_stance=bool(m.contact_right and not np.any(vecs["rfoot_vel"])),
         )
 
-    def _validated(self, r: TaskReferences) -> dict[str, np.ndarray]:
-        """Check the references (types, finiteness, magnitudes); return the vectors by name."""
+    def _validated(self, r: TaskReferences) -> tuple[dict[str, np.ndarray], dict[str, list[float]]]:
+        """Check the references (types, finiteness, magnitudes); return the vectors by name.
+
+        The fields were checked on construction but may have been replaced
+        since, so they are checked again (``_vectors_3``: one numpy conversion
+        for the 7 vectors).  Returns the vectors as (3,) arrays and as lists of
+        Python floats (the magnitudes here and the targets of the torque
+        controller are float arithmetic).
+        """
         if not isinstance(r, TaskReferences):
             raise ValueError(f"step: expected TaskReferences, got {type(r).__name__}")
         cfg = self.config
         m = self._measurement
-        vecs = {name: _vec(f"TaskReferences.{name}", getattr(r, name), 3) for name in TaskReferences._VECTORS}
+        names = TaskReferences._VECTORS
+        stacked = _vectors_3(r, names, "TaskReferences")
+        vecs = dict(zip(names, stacked))
+        floats = dict(zip(names, stacked.tolist()))
         for name in TaskReferences._SCALARS:
             y = _scalar(f"TaskReferences.{name}", getattr(r, name))
             if abs(y) > 1.0e3:
                 raise ValueError(f"TaskReferences.{name}: |yaw| = {abs(y):.3g} rad is absurd (limit 1e3 rad)")
         for name, current in (("com_pos", m.com_pos), ("lfoot_pos", m.lfoot_pos), ("rfoot_pos", m.rfoot_pos)):
-            d = float(np.linalg.norm(vecs[name] - current))
+            d = math.dist(floats[name], current.tolist())
             if d > cfg.max_reference_offset:
                 raise ValueError(
-                    f"TaskReferences.{name} = {vecs[name].tolist()} is {d:.3g} m from the measured "
+                    f"TaskReferences.{name} = {floats[name]} is {d:.3g} m from the measured "
                     f"{current.tolist()} (limit PlantConfig.max_reference_offset = {cfg.max_reference_offset} m)"
                 )
         for name in ("com_vel", "lfoot_vel", "rfoot_vel"):
-            v = float(np.linalg.norm(vecs[name]))
+            v = math.hypot(*floats[name])
             if v > cfg.max_reference_velocity:
                 raise ValueError(
                     f"TaskReferences.{name}: |v| = {v:.3g} m/s exceeds "
                     f"PlantConfig.max_reference_velocity = {cfg.max_reference_velocity} m/s"
                 )
-        a = float(np.linalg.norm(vecs["com_acc"]))
+        a = math.hypot(*floats["com_acc"])
         if a > cfg.max_reference_acceleration:
             raise ValueError(
                 f"TaskReferences.com_acc: |a| = {a:.3g} m/s^2 exceeds "
                 f"PlantConfig.max_reference_acceleration = {cfg.max_reference_acceleration} m/s^2"
             )
-        return vecs
+        return vecs, floats
+
+    def _clear_external_forces(self) -> None:
+        """Clear the robot's external forces, if the plant set any (none are set otherwise)."""
+        if self._ext_forces:
+            self._skel.clearExternalForces()
+            self._ext_forces = False
 
     def _apply_pushes(self) -> None:
-        self._skel.clearExternalForces()
+        self._clear_external_forces()
         if not self._pushes:
             return
         total: dict[str, np.ndarray] = {}
@@ -1032,14 +1104,13 @@ class HRP4Plant:
         for name, f in total.items():
             bn = self._skel.getBodyNode(name)
             bn.setExtForce(f, bn.getLocalCOM(), False, True)
+            self._ext_forces = True
         self._pushes = [p for p in self._pushes if p.remaining_steps > 0]
 
     def _simulate_period(self, command: Callable[[int], np.ndarray] | None = None) -> None:
         """The DART steps of one period; ``command(i)`` gives step i's commands (default: ``_commands[i]``)."""
         n = self.config.steps_per_period
-        acc = np.zeros(7)  # sum f_z, sum (x f_z - z f_x), sum (y f_z - z f_y), fz_left, fz_right, (unused)
-        grf = np.zeros(3)
-        feet = np.zeros((2, 3))  # ground force on the left / right sole, summed over the steps
+        sums = _ContactSums()
         if self._ankles:
             self._set_ankle_limits()
         for i in range(n):
@@ -1047,48 +1118,66 @@ class HRP4Plant:
             self._apply_pushes()
             self._world.step(False)
             self._step_count += 1
-            self._process_contacts(acc, grf, feet)
-        self._skel.clearExternalForces()
+            self._process_contacts(sums)
+        self._clear_external_forces()
         self._check_diverged()
-        acc /= n
-        self._last_grf = grf / n
-        self._foot_forces = feet / n
+        fz, mx, my = sums.fz / n, sums.mx / n, sums.my / n
+        forces = np.array(sums.grf + sums.feet[0] + sums.feet[1]).reshape(3, 3) / n  # total, left, right
+        self._last_grf, self._foot_forces = forces[0], forces[1:]
         thr = self.config.contact_threshold
-        if acc[0] > thr:
-            self._last_zmp = np.array([acc[1] / acc[0], acc[2] / acc[0]])
-        self._contact = (bool(acc[3] > thr), bool(acc[4] > thr))
+        if fz > thr:
+            self._last_zmp = np.array([mx / fz, my / fz])
+        self._contact = (bool(self._foot_forces[0, 2] > thr), bool(self._foot_forces[1, 2] > thr))
         self._measurement = self._measure()
         self._check_fall()
 
-    def _process_contacts(self, acc: np.ndarray, grf: np.ndarray, feet: np.ndarray) -> None:
-        """Accumulate ZMP sums / foot forces of the last DART step and detect contact events."""
+    def _process_contacts(self, sums: _ContactSums) -> None:
+        """Add the last DART step's robot-environment contacts to ``sums``; detect contact events.
+
+        The force of each contact is taken on the sole (sign flipped when the
+        sole is ``collisionObject2``, module docstring) and its moment terms
+        x f_z - z f_x, y f_z - z f_y are added in contact order, on Python floats
+        (a handful of contacts: numpy calls on 3-vectors would cost more).
+        """
         res = self._world.getLastCollisionResult()
         now: set[tuple[str, str]] = set()
         t = float(self._world.getTime())
         touching = [False, False]
+        roles = self._role_cache
+        grf, feet = sums.grf, sums.feet
+        fz_sum, mx_sum, my_sum = sums.fz, sums.mx, sums.my  # locals in the loop, stored back below
         for c in res.getContacts():
-            r1 = self._role(c.collisionObject1)
-            r2 = self._role(c.collisionObject2)
+            o1, o2 = c.collisionObject1, c.collisionObject2
+            r1 = roles[o1] if o1 in roles else self._role(o1)
+            r2 = roles[o2] if o2 in roles else self._role(o2)
             if r1 is None or r2 is None:
                 continue
             if r1[0] == _SOLE:
-                sole, env, f = r1, r2, np.asarray(c.force)
+                sole, env = r1, r2
+                fx, fy, fz = c.force.tolist()
             elif r2[0] == _SOLE:
-                sole, env, f = r2, r1, -np.asarray(c.force)
+                sole, env = r2, r1
+                fx, fy, fz = c.force.tolist()
+                fx, fy, fz = -fx, -fy, -fz
             else:
                 continue
-            p = np.asarray(c.point)
-            acc[0] += f[2]
-            acc[1] += p[0] * f[2] - p[2] * f[0]
-            acc[2] += p[1] * f[2] - p[2] * f[1]
+            px, py, pz = c.point.tolist()
+            fz_sum += fz
+            mx_sum += px * fz - pz * fx
+            my_sum += py * fz - pz * fy
             side = 0 if sole[1] == "left" else 1
             touching[side] = True
-            acc[3 + side] += f[2]
-            feet[side] += f
-            grf += f
+            foot = feet[side]
+            foot[0] += fx
+            foot[1] += fy
+            foot[2] += fz
+            grf[0] += fx
+            grf[1] += fy
+            grf[2] += fz
             if env[0] == _OBSTACLE:
                 key = (sole[1], f"obstacle_{env[1]}")
-                self._onset(now, key, "obstacle_contact", t, p, f"{sole[1]} sole - obstacle {env[1]}")
+                self._onset(now, key, "obstacle_contact", t, (px, py, pz), f"{sole[1]} sole - obstacle {env[1]}")
+        sums.fz, sums.mx, sums.my = fz_sum, mx_sum, my_sum
         self._touching = (touching[0], touching[1])
         res = self._sole_result
         res.clear()
@@ -1121,21 +1210,22 @@ class HRP4Plant:
 
     def _measure(self) -> Measurement:
         skel = self._skel
-        lT = self._lsole.getWorldTransform()
-        rT = self._rsole.getWorldTransform()
-        bT = self._base.getWorldTransform()
+        # getTransform() = the world transform (default frame), cheaper than dartpy's getWorldTransform()
+        lT = self._lsole.getTransform()
+        rT = self._rsole.getTransform()
+        bT = self._base.getTransform()
         return Measurement(
             time=float(self._world.getTime()),
-            com_pos=np.array(skel.getCOM()),
-            com_vel=np.array(skel.getCOMLinearVelocity()),
+            com_pos=skel.getCOM(),  # dartpy returns new arrays (by value): no copies needed
+            com_vel=skel.getCOMLinearVelocity(),
             zmp=self._last_zmp.copy(),
-            lfoot_pos=np.array(lT.translation()),
-            rfoot_pos=np.array(rT.translation()),
+            lfoot_pos=lT.translation(),
+            rfoot_pos=rT.translation(),
             lfoot_yaw=yaw_of(lT.rotation()),
             rfoot_yaw=yaw_of(rT.rotation()),
             contact_left=self._contact[0],
             contact_right=self._contact[1],
-            base_pos=np.array(bT.translation()),
+            base_pos=bT.translation(),
             base_rpy=rpy_of(bT.rotation()),
         )
 
@@ -1155,7 +1245,7 @@ class HRP4Plant:
 
     def torso_tilt(self) -> float:
         """Angle between the torso z axis and the vertical [rad]."""
-        R = self._torso.getWorldTransform().rotation()
+        R = self._torso.getTransform().rotation()  # world transform
         return math.acos(max(-1.0, min(1.0, float(R[2, 2]))))
 
     def _check_fall(self) -> None:
@@ -1169,8 +1259,8 @@ class HRP4Plant:
             why = f"base height {m.base_pos[2]:.3f} m < {cfg.fall_base_height} m"
         elif tilt > math.radians(cfg.fall_tilt_deg):
             why = f"torso tilt {math.degrees(tilt):.1f} deg > {cfg.fall_tilt_deg} deg"
-        elif float(np.linalg.norm(m.com_vel)) > cfg.fall_com_speed:
-            why = f"CoM speed {float(np.linalg.norm(m.com_vel)):.2f} m/s > {cfg.fall_com_speed} m/s"
+        elif math.hypot(*m.com_vel.tolist()) > cfg.fall_com_speed:
+            why = f"CoM speed {math.hypot(*m.com_vel.tolist()):.2f} m/s > {cfg.fall_com_speed} m/s"
         if why:
             self._fallen = True
             self._events.append(PlantEvent("fall", m.time, tuple(float(x) for x in m.base_pos), why))

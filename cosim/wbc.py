@@ -74,7 +74,9 @@ __all__ = [
     "TaskTargets",
     "WholeBodyController",
     "rotz",
+    "rotz_stack",
     "so3_log",
+    "so3_log_xyz",
     "yaw_of",
     "rpy_of",
 ]
@@ -140,15 +142,46 @@ def rotz(yaw: float) -> np.ndarray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
+def rotz_stack(yaws: list[float]) -> np.ndarray:
+    """Rotation matrices about z, one per yaw [rad]: (len(yaws), 3, 3), the same as ``rotz`` each.
+
+    Built from one flat list (numpy converts nested lists element by element, ~3x slower).
+    """
+    flat: list[float] = []
+    for yaw in yaws:
+        c, s = math.cos(yaw), math.sin(yaw)
+        flat += (c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0)
+    return np.array(flat).reshape(len(yaws), 3, 3)
+
+
 def so3_log(R: np.ndarray) -> np.ndarray:
-    """Rotation vector [rad] (axis * angle) of the rotation matrix ``R``."""
-    cos_a = max(-1.0, min(1.0, 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)))
-    w = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    """Rotation vector [rad] (axis * angle) of the rotation matrix ``R``.
+
+    With the angle a from cos a = (trace R - 1) / 2 and the skew part
+    w = (R_21 - R_12, R_02 - R_20, R_10 - R_01) = 2 sin(a) axis, the result is
+    a / (2 sin a) w (w / 2 for a ~ 0; near a = pi the axis comes from the
+    diagonal instead).
+    """
+    return np.array(so3_log_xyz(R))
+
+
+def so3_log_xyz(R: np.ndarray) -> tuple[float, float, float]:
+    """``so3_log(R)`` as three Python floats.
+
+    The common case works on Python floats (numpy calls on 3-vectors would be
+    most of the cost of this function); callers that go on with float
+    arithmetic save the array round trip.
+    """
+    R = np.asarray(R, dtype=float)
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R.tolist()
+    cos_a = max(-1.0, min(1.0, 0.5 * (r00 + r11 + r22 - 1.0)))
+    wx, wy, wz = r21 - r12, r02 - r20, r10 - r01
     angle = math.acos(cos_a)
     if angle < 1.0e-6:
-        return 0.5 * w
+        return (0.5 * wx, 0.5 * wy, 0.5 * wz)
     if angle > math.pi - 1.0e-4:
         # near pi: axis from the diagonal (sign fixed by the small skew part)
+        w = (wx, wy, wz)
         axis = np.sqrt(np.maximum((np.diag(R) + 1.0) * 0.5, 0.0))
         k = int(np.argmax(axis))
         for i in range(3):
@@ -156,8 +189,10 @@ def so3_log(R: np.ndarray) -> np.ndarray:
                 axis[i] = math.copysign(axis[i], R[k, i] + R[i, k])
         if w[k] < 0.0:
             axis = -axis
-        return angle * axis / np.linalg.norm(axis)
-    return (angle / (2.0 * math.sin(angle))) * w
+        x, y, z = (angle * axis / np.linalg.norm(axis)).tolist()
+        return (x, y, z)
+    scale = angle / (2.0 * math.sin(angle))
+    return (scale * wx, scale * wy, scale * wz)
 
 
 def yaw_of(R: np.ndarray) -> float:
@@ -227,7 +262,7 @@ class WholeBodyController:
             (self._lfoot, t.lfoot_pos, t.lfoot_vel, t.lfoot_rot, t.lfoot_stance),
             (self._rfoot, t.rfoot_pos, t.rfoot_vel, t.rfoot_rot, t.rfoot_stance),
         ):
-            T = node.getWorldTransform()
+            T = node.getTransform()  # = getWorldTransform() (world is the default frame), cheaper in dartpy
             k = g.k_stance_foot if stance else g.k_foot
             rows.append(skel.getWorldJacobian(node, self._zero3))
             rhs.append(k * so3_log(rot @ T.rotation().T))
@@ -236,7 +271,7 @@ class WholeBodyController:
         rhs.append(t.com_vel + g.k_com * (t.com_pos - skel.getCOM()))
         for node, rot, k in ((self._torso, t.torso_rot, g.k_torso), (self._base, t.base_rot, g.k_base)):
             rows.append(skel.getWorldJacobian(node, self._zero3)[:3])
-            rhs.append(k * so3_log(rot @ node.getWorldTransform().rotation().T))
+            rhs.append(k * so3_log(rot @ node.getTransform().rotation().T))
         return np.vstack(rows), np.concatenate(rhs)
 
     def compute(self, targets: TaskTargets, substeps: int = 1, dt: float = 0.0) -> np.ndarray:
