@@ -22,28 +22,55 @@ from dataclasses import dataclass
 import numpy as np
 
 from .params import ISMPCParams
-from .stability import stability_row
-from .zmp_constraint import centre_rows
+from .stability import StabilityConstraint
+from .zmp_constraint import MovingBoxCentres
 
 
 @dataclass(frozen=True)
 class HorizonTiming:
-    """The axis-independent part of the model at ``t_k``: centre rows and stability row."""
+    """The axis-independent part of the model at ``t_k``: centre rows and stability row.
+
+    ``alpha``, ``g`` and the ZMP-sample weights ``w0``, ``w`` (see :meth:`AxisModel.zmp_weights`)
+    are the same at every ``t_k``; ``M`` and ``t_row`` move with it.
+    """
 
     M: np.ndarray  # (C, n_p): mc(t_k + i delta) = M p, i = 1..C
     alpha: float
     g: np.ndarray  # (C,)
     t_row: np.ndarray  # (n_p,)
+    w0: float  # [-] total stability weight of the current ZMP z0
+    w: np.ndarray  # (C,) [-] stability weights of the ZMP samples z_1..z_C
+    box_gain: float  # [-] sum |w|
 
     @classmethod
     def at(
         cls, params: ISMPCParams, anchor_weights: np.ndarray, ramp_starts: np.ndarray,
         ramp_durations: np.ndarray, t_k: float,
     ) -> "HorizonTiming":
-        times = t_k + params.sampling_time * np.arange(1, params.C + 1)
-        M = centre_rows(anchor_weights, ramp_starts, ramp_durations, times)
-        alpha, g, t_row = stability_row(params, anchor_weights, ramp_starts, ramp_durations, t_k)
-        return cls(M, float(alpha), g, t_row)
+        return Horizon(params, anchor_weights, ramp_starts, ramp_durations).at(t_k)
+
+
+class Horizon:
+    """What the horizon's model needs of one plan, prepared once; :meth:`at` gives the
+    :class:`HorizonTiming` at ``t_k``."""
+
+    def __init__(
+        self, params: ISMPCParams, anchor_weights: np.ndarray, ramp_starts: np.ndarray, ramp_durations: np.ndarray
+    ) -> None:
+        self.centres = MovingBoxCentres.for_plan(params.sampling_time, params.C, anchor_weights, ramp_starts,
+                                                 ramp_durations)
+        self.stability = StabilityConstraint.for_plan(params, anchor_weights, ramp_starts, ramp_durations)
+        g, alpha = self.stability.g, self.stability.alpha
+        # g . Zdot = w . z - (sum w) z0 with w_i = (g_i - g_{i+1}) / delta, g_C = 0
+        self.w = (g - np.append(g[1:], 0.0)) / params.sampling_time
+        self.w0 = alpha - float(self.w.sum())
+        self.box_gain = float(np.abs(self.w).sum())
+        self.w.setflags(write=False)  # shared by every iteration's model
+
+    def at(self, t_k: float) -> HorizonTiming:
+        st = self.stability
+        return HorizonTiming(self.centres.rows(t_k), st.alpha, st.g, st.tail_row(t_k), self.w0, self.w,
+                             self.box_gain)
 
 
 @dataclass
@@ -63,6 +90,9 @@ class AxisModel:
     kin_lo: np.ndarray  # (F,) lower bounds of f_j - f_{j-1}; entry 0 unused (region)
     kin_hi: np.ndarray  # (F,)
     fhat: np.ndarray  # (F,) candidate footsteps [m]
+    w0: float  # [-] see zmp_weights
+    w: np.ndarray  # (C,) [-]
+    box_gain: float  # [-] sum |w|
 
     @property
     def C(self) -> int:
@@ -88,24 +118,26 @@ class AxisModel:
     ) -> "AxisModel":
         """``p``: footstep vector (entries at ``decision`` are ignored), ``fhat``: the
         candidates of the decision footsteps; ``timing``: the axis-independent part."""
-        M, alpha, g, t_row = timing.M, timing.alpha, timing.g, timing.t_row
-        known = np.ones(len(p), dtype=bool)
-        known[decision] = False
-        pk = np.where(known, p, 0.0)
+        M, t_row = timing.M, timing.t_row
+        pk = np.array(p, dtype=float)  # the fixed footsteps: p with the decision entries zeroed
+        pk[decision] = 0.0
         return cls(
             delta=params.sampling_time,
             half_box=half_box,
             z0=float(z0),
             m_known=M @ pk,
             Md=M[:, decision],
-            alpha=float(alpha),
-            g=g,
+            alpha=timing.alpha,
+            g=timing.g,
             t_known=float(t_row @ pk),
             tD=t_row[decision],
             stance=float(stance),
             kin_lo=np.asarray(kin_lo, float),
             kin_hi=np.asarray(kin_hi, float),
             fhat=np.asarray(fhat, float),
+            w0=timing.w0,
+            w=timing.w,
+            box_gain=timing.box_gain,
         )
 
     def stability_rhs(self, x_u: float) -> float:
@@ -117,7 +149,7 @@ class AxisModel:
 
         ``w_i = (g_i - g_{i+1}) / delta``, ``g_C = 0``: the stability constraint in
         terms of ZMP positions (method notes, Sect. 6); ``w0 = alpha - sum(w)`` is
-        the total coefficient of the current ZMP ``z0``.
+        the total coefficient of the current ZMP ``z0``. Computed once per plan
+        (:class:`Horizon`), as ``alpha`` and ``g`` do not depend on ``t_k``.
         """
-        w = (self.g - np.append(self.g[1:], 0.0)) / self.delta
-        return self.alpha - float(w.sum()), w
+        return self.w0, self.w

@@ -30,6 +30,7 @@ All mutable data lives in :class:`ControllerState` (``get_state``/``set_state``)
 from __future__ import annotations
 
 import copy
+import math
 import time
 from dataclasses import dataclass, field
 from typing import Literal, Sequence
@@ -40,7 +41,7 @@ SOLE_GROWTH_MARGIN = 1.0e-3
 
 import numpy as np
 
-from .axis_model import AxisModel, HorizonTiming
+from .axis_model import AxisModel, Horizon
 from .decomposition import Obstacle, canonical_to_support_frame, decompose_for_support, kbar
 from .feasibility import AxisFeasibility, FeasibilityRegion, box_growth_needed, feasibility_region
 from .lip import discrete_lip, dcm, lip_acceleration
@@ -188,6 +189,9 @@ class ISMPC:
         self._qp = AxisQPBuilder(params.C, params.sampling_time, params.footstep_weight, params.fallback_slack_weight,
                                  params.zmp_centering_weight)
         self._cand = np.vstack([plan.candidate_vector(0), plan.candidate_vector(1)])
+        self._horizon = Horizon(params, plan.anchor_weights, plan.ramp_starts, plan.ramp_durations)
+        self._step_ends = [s.t_end for s in plan.steps]  # [s]
+        self._kin_cache: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
         self._regions_key: tuple | None = None
         self._regions: list[ConvexRegion] = []
         self.state = self.initial_state()
@@ -217,19 +221,27 @@ class ISMPC:
     def _decision(self, n: int, t_k: float) -> np.ndarray:
         """Indices into p of the decision footsteps: targets touching down within T_p."""
         Tp = self.params.preview_horizon
-        steps = self.plan.steps
-        return np.array([2 + m for m in range(n, len(steps)) if steps[m].t_end - t_k < Tp - 1e-9], dtype=int)
+        ends = self._step_ends
+        return np.array([2 + m for m in range(n, len(ends)) if ends[m] - t_k < Tp - 1e-9], dtype=int)
 
     def _kin_boxes(self, n: int, F: int) -> tuple[np.ndarray, np.ndarray]:
-        """K-bar bounds of f_j - f_{j-1} for j = 2..F (entry 0 is the first-footstep region)."""
-        pr = self.params
-        lo, hi = np.zeros((2, F)), np.zeros((2, F))
-        for j in range(1, F):
-            side = 1.0 if self.plan.steps[n + j].swing_foot == "left" else -1.0
-            lo[0, j], hi[0, j] = -pr.kar_x / 2, pr.kar_x / 2
-            c = side * pr.lateral_displacement
-            lo[1, j], hi[1, j] = c - pr.kar_y / 2, c + pr.kar_y / 2
-        return lo, hi
+        """K-bar bounds of f_j - f_{j-1} for j = 2..F (entry 0 is the first-footstep region).
+
+        They depend on (n, F) only: computed once each (read-only arrays)."""
+        key = (n, F)
+        boxes = self._kin_cache.get(key)
+        if boxes is None:
+            pr = self.params
+            lo, hi = np.zeros((2, F)), np.zeros((2, F))
+            for j in range(1, F):
+                side = 1.0 if self.plan.steps[n + j].swing_foot == "left" else -1.0
+                lo[0, j], hi[0, j] = -pr.kar_x / 2, pr.kar_x / 2
+                c = side * pr.lateral_displacement
+                lo[1, j], hi[1, j] = c - pr.kar_y / 2, c + pr.kar_y / 2
+            lo.setflags(write=False)
+            hi.setflags(write=False)
+            boxes = self._kin_cache[key] = (lo, hi)
+        return boxes
 
     def _first_step_regions(
         self, stance: np.ndarray, stance_foot: str, obstacles: Sequence[Obstacle]
@@ -332,9 +344,10 @@ class ISMPC:
         z = st.zmp.copy() if zmp is None else np.asarray(zmp, dtype=float).reshape(-1)
         if z.shape != (2,):
             raise ValueError("zmp: expected 2 numbers (x, y) [m] or None")
-        for name, v in (("com_pos", c), ("com_vel", cv), ("zmp", z)):
-            if not np.all(np.isfinite(v)):
-                raise ValueError(f"{name}: must be finite, got {v.tolist()}")
+        if not math.isfinite(c.sum() + cv.sum() + z.sum()):  # fast path: a NaN or inf makes the sum non-finite
+            for name, v in (("com_pos", c), ("com_vel", cv), ("zmp", z)):
+                if not np.all(np.isfinite(v)):
+                    raise ValueError(f"{name}: must be finite, got {v.tolist()}")
         t_k = self.time
         n = plan.step_index_at(t_k)
         phase = plan.phase_at(t_k)
@@ -349,7 +362,7 @@ class ISMPC:
         decision = self._decision(n, t_k) if n < N else np.zeros(0, dtype=int)
         F = len(decision)
         lo, hi = self._kin_boxes(n, F)
-        timing = HorizonTiming.at(pr, plan.anchor_weights, plan.ramp_starts, plan.ramp_durations, t_k)
+        timing = self._horizon.at(t_k)
         models = tuple(
             AxisModel.build(
                 pr, timing, st.landed[a], self._cand[a, decision], decision, stance[a], lo[a], hi[a], z[a],

@@ -46,7 +46,7 @@ class AxisFeasibility:
     def from_model(cls, m: AxisModel) -> "AxisFeasibility":
         w0, w = m.zmp_weights()
         const = w0 * m.z0 + w @ m.m_known + m.t_known
-        gain = float(np.abs(w).sum())
+        gain = m.box_gain
         spread = m.half_box * gain
         if m.F == 0:
             return cls(const - spread, const + spread, 0.0, gain)
@@ -54,8 +54,9 @@ class AxisFeasibility:
         cf = m.Md.T @ w + m.tD
         const += float(cf.sum()) * m.stance
         c = np.cumsum(cf[::-1])[::-1]
-        lo = np.minimum(c[1:] * m.kin_lo[1:], c[1:] * m.kin_hi[1:]).sum()
-        hi = np.maximum(c[1:] * m.kin_lo[1:], c[1:] * m.kin_hi[1:]).sum()
+        at_lo, at_hi = c[1:] * m.kin_lo[1:], c[1:] * m.kin_hi[1:]
+        lo = np.minimum(at_lo, at_hi).sum()
+        hi = np.maximum(at_lo, at_hi).sum()
         return cls(const - spread + lo, const + spread + hi, float(c[0]), gain)
 
 

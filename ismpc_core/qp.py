@@ -46,7 +46,9 @@ class QPProblem:
     def residual(self, v: np.ndarray) -> float:
         """Largest constraint violation of ``v`` (0 when feasible)."""
         Av = self.A @ v
-        return float(max(np.max(self.lb - Av, initial=0.0), np.max(Av - self.ub, initial=0.0)))
+        if not len(Av):
+            return 0.0
+        return float(max(0.0, (self.lb - Av).max(), (Av - self.ub).max()))
 
 
 @dataclass
@@ -103,7 +105,13 @@ def solve_qp(
 
 
 class AxisQPBuilder:
-    """Assembles the per-axis QP; the constant ``delta L`` block is built once."""
+    """Assembles the per-axis QP.
+
+    Most of ``A`` is the same at every iteration: the ZMP rows' ``delta L`` block, the kinematic
+    chain's +-1 entries and the slack's column. They are written once per QP layout ``(F,
+    relaxed, first-footstep row)`` into a template that :meth:`build` copies and completes with
+    the iteration's data (the stability row, the ``-Md`` columns, the bounds).
+    """
 
     def __init__(self, C: int, delta: float, beta: float, slack_weight: float, centering: float = 0.0) -> None:
         self.C = C
@@ -113,6 +121,7 @@ class AxisQPBuilder:
         self.dL = delta * np.tril(np.ones((C, C)))
         self._dLtdL = centering * self.dL.T @ self.dL
         self._hessians: dict[tuple[int, bool], np.ndarray] = {}
+        self._templates: dict[tuple[int, bool, bool], np.ndarray] = {}
 
     def _hessian(self, F: int, relaxed: bool) -> np.ndarray:
         key = (F, relaxed)
@@ -125,6 +134,29 @@ class AxisQPBuilder:
             H = self._hessians[key] = np.diag(h)
         return H
 
+    def _template(self, F: int, relaxed: bool, first: bool) -> np.ndarray:
+        """The constant entries of ``A`` for one layout (read-only; rows as in :meth:`build`)."""
+        key = (F, relaxed, first)
+        A = self._templates.get(key)
+        if A is None:
+            C = self.C
+            n_kin = F if first else F - 1
+            A = np.zeros((1 + C + max(n_kin, 0), C + F + (1 if relaxed else 0)))
+            if relaxed:
+                A[0, -1] = 1.0  # the stability slack
+            A[1 : 1 + C, :C] = self.dL
+            r = 1 + C
+            if F and first:
+                A[r, C] = 1.0
+                r += 1
+            for j in range(1, F):
+                A[r, C + j] = 1.0
+                A[r, C + j - 1] = -1.0
+                r += 1
+            A.setflags(write=False)
+            self._templates[key] = A
+        return A
+
     def build(
         self, m: AxisModel, x_u: float, first: tuple[float, float] | None, relaxed: bool = False,
         box_growth: float = 0.0,
@@ -135,34 +167,28 @@ class AxisQPBuilder:
         wider on each side [m] (the fallbacks)."""
         C, F = self.C, m.F
         n = C + F + (1 if relaxed else 0)
-        n_kin = F if first is not None else F - 1
-        rows = 1 + C + max(n_kin, 0)
-        A = np.zeros((rows, n))
+        A = self._template(F, relaxed, first is not None).copy()
+        rows = len(A)
         lb = np.empty(rows)
         ub = np.empty(rows)
         # stability (equality)
         A[0, :C] = m.g
         A[0, C : C + F] = m.tD
-        if relaxed:
-            A[0, -1] = 1.0
         lb[0] = ub[0] = m.stability_rhs(x_u)
         # moving ZMP box
         half = m.half_box + box_growth
-        A[1 : 1 + C, :C] = self.dL
-        A[1 : 1 + C, C : C + F] = -m.Md
-        lb[1 : 1 + C] = m.m_known - m.z0 - half
-        ub[1 : 1 + C] = m.m_known - m.z0 + half
+        np.negative(m.Md, out=A[1 : 1 + C, C : C + F])
+        offset = m.m_known - m.z0
+        np.subtract(offset, half, out=lb[1 : 1 + C])
+        np.add(offset, half, out=ub[1 : 1 + C])
         # kinematic chain
         r = 1 + C
         if F and first is not None:
-            A[r, C] = 1.0
             lb[r], ub[r] = m.stance + first[0], m.stance + first[1]
             r += 1
-        for j in range(1, F):
-            A[r, C + j] = 1.0
-            A[r, C + j - 1] = -1.0
-            lb[r], ub[r] = m.kin_lo[j], m.kin_hi[j]
-            r += 1
+        if F > 1:
+            lb[r:] = m.kin_lo[1:]
+            ub[r:] = m.kin_hi[1:]
         q = np.zeros(n)
         q[C : C + F] = -self.beta * m.fhat
         H = self._hessian(F, relaxed)

@@ -15,13 +15,26 @@ affine relation
 - ``truncated``: the ZMP stays at ``x_z^{k+C}``: ``alpha = 1``, ``g_i = (1 - lam) lam^i / eta``;
 - ``periodic``: the inputs repeat with period ``C``:
   ``alpha = 1``, ``g_i = (1 - lam) lam^i / (eta (1 - lam^C))``.
+
+Only the tail ``t`` depends on ``t_k`` (through the ramps' times relative to
+``t_k``); ``alpha`` and ``g`` depend on the parameters alone.
+:class:`StabilityConstraint` computes them, and the tail's ``t_k``-independent
+factors, once for a plan and evaluates the tail at each ``t_k``;
+:func:`stability_row` is the same computation in one call.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from .params import ISMPCParams
+
+
+def clip(x: np.ndarray, lo: float | np.ndarray, hi: float | np.ndarray) -> np.ndarray:
+    """``min(max(x, lo), hi)`` elementwise: ``np.clip``'s result without its call overhead."""
+    return np.minimum(np.maximum(x, lo), hi)
 
 
 def exp_ramp_integrals(
@@ -30,17 +43,74 @@ def exp_ramp_integrals(
     """``eta int_a^b exp(-eta tau) sigma_m(tau) dtau`` for each ramp m (times relative to t_k)."""
     s, d = np.asarray(starts, float), np.asarray(durations, float)
     # linear part on [max(a, s), min(b, s + d)]
-    lo = np.clip(s, a, b)
-    hi = np.clip(s + d, a, b)
+    e = s + d
+    lo = clip(s, a, b)
+    hi = clip(e, a, b)
 
     def G(tau: np.ndarray) -> np.ndarray:  # antiderivative of eta e^{-eta tau} (tau - s)
         return -np.exp(-eta * tau) * ((tau - s) + 1.0 / eta)
 
     lin = (G(hi) - G(lo)) / d
-    # constant part (sigma = 1) on [max(a, s + d), b]
-    c_lo = np.clip(s + d, a, b)
-    const = np.exp(-eta * c_lo) - np.exp(-eta * b)
+    # constant part (sigma = 1) on [max(a, s + d), b]; its lower end is ``hi``
+    const = np.exp(-eta * hi) - np.exp(-eta * b)
     return lin + const
+
+
+def zmp_velocity_gains(params: ISMPCParams) -> tuple[float, np.ndarray]:
+    """``(alpha, g)`` of the stability constraint: the coefficients of the current ZMP and of the
+    ZMP velocities, the same at every ``t_k`` [-], [s]."""
+    eta, delta, C = params.eta, params.sampling_time, params.C
+    lam = np.exp(-eta * delta)
+    i = np.arange(C)
+    if params.tail == "truncated":
+        return 1.0, (1.0 - lam) * lam**i / eta
+    if params.tail == "periodic":
+        return 1.0, (1.0 - lam) * lam**i / (eta * (1.0 - lam**C))
+    lamC = lam**C
+    return 1.0 - lamC, (1.0 - lam) * lam**i / eta - delta * lamC
+
+
+@dataclass(frozen=True)
+class StabilityConstraint:
+    """The stability constraint (4) of one plan, ``x_u^k = alpha z0 + g . Zdot + t(t_k) . p``.
+
+    Built once (:meth:`for_plan`): ``alpha``, ``g`` and the tail's ``t_k``-independent factors;
+    :meth:`tail_row` gives ``t(t_k)``.
+    """
+
+    params: ISMPCParams
+    alpha: float  # [-]
+    g: np.ndarray  # (C,) [s]
+    ramp_starts: np.ndarray  # (N+1,) [s], absolute
+    ramp_durations: np.ndarray  # (N+1,) [s]
+    anchor_steps: np.ndarray  # (N+1, n_p): W[1:] - W[:-1], anchor increments of the ramps
+    first_anchor_tail: np.ndarray  # (n_p,): W[0] exp(-eta T_c)
+    hold_factor: float  # exp(-eta T_p)
+
+    @classmethod
+    def for_plan(
+        cls, params: ISMPCParams, anchor_weights: np.ndarray, ramp_starts: np.ndarray, ramp_durations: np.ndarray
+    ) -> "StabilityConstraint":
+        alpha, g = zmp_velocity_gains(params)
+        g.setflags(write=False)  # shared by every iteration's model
+        W = np.asarray(anchor_weights, float)
+        eta = params.eta
+        return cls(params, float(alpha), g, np.asarray(ramp_starts, float), np.asarray(ramp_durations, float),
+                   W[1:] - W[:-1], W[0] * np.exp(-eta * params.control_horizon),
+                   float(np.exp(-eta * params.preview_horizon)))
+
+    def tail_row(self, t_k: float) -> np.ndarray:
+        """``t`` at ``t_k`` [s]: the tail's coefficients of the footstep vector ``p`` (zero unless
+        the tail is anticipative): ``eta int_{T_c}^inf exp(-eta tau) mc_tail(tau) dtau``."""
+        pr = self.params
+        if pr.tail != "anticipative":
+            return np.zeros(self.anchor_steps.shape[1])
+        Tc, Tp = pr.control_horizon, pr.preview_horizon
+        s = self.ramp_starts - t_k
+        d = self.ramp_durations
+        integ = exp_ramp_integrals(s, d, Tc, Tp, pr.eta)
+        hold = self.hold_factor * clip((Tp - s) / d, 0.0, 1.0)
+        return self.first_anchor_tail + (integ + hold) @ self.anchor_steps
 
 
 def stability_row(
@@ -51,21 +121,5 @@ def stability_row(
     t_k: float,
 ) -> tuple[float, np.ndarray, np.ndarray]:
     """``(alpha, g, t)`` of the stability constraint at time ``t_k`` [s]."""
-    eta, delta, C = params.eta, params.sampling_time, params.C
-    lam = np.exp(-eta * delta)
-    i = np.arange(C)
-    n_p = anchor_weights.shape[1]
-    if params.tail == "truncated":
-        return 1.0, (1.0 - lam) * lam**i / eta, np.zeros(n_p)
-    if params.tail == "periodic":
-        return 1.0, (1.0 - lam) * lam**i / (eta * (1.0 - lam**C)), np.zeros(n_p)
-    lamC = lam**C
-    g = (1.0 - lam) * lam**i / eta - delta * lamC
-    Tc, Tp = params.control_horizon, params.preview_horizon
-    s = np.asarray(ramp_starts, float) - t_k
-    d = np.asarray(ramp_durations, float)
-    integ = exp_ramp_integrals(s, d, Tc, Tp, eta)
-    hold = np.exp(-eta * Tp) * np.clip((Tp - s) / d, 0.0, 1.0)
-    W = anchor_weights
-    t_row = W[0] * np.exp(-eta * Tc) + (integ + hold) @ (W[1:] - W[:-1])
-    return 1.0 - lamC, g, t_row
+    sc = StabilityConstraint.for_plan(params, anchor_weights, ramp_starts, ramp_durations)
+    return sc.alpha, sc.g, sc.tail_row(t_k)
