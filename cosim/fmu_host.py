@@ -3,14 +3,19 @@
 :class:`FMUComponent` wraps an fmpy ``FMU2Slave``: it reads the model
 description once (plain data: name -> value reference and type), sets
 parameters and inputs from dictionaries and returns outputs as a dictionary.
-:func:`ensure_fmu` finds the FMU built by ``build_fmu.py`` or (re)builds it from
+The value references of a set of names are grouped by type and packed into
+ctypes arrays once (:class:`_Layout`), so that each exchange at 100 Hz is one
+``fmi2SetReal`` / ``fmi2GetReal`` (``fmi2GetInteger``) call per type with
+prebuilt arrays. :func:`ensure_fmu` finds the FMU built by ``build_fmu.py`` or (re)builds it from
 the checkout when it is missing or stale.
 """
 
 from __future__ import annotations
 
+import ctypes
 import importlib.util
 import shutil
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterable, Mapping
 
@@ -55,6 +60,29 @@ def ensure_fmu(path: str | Path | None = None, build_dir: str | Path | None = No
     return built
 
 
+#: FMI 2.0 C types of the variable types exchanged through the fast path (fmi2Real, fmi2Integer)
+_C_TYPES = {"Real": ctypes.c_double, "Integer": ctypes.c_int, "Enumeration": ctypes.c_int}
+
+
+@dataclass(frozen=True)
+class _Group:
+    """Variables of one type within a list of names: their names, positions in the list and value
+    references (also as a ctypes ``fmi2ValueReference`` array)."""
+
+    type: str
+    names: tuple[str, ...]
+    positions: tuple[int, ...]
+    vrs: Any  # ctypes array of c_uint
+    vr_list: list[int]
+
+
+@dataclass(frozen=True)
+class _Layout:
+    """A fixed list of variable names, grouped by type (built once per list)."""
+
+    groups: tuple[_Group, ...]
+
+
 class FMUComponent:
     """A co-simulation FMU instance driven through fmpy, with name-based access."""
 
@@ -76,8 +104,9 @@ class FMUComponent:
         )
         self.slave.instantiate(loggingOn=logging)
         self._closed = False
-        self._out_names: list[str] = []
-        self._out_groups: dict[str, tuple[list[str], list[int]]] = {}
+        self._watched = _Layout(())
+        self._out_buffers: dict[str, Any] = {}  # ctypes value arrays of the watched Real / Integer outputs
+        self._set_layouts: dict[tuple[str, ...], _Layout] = {}
 
     # -- variables ---------------------------------------------------------------------
     def _var(self, name: str):
@@ -86,46 +115,66 @@ class FMUComponent:
         except KeyError:
             raise FMUError(f"{name}: no such variable in {self.path.name}") from None
 
-    def set(self, values: Mapping[str, Any]) -> None:
-        """Set variables of any type by name."""
-        groups: dict[str, tuple[list[int], list[Any]]] = {}
-        for name, value in values.items():
+    def _layout(self, names: Iterable[str]) -> _Layout:
+        names = tuple(names)
+        by_type: dict[str, tuple[list[int], list[int]]] = {}
+        for i, name in enumerate(names):
             v = self._var(name)
-            vrs, vals = groups.setdefault(v.type, ([], []))
+            positions, vrs = by_type.setdefault(v.type, ([], []))
+            positions.append(i)
             vrs.append(v.valueReference)
-            vals.append(value)
-        for t, (vrs, vals) in groups.items():
+        groups = tuple(
+            _Group(t, tuple(names[i] for i in pos), tuple(pos), (ctypes.c_uint * len(vrs))(*vrs), vrs)
+            for t, (pos, vrs) in by_type.items()
+        )
+        return _Layout(groups)
+
+    def set(self, values: Mapping[str, Any]) -> None:
+        """Set variables of any type by name (the grouping of a set of names is kept for the next
+        call with the same names, in the same order)."""
+        names = tuple(values)
+        layout = self._set_layouts.get(names)
+        if layout is None:
+            layout = self._set_layouts[names] = self._layout(names)
+        vals = list(values.values())
+        slave = self.slave
+        for g in layout.groups:
+            t = g.type
             if t == "Real":
-                self.slave.setReal(vrs, [float(x) for x in vals])
+                buf = (ctypes.c_double * len(g.positions))(*[float(vals[i]) for i in g.positions])
+                slave.fmi2SetReal(slave.component, g.vrs, len(g.positions), buf)
             elif t in ("Integer", "Enumeration"):
-                self.slave.setInteger(vrs, [int(x) for x in vals])
+                buf = (ctypes.c_int * len(g.positions))(*[int(vals[i]) for i in g.positions])
+                slave.fmi2SetInteger(slave.component, g.vrs, len(g.positions), buf)
             elif t == "Boolean":
-                self.slave.setBoolean(vrs, [bool(x) for x in vals])
+                slave.setBoolean(g.vr_list, [bool(vals[i]) for i in g.positions])
             elif t == "String":
-                self.slave.setString(vrs, [str(x) for x in vals])
+                slave.setString(g.vr_list, [str(vals[i]) for i in g.positions])
 
     def watch(self, names: Iterable[str]) -> None:
         """Declare the outputs :meth:`outputs` returns (grouped by type once)."""
-        self._out_names = list(names)
-        self._out_groups = {}
-        for name in self._out_names:
-            v = self._var(name)
-            names_t, vrs = self._out_groups.setdefault(v.type, ([], []))
-            names_t.append(name)
-            vrs.append(v.valueReference)
+        self._watched = self._layout(names)
+        self._out_buffers = {g.type: (_C_TYPES[g.type] * len(g.positions))() for g in self._watched.groups
+                             if g.type in _C_TYPES}
 
     def outputs(self) -> dict[str, float]:
-        out: dict[str, float] = {}
-        for t, (names, vrs) in self._out_groups.items():
+        """The watched outputs by name, grouped by type (types in order of first appearance in
+        :meth:`watch`'s names): one get call per type into the prebuilt buffers."""
+        out: dict[str, Any] = {}
+        slave = self.slave
+        for g in self._watched.groups:
+            t = g.type
             if t == "Real":
-                vals = self.slave.getReal(vrs)
+                buf = self._out_buffers[t]
+                slave.fmi2GetReal(slave.component, g.vrs, len(g.vr_list), buf)
             elif t in ("Integer", "Enumeration"):
-                vals = self.slave.getInteger(vrs)
+                buf = self._out_buffers[t]
+                slave.fmi2GetInteger(slave.component, g.vrs, len(g.vr_list), buf)
             elif t == "Boolean":
-                vals = self.slave.getBoolean(vrs)
+                buf = slave.getBoolean(g.vr_list)
             else:
-                vals = self.slave.getString(vrs)
-            out.update(zip(names, vals))
+                buf = slave.getString(g.vr_list)
+            out.update(zip(g.names, buf))
         return out
 
     # -- lifecycle ---------------------------------------------------------------------
