@@ -37,7 +37,7 @@ from pythonfmu.enums import Fmi2Status
 from nonconvex_ismpc_core import ISMPC, KIND_CODES, FootstepPlan, ISMPCParams, MPCOutput, Obstacle
 
 #: Version of the FMU state layout (bumped when the pickled snapshot changes).
-STATE_VERSION = 1
+STATE_VERSION = 2  # 2: ControllerState.warm_dual (multipliers of the sole QP, its warm start)
 N_OBSTACLES = 4
 #: Longest communication step, in MPC samples (a huge step size would block the host for hours).
 MAX_SUBSTEPS = 10_000

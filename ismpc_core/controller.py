@@ -67,6 +67,7 @@ class ControllerState:
     feet_vel: dict[str, np.ndarray]  # (3,) [m/s]
     zmp: np.ndarray  # last ZMP reference (2,) [m], used when no measurement is given
     warm: dict[str, np.ndarray | None] = field(default_factory=dict)  # previous QP solutions
+    warm_dual: dict[str, np.ndarray | None] = field(default_factory=dict)  # their multipliers (sole QP)
     warm_key: tuple = ()
     swing: SwingPlan = field(default_factory=SwingPlan)
     swing_step_index: int = -1
@@ -279,9 +280,17 @@ class ISMPC:
     ) -> tuple[np.ndarray | None, np.ndarray | None, QPSolution]:
         """Solve x and y (decoupled, or coupled for a polygonal region); returns (vx, vy, worst).
 
-        ``growth``: ZMP-box growth per axis [m] (the fallbacks)."""
+        ``growth``: ZMP-box growth per axis [m] (the fallbacks).
+
+        Warm start: the previous solution of the same QP, shifted by one sample
+        (:meth:`_shift_warm`). Its ZMP samples lie on the bounds the ZMP box has at the same
+        instants now, so daqp recovers the working set from it. The sole QP's growth is
+        recomputed from the DCM at every sample, which moves all its box bounds: there the
+        previous working set is passed on as such (its multipliers, shifted alike); with about
+        one active constraint per ZMP sample that saves some hundred daqp iterations."""
         st = self.state
         key = "relaxed" if relaxed else ("sole" if max(growth) > 0.0 else "nominal")
+        use_dual = key == "sole"
         if region is None or region.is_box:
             if region is None:
                 bx = by = None
@@ -292,13 +301,19 @@ class ISMPC:
             sols = []
             for axis, (m, b) in enumerate(((mx, bx), (my, by))):
                 prob = self._qp.build(m, float(u[axis]), b if m.F else None, relaxed, growth[axis])
-                warm = st.warm.get(f"{key}{axis}") if self.warm_start else None
+                name = f"{key}{axis}"
+                warm = st.warm.get(name) if self.warm_start else None
                 if warm is not None and len(warm) != len(prob.q):
                     warm = None
-                sol = solve_qp(prob, self.solver, warm)
+                dual = st.warm_dual.get(name) if self.warm_start and use_dual else None
+                if dual is not None and len(dual) != len(prob.lb):
+                    dual = None
+                sol = solve_qp(prob, self.solver, warm, dual_start=dual)
                 sols.append(sol)
                 out.append(sol.v)
-                st.warm[f"{key}{axis}"] = sol.v
+                st.warm[name] = sol.v
+                if use_dual:
+                    st.warm_dual[name] = sol.dual
             worst = sols[0] if not sols[0].ok else sols[1]
             worst = QPSolution(worst.v, worst.status, worst.solver, sols[0].solve_time_s + sols[1].solve_time_s,
                                worst.exitflag, max(s.residual if s.ok else np.inf for s in sols))
@@ -312,19 +327,24 @@ class ISMPC:
         return sol.v[:nx], sol.v[nx:], sol
 
     def _shift_warm(self, key: tuple) -> None:
-        """Shift the stored solutions by one sample (warm start of the next QP)."""
+        """Shift the stored solutions and multipliers by one sample (warm start of the next QP);
+        drop them when the running step or the number of decision footsteps (``key``) changed.
+
+        Solutions: ZMP velocities 1..C-1 move to 0..C-2 (the last is repeated). Multipliers: the
+        ZMP-box rows 2..C (rows of A: stability, C box rows, kinematic rows) move to 1..C-1."""
         st = self.state
         same = key == st.warm_key
-        for name, v in list(st.warm.items()):
-            if v is None:
-                continue
-            C = self.params.C
-            w = v.copy()
-            w[: C - 1] = v[1:C]
-            if not same:
-                st.warm[name] = None
-            else:
-                st.warm[name] = w
+        C = self.params.C
+        for store, first in ((st.warm, 0), (st.warm_dual, 1)):
+            for name, v in list(store.items()):
+                if v is None:
+                    continue
+                if not same:
+                    store[name] = None
+                    continue
+                w = v.copy()
+                w[first : first + C - 1] = v[first + 1 : first + C]
+                store[name] = w
         st.warm_key = key
 
     # -- the iteration -----------------------------------------------------

@@ -59,6 +59,7 @@ class QPSolution:
     solve_time_s: float
     exitflag: int = 0
     residual: float = float("nan")
+    dual: np.ndarray | None = None  # Lagrange multipliers, one per row of A (daqp only; its sign convention)
 
     @property
     def ok(self) -> bool:
@@ -66,9 +67,15 @@ class QPSolution:
 
 
 def solve_qp(
-    problem: QPProblem, solver: str = "daqp", warm_start: np.ndarray | None = None, tol: float = 1e-6
+    problem: QPProblem, solver: str = "daqp", warm_start: np.ndarray | None = None, tol: float = 1e-6,
+    dual_start: np.ndarray | None = None,
 ) -> QPSolution:
-    """Solve with daqp directly (exit flag kept) or any qpsolvers backend."""
+    """Solve with daqp directly (exit flag kept) or any qpsolvers backend.
+
+    Warm starts (daqp only; the optimum does not depend on them): ``warm_start`` is a primal
+    point, from which daqp takes the constraints active there (within 1e-9) as its initial working
+    set; ``dual_start`` gives the working set directly, by the signs of multipliers (e.g. a
+    previous :attr:`QPSolution.dual`), which also works when the bounds have moved."""
     t0 = time.perf_counter()
     if solver == "daqp":
         import daqp
@@ -76,13 +83,15 @@ def solve_qp(
         sense = np.zeros(len(problem.lb), dtype=np.int32)
         sense[: problem.n_eq] = 5
         kwargs = {} if warm_start is None else {"primal_start": warm_start}
+        if dual_start is not None:
+            kwargs["dual_start"] = dual_start
         ub = np.minimum(problem.ub, 1e30)
         lb = np.maximum(problem.lb, -1e30)
-        v, _, flag, _ = daqp.solve(problem.H, problem.q, problem.A, ub, lb, sense, **kwargs)
+        v, _, flag, info = daqp.solve(problem.H, problem.q, problem.A, ub, lb, sense, **kwargs)
         dt = time.perf_counter() - t0
         if flag in DAQP_OPTIMAL:
             v = np.asarray(v)
-            return QPSolution(v, "optimal", solver, dt, int(flag), problem.residual(v))
+            return QPSolution(v, "optimal", solver, dt, int(flag), problem.residual(v), info["lam"])
         status = "infeasible" if flag == DAQP_INFEASIBLE else "failed"
         return QPSolution(None, status, solver, dt, int(flag))
     import qpsolvers
