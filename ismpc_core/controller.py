@@ -364,7 +364,8 @@ class ISMPC:
         z = st.zmp.copy() if zmp is None else np.asarray(zmp, dtype=float).reshape(-1)
         if z.shape != (2,):
             raise ValueError("zmp: expected 2 numbers (x, y) [m] or None")
-        if not math.isfinite(c.sum() + cv.sum() + z.sum()):  # fast path: a NaN or inf makes the sum non-finite
+        # fast path: a NaN or inf makes the sum non-finite (np.add.reduce: .sum() without its wrapper)
+        if not math.isfinite(np.add.reduce(c) + np.add.reduce(cv) + np.add.reduce(z)):
             for name, v in (("com_pos", c), ("com_vel", cv), ("zmp", z)):
                 if not np.all(np.isfinite(v)):
                     raise ValueError(f"{name}: must be finite, got {v.tolist()}")

@@ -51,12 +51,13 @@ class AxisFeasibility:
         if m.F == 0:
             return cls(const - spread, const + spread, 0.0, gain)
         # coefficient of every footstep, then of every displacement (reverse cumulative sum)
+        # (np.add.reduce / accumulate: what .sum() / np.cumsum compute, without their Python wrappers)
         cf = m.Md.T @ w + m.tD
-        const += float(cf.sum()) * m.stance
-        c = np.cumsum(cf[::-1])[::-1]
+        const += float(np.add.reduce(cf)) * m.stance
+        c = np.add.accumulate(cf[::-1])[::-1]
         at_lo, at_hi = c[1:] * m.kin_lo[1:], c[1:] * m.kin_hi[1:]
-        lo = np.minimum(at_lo, at_hi).sum()
-        hi = np.maximum(at_lo, at_hi).sum()
+        lo = np.add.reduce(np.minimum(at_lo, at_hi))
+        hi = np.add.reduce(np.maximum(at_lo, at_hi))
         return cls(const - spread + lo, const + spread + hi, float(c[0]), gain)
 
 

@@ -48,7 +48,7 @@ class QPProblem:
         Av = self.A @ v
         if not len(Av):
             return 0.0
-        return float(max(0.0, (self.lb - Av).max(), (Av - self.ub).max()))
+        return float(max(0.0, np.maximum.reduce(self.lb - Av), np.maximum.reduce(Av - self.ub)))
 
 
 @dataclass

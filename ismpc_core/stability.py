@@ -42,17 +42,15 @@ def exp_ramp_integrals(
 ) -> np.ndarray:
     """``eta int_a^b exp(-eta tau) sigma_m(tau) dtau`` for each ramp m (times relative to t_k)."""
     s, d = np.asarray(starts, float), np.asarray(durations, float)
-    # linear part on [max(a, s), min(b, s + d)]
-    e = s + d
+    # linear part on [max(a, s), min(b, s + d)], with the antiderivative of
+    # eta e^{-eta tau} (tau - s): G(tau) = -e^{-eta tau} ((tau - s) + 1 / eta)
     lo = clip(s, a, b)
-    hi = clip(e, a, b)
-
-    def G(tau: np.ndarray) -> np.ndarray:  # antiderivative of eta e^{-eta tau} (tau - s)
-        return -np.exp(-eta * tau) * ((tau - s) + 1.0 / eta)
-
-    lin = (G(hi) - G(lo)) / d
+    hi = clip(s + d, a, b)
+    e_lo, e_hi = np.exp(-eta * lo), np.exp(-eta * hi)
+    k = 1.0 / eta
+    lin = (e_lo * ((lo - s) + k) - e_hi * ((hi - s) + k)) / d  # (G(hi) - G(lo)) / d
     # constant part (sigma = 1) on [max(a, s + d), b]; its lower end is ``hi``
-    const = np.exp(-eta * hi) - np.exp(-eta * b)
+    const = e_hi - np.exp(-eta * b)
     return lin + const
 
 
