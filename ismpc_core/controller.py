@@ -316,7 +316,7 @@ class ISMPC:
                     st.warm_dual[name] = sol.dual
             worst = sols[0] if not sols[0].ok else sols[1]
             worst = QPSolution(worst.v, worst.status, worst.solver, sols[0].solve_time_s + sols[1].solve_time_s,
-                               worst.exitflag, max(s.residual if s.ok else np.inf for s in sols))
+                               worst.exitflag, parts=tuple(sols))
             if not all(s.ok for s in sols):
                 return None, None, worst
             return out[0], out[1], worst
@@ -483,7 +483,8 @@ class ISMPC:
             steps_xy = np.column_stack([self._cand[0, d], self._cand[1, d]])
         else:
             zd = np.array([vx[0], vy[0]])
-            steps_xy = np.column_stack([vx[C : C + F], vy[C : C + F]])
+            steps_xy = np.empty((F, 2))
+            steps_xy[:, 0], steps_xy[:, 1] = vx[C : C + F], vy[C : C + F]
 
         # CoM / ZMP references: LIP integrated one sample from the measured state
         c, cv, z = it.com_pos, it.com_vel, it.zmp

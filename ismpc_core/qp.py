@@ -15,13 +15,14 @@ adds a slack ``s`` to the stability constraint, weighted by
 ``fallback_slack_weight``: it is always feasible and returns finite references.
 
 :class:`QPProblem` is plain data (``lb <= A v <= ub``, first ``n_eq`` rows
-equalities); :class:`QPSolution` carries its own residual check.
+equalities); :class:`QPSolution` carries its own residual check (computed when asked for).
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -53,17 +54,30 @@ class QPProblem:
 
 @dataclass
 class QPSolution:
+    """A solver's answer; :attr:`residual` checks ``v`` against the problem on first access."""
+
     v: np.ndarray | None
     status: str  # "optimal", "infeasible", "failed"
     solver: str
     solve_time_s: float
     exitflag: int = 0
-    residual: float = float("nan")
     dual: np.ndarray | None = None  # Lagrange multipliers, one per row of A (daqp only; its sign convention)
+    problem: QPProblem | None = field(default=None, repr=False)  # the QP ``v`` solves
+    parts: tuple["QPSolution", ...] = field(default=(), repr=False)  # of a combined (per-axis) answer
 
     @property
     def ok(self) -> bool:
         return self.status == "optimal"
+
+    @cached_property
+    def residual(self) -> float:
+        """Largest constraint violation of ``v`` (0 when feasible; nan without a solution). Of a
+        combined answer, the largest of its parts' (inf if one of them failed)."""
+        if self.parts:
+            return max(p.residual if p.ok else np.inf for p in self.parts)
+        if self.v is None or self.problem is None:
+            return float("nan")
+        return self.problem.residual(self.v)
 
 
 def solve_qp(
@@ -91,7 +105,7 @@ def solve_qp(
         dt = time.perf_counter() - t0
         if flag in DAQP_OPTIMAL:
             v = np.asarray(v)
-            return QPSolution(v, "optimal", solver, dt, int(flag), problem.residual(v), info["lam"])
+            return QPSolution(v, "optimal", solver, dt, int(flag), info["lam"], problem)
         status = "infeasible" if flag == DAQP_INFEASIBLE else "failed"
         return QPSolution(None, status, solver, dt, int(flag))
     import qpsolvers
@@ -109,7 +123,7 @@ def solve_qp(
     if sol.found and sol.x is not None and np.all(np.isfinite(sol.x)):
         res = problem.residual(sol.x)
         if res <= 1e3 * tol:
-            return QPSolution(np.asarray(sol.x), "optimal", solver, dt, 1, res)
+            return QPSolution(np.asarray(sol.x), "optimal", solver, dt, 1, problem=problem)
     return QPSolution(None, "infeasible", solver, dt, -1)
 
 
