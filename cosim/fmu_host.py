@@ -88,7 +88,10 @@ class FMUComponent:
 
     def __init__(self, fmu_path: str | Path, instance_name: str = "ismpc", logging: bool = False) -> None:
         from fmpy import extract, read_model_description
+        from fmpy.fmi1 import FMICallException
         from fmpy.fmi2 import FMU2Slave
+
+        self._call_error = FMICallException  # what fmpy raises for an FMI status >= fmi2Error
 
         self.path = Path(fmu_path)
         self.md = read_model_description(str(self.path))
@@ -184,11 +187,9 @@ class FMUComponent:
         self.slave.exitInitializationMode()
 
     def do_step(self, t: float, h: float) -> None:
-        from fmpy.fmi1 import FMICallException
-
         try:
             self.slave.doStep(currentCommunicationPoint=t, communicationStepSize=h)
-        except FMICallException as e:
+        except self._call_error as e:
             raise FMUError(f"doStep at t = {t:.3f} s failed ({e}); rerun with logging for the FMU's message") from e
 
     def close(self) -> None:

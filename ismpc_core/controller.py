@@ -220,10 +220,14 @@ class ISMPC:
 
     # -- helpers -----------------------------------------------------------
     def _decision(self, n: int, t_k: float) -> np.ndarray:
-        """Indices into p of the decision footsteps: targets touching down within T_p."""
+        """Indices into p of the decision footsteps: targets touching down within T_p (the steps
+        end in order, so they are the consecutive steps n, n+1, ... that do)."""
         Tp = self.params.preview_horizon
         ends = self._step_ends
-        return np.array([2 + m for m in range(n, len(ends)) if ends[m] - t_k < Tp - 1e-9], dtype=int)
+        m = n
+        while m < len(ends) and ends[m] - t_k < Tp - 1e-9:
+            m += 1
+        return np.arange(2 + n, 2 + m)
 
     def _kin_boxes(self, n: int, F: int) -> tuple[np.ndarray, np.ndarray]:
         """K-bar bounds of f_j - f_{j-1} for j = 2..F (entry 0 is the first-footstep region).

@@ -17,6 +17,7 @@ constraint of the MPC stays linear in the footsteps.
 
 from __future__ import annotations
 
+import bisect
 from dataclasses import dataclass
 from typing import Iterable, Literal, Sequence
 
@@ -183,6 +184,8 @@ class FootstepPlan:
         self.anchor_weights = W
         self.ramp_starts = np.array([s.t_start for s in self.steps] + [self.end_time])
         self.ramp_durations = np.array([s.T_ds for s in self.steps] + [self.final_ds])
+        # step n runs while t < t_end^n - eps (increasing in n: found by bisection)
+        self._end_thresholds = [s.t_end - _EPS_T for s in self.steps]
 
     def candidate_vector(self, axis: int) -> np.ndarray:
         """``p`` for one axis (0 = x, 1 = y) with the candidate targets [m]."""
@@ -201,11 +204,9 @@ class FootstepPlan:
         return self.steps[-1].t_end if self.steps else 0.0
 
     def step_index_at(self, t: float) -> int:
-        """0-based index of the step running at ``t``; ``n_steps`` once the plan is over."""
-        for n, s in enumerate(self.steps):
-            if t < s.t_end - _EPS_T:
-                return n
-        return len(self.steps)
+        """0-based index of the step running at ``t`` (the first with ``t < t_end - eps``);
+        ``n_steps`` once the plan is over."""
+        return bisect.bisect_right(self._end_thresholds, t)
 
     def phase_at(self, t: float) -> Literal["double", "single"]:
         n = self.step_index_at(t)
