@@ -67,13 +67,16 @@ _C_TYPES = {"Real": ctypes.c_double, "Integer": ctypes.c_int, "Enumeration": cty
 @dataclass(frozen=True)
 class _Group:
     """Variables of one type within a list of names: their names, positions in the list and value
-    references (also as a ctypes ``fmi2ValueReference`` array)."""
+    references (also as a ctypes ``fmi2ValueReference`` array), and for Real / Integer a ctypes
+    value buffer that each exchange fills or reads (FMI copies the values during the call)."""
 
     type: str
     names: tuple[str, ...]
     positions: tuple[int, ...]
     vrs: Any  # ctypes array of c_uint
     vr_list: list[int]
+    values: Any  # ctypes array of c_double / c_int (None for Boolean, String)
+    whole: bool  # the group is the whole name list, in order
 
 
 @dataclass(frozen=True)
@@ -108,7 +111,6 @@ class FMUComponent:
         self.slave.instantiate(loggingOn=logging)
         self._closed = False
         self._watched = _Layout(())
-        self._out_buffers: dict[str, Any] = {}  # ctypes value arrays of the watched Real / Integer outputs
         self._set_layouts: dict[tuple[str, ...], _Layout] = {}
 
     # -- variables ---------------------------------------------------------------------
@@ -127,7 +129,8 @@ class FMUComponent:
             positions.append(i)
             vrs.append(v.valueReference)
         groups = tuple(
-            _Group(t, tuple(names[i] for i in pos), tuple(pos), (ctypes.c_uint * len(vrs))(*vrs), vrs)
+            _Group(t, tuple(names[i] for i in pos), tuple(pos), (ctypes.c_uint * len(vrs))(*vrs), vrs,
+                   (_C_TYPES[t] * len(vrs))() if t in _C_TYPES else None, len(pos) == len(names))
             for t, (pos, vrs) in by_type.items()
         )
         return _Layout(groups)
@@ -144,11 +147,11 @@ class FMUComponent:
         for g in layout.groups:
             t = g.type
             if t == "Real":
-                buf = (ctypes.c_double * len(g.positions))(*[float(vals[i]) for i in g.positions])
-                slave.fmi2SetReal(slave.component, g.vrs, len(g.positions), buf)
+                g.values[:] = [float(v) for v in vals] if g.whole else [float(vals[i]) for i in g.positions]
+                slave.fmi2SetReal(slave.component, g.vrs, len(g.vr_list), g.values)
             elif t in ("Integer", "Enumeration"):
-                buf = (ctypes.c_int * len(g.positions))(*[int(vals[i]) for i in g.positions])
-                slave.fmi2SetInteger(slave.component, g.vrs, len(g.positions), buf)
+                g.values[:] = [int(vals[i]) for i in g.positions]
+                slave.fmi2SetInteger(slave.component, g.vrs, len(g.vr_list), g.values)
             elif t == "Boolean":
                 slave.setBoolean(g.vr_list, [bool(vals[i]) for i in g.positions])
             elif t == "String":
@@ -157,8 +160,6 @@ class FMUComponent:
     def watch(self, names: Iterable[str]) -> None:
         """Declare the outputs :meth:`outputs` returns (grouped by type once)."""
         self._watched = self._layout(names)
-        self._out_buffers = {g.type: (_C_TYPES[g.type] * len(g.positions))() for g in self._watched.groups
-                             if g.type in _C_TYPES}
 
     def outputs(self) -> dict[str, float]:
         """The watched outputs by name, grouped by type (types in order of first appearance in
@@ -168,16 +169,16 @@ class FMUComponent:
         for g in self._watched.groups:
             t = g.type
             if t == "Real":
-                buf = self._out_buffers[t]
-                slave.fmi2GetReal(slave.component, g.vrs, len(g.vr_list), buf)
+                slave.fmi2GetReal(slave.component, g.vrs, len(g.vr_list), g.values)
+                vals = g.values[:]  # a list of floats (slicing a ctypes array is cheaper than iterating it)
             elif t in ("Integer", "Enumeration"):
-                buf = self._out_buffers[t]
-                slave.fmi2GetInteger(slave.component, g.vrs, len(g.vr_list), buf)
+                slave.fmi2GetInteger(slave.component, g.vrs, len(g.vr_list), g.values)
+                vals = g.values[:]
             elif t == "Boolean":
-                buf = slave.getBoolean(g.vr_list)
+                vals = slave.getBoolean(g.vr_list)
             else:
-                buf = slave.getString(g.vr_list)
-            out.update(zip(g.names, buf))
+                vals = slave.getString(g.vr_list)
+            out.update(zip(g.names, vals))
         return out
 
     # -- lifecycle ---------------------------------------------------------------------

@@ -478,6 +478,7 @@ class NonConvexISMPC(Fmi2Slave):
         self._ctx = Context(parameters={}, inputs={}, outputs=[])
         self._mpc: ISMPC | None = None
         self._getters: dict[type, dict[int, Callable[[], Any]]] = {}
+        self._setters: dict[type, dict[int, Callable[[Any], Any]]] = {}
 
         # -- parameters (fixed: read once, at fmi2ExitInitializationMode) --
         P = self._declare_parameter
@@ -593,9 +594,11 @@ class NonConvexISMPC(Fmi2Slave):
         super().register_variable(var, nested)
         kind = {Real: float, RealWithUnit: float, Integer: int, Boolean: bool, String: str}[type(var)]
         self._getters.setdefault(kind, {})[var.value_reference] = var.getter
+        self._setters.setdefault(kind, {})[var.value_reference] = var.setter
 
-    # Fast paths of pythonfmu's getters (same results; a value reference of another type raises
-    # KeyError instead of TypeError, which pythonfmu reports as fmi2Fatal either way).
+    # Fast paths of pythonfmu's getters and of its Real setter (same results; a value reference of
+    # another type raises KeyError instead of TypeError, which pythonfmu reports as fmi2Fatal
+    # either way).
     def get_real(self, vrs: list[int]) -> list[float]:
         g = self._getters[float]
         return [g[vr]() for vr in vrs]
@@ -603,6 +606,11 @@ class NonConvexISMPC(Fmi2Slave):
     def get_integer(self, vrs: list[int]) -> list[int]:
         g = self._getters[int]
         return [g[vr]() for vr in vrs]
+
+    def set_real(self, vrs: list[int], values: list[float]) -> None:
+        s = self._setters[float]
+        for vr, value in zip(vrs, values):
+            s[vr](value)
 
     def _set_parameter(self, name: str, value: Any) -> None:
         if self._ctx.initialized:
