@@ -74,6 +74,23 @@ class Horizon:
 
 
 @dataclass
+class DecisionColumns:
+    """The decision footsteps' columns of the horizon at ``t_k``: the same for both axes."""
+
+    Md: np.ndarray  # (C, F) centre sensitivity to the decision footsteps, M[:, decision]
+    tD: np.ndarray  # (F,) their tail coefficients, t_row[decision]
+    gains: np.ndarray  # (F,) [-] d x_u / d f_j = Md^T w + tD (x_u written on the ZMP samples)
+
+    @classmethod
+    def of(cls, timing: HorizonTiming, decision: np.ndarray) -> "DecisionColumns":
+        Md, tD = timing.M[:, decision], timing.t_row[decision]
+        cols = cls(Md, tD, Md.T @ timing.w + tD)
+        for a in (cols.Md, cols.tD, cols.gains):
+            a.setflags(write=False)  # shared by the two axes' models
+        return cols
+
+
+@dataclass
 class AxisModel:
     """Linear data of one axis at one time step (SI units)."""
 
@@ -93,6 +110,7 @@ class AxisModel:
     w0: float  # [-] see zmp_weights
     w: np.ndarray  # (C,) [-]
     box_gain: float  # [-] sum |w|
+    footstep_gains: np.ndarray  # (F,) [-] d x_u / d f_j (see DecisionColumns)
 
     @property
     def C(self) -> int:
@@ -115,10 +133,14 @@ class AxisModel:
         kin_hi: np.ndarray,
         z0: float,
         half_box: float,
+        columns: DecisionColumns | None = None,
     ) -> "AxisModel":
         """``p``: footstep vector (entries at ``decision`` are ignored), ``fhat``: the
-        candidates of the decision footsteps; ``timing``: the axis-independent part."""
+        candidates of the decision footsteps; ``timing``: the axis-independent part, and
+        ``columns`` its decision columns (computed here if not given)."""
         M, t_row = timing.M, timing.t_row
+        if columns is None:
+            columns = DecisionColumns.of(timing, decision)
         pk = np.array(p, dtype=float)  # the fixed footsteps: p with the decision entries zeroed
         pk[decision] = 0.0
         return cls(
@@ -126,11 +148,11 @@ class AxisModel:
             half_box=half_box,
             z0=float(z0),
             m_known=M @ pk,
-            Md=M[:, decision],
+            Md=columns.Md,
             alpha=timing.alpha,
             g=timing.g,
             t_known=float(t_row @ pk),
-            tD=t_row[decision],
+            tD=columns.tD,
             stance=float(stance),
             kin_lo=np.asarray(kin_lo, float),
             kin_hi=np.asarray(kin_hi, float),
@@ -138,6 +160,7 @@ class AxisModel:
             w0=timing.w0,
             w=timing.w,
             box_gain=timing.box_gain,
+            footstep_gains=columns.gains,
         )
 
     def stability_rhs(self, x_u: float) -> float:

@@ -41,7 +41,7 @@ SOLE_GROWTH_MARGIN = 1.0e-3
 
 import numpy as np
 
-from .axis_model import AxisModel, Horizon
+from .axis_model import AxisModel, DecisionColumns, Horizon
 from .decomposition import Obstacle, canonical_to_support_frame, decompose_for_support, kbar
 from .feasibility import AxisFeasibility, FeasibilityRegion, box_growth_needed, feasibility_region
 from .lip import discrete_lip, dcm, lip_acceleration
@@ -388,10 +388,11 @@ class ISMPC:
         F = len(decision)
         lo, hi = self._kin_boxes(n, F)
         timing = self._horizon.at(t_k)
+        columns = DecisionColumns.of(timing, decision)
         models = tuple(
             AxisModel.build(
                 pr, timing, st.landed[a], self._cand[a, decision], decision, stance[a], lo[a], hi[a], z[a],
-                (pr.footprint_x if a == 0 else pr.footprint_y) / 2,
+                (pr.footprint_x if a == 0 else pr.footprint_y) / 2, columns,
             )
             for a in (0, 1)
         )

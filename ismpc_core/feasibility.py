@@ -52,7 +52,7 @@ class AxisFeasibility:
             return cls(const - spread, const + spread, 0.0, gain)
         # coefficient of every footstep, then of every displacement (reverse cumulative sum)
         # (np.add.reduce / accumulate: what .sum() / np.cumsum compute, without their Python wrappers)
-        cf = m.Md.T @ w + m.tD
+        cf = m.footstep_gains  # Md^T w + tD
         const += float(np.add.reduce(cf)) * m.stance
         c = np.add.accumulate(cf[::-1])[::-1]
         at_lo, at_hi = c[1:] * m.kin_lo[1:], c[1:] * m.kin_hi[1:]
