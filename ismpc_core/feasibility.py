@@ -45,7 +45,7 @@ class AxisFeasibility:
     @classmethod
     def from_model(cls, m: AxisModel) -> "AxisFeasibility":
         w0, w = m.zmp_weights()
-        const = w0 * m.z0 + w @ m.m_known + m.t_known
+        const = float(w0 * m.z0 + w @ m.m_known + m.t_known)  # (Python floats from here: exact, faster)
         gain = m.box_gain
         spread = m.half_box * gain
         if m.F == 0:
@@ -56,8 +56,8 @@ class AxisFeasibility:
         const += float(np.add.reduce(cf)) * m.stance
         c = np.add.accumulate(cf[::-1])[::-1]
         at_lo, at_hi = c[1:] * m.kin_lo[1:], c[1:] * m.kin_hi[1:]
-        lo = np.add.reduce(np.minimum(at_lo, at_hi))
-        hi = np.add.reduce(np.maximum(at_lo, at_hi))
+        lo = float(np.add.reduce(np.minimum(at_lo, at_hi)))
+        hi = float(np.add.reduce(np.maximum(at_lo, at_hi)))
         return cls(const - spread + lo, const + spread + hi, float(c[0]), gain)
 
 

@@ -135,8 +135,9 @@ def swing_step(
     else:
         T_h = (s_end - s) * T_ss
         goals, times = (target[0], target[1]), (T_h, T_h)
-    for a in (0, 1):
-        new_p[a], new_v[a], acc[a] = quintic_to_rest(pos[a], vel[a], acc[a], goals[a], times[a], dt)
+    for a in (0, 1):  # (Python floats: the same IEEE arithmetic as numpy scalars, faster)
+        new_p[a], new_v[a], acc[a] = quintic_to_rest(float(pos[a]), float(vel[a]), float(acc[a]), float(goals[a]),
+                                                     float(times[a]), dt)
     # horizontal speed cap, on the norm (the direction of motion is kept)
     step = new_p[:2] - pos[:2]
     d, v = float(np.hypot(*step)), float(np.hypot(*new_v[:2]))
