@@ -30,6 +30,7 @@ All mutable data lives in :class:`ControllerState` (``get_state``/``set_state``)
 from __future__ import annotations
 
 import copy
+import math
 import time
 from dataclasses import dataclass, field
 from typing import Literal, Sequence
@@ -40,7 +41,7 @@ SOLE_GROWTH_MARGIN = 1.0e-3
 
 import numpy as np
 
-from .axis_model import AxisModel, HorizonTiming
+from .axis_model import AxisModel, DecisionColumns, Horizon
 from .decomposition import Obstacle, canonical_to_support_frame, decompose_for_support, kbar
 from .feasibility import AxisFeasibility, FeasibilityRegion, box_growth_needed, feasibility_region
 from .lip import discrete_lip, dcm, lip_acceleration
@@ -66,6 +67,7 @@ class ControllerState:
     feet_vel: dict[str, np.ndarray]  # (3,) [m/s]
     zmp: np.ndarray  # last ZMP reference (2,) [m], used when no measurement is given
     warm: dict[str, np.ndarray | None] = field(default_factory=dict)  # previous QP solutions
+    warm_dual: dict[str, np.ndarray | None] = field(default_factory=dict)  # their multipliers (sole QP)
     warm_key: tuple = ()
     swing: SwingPlan = field(default_factory=SwingPlan)
     swing_step_index: int = -1
@@ -188,6 +190,9 @@ class ISMPC:
         self._qp = AxisQPBuilder(params.C, params.sampling_time, params.footstep_weight, params.fallback_slack_weight,
                                  params.zmp_centering_weight)
         self._cand = np.vstack([plan.candidate_vector(0), plan.candidate_vector(1)])
+        self._horizon = Horizon(params, plan.anchor_weights, plan.ramp_starts, plan.ramp_durations)
+        self._step_ends = [s.t_end for s in plan.steps]  # [s]
+        self._kin_cache: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
         self._regions_key: tuple | None = None
         self._regions: list[ConvexRegion] = []
         self.state = self.initial_state()
@@ -215,21 +220,33 @@ class ISMPC:
 
     # -- helpers -----------------------------------------------------------
     def _decision(self, n: int, t_k: float) -> np.ndarray:
-        """Indices into p of the decision footsteps: targets touching down within T_p."""
+        """Indices into p of the decision footsteps: targets touching down within T_p (the steps
+        end in order, so they are the consecutive steps n, n+1, ... that do)."""
         Tp = self.params.preview_horizon
-        steps = self.plan.steps
-        return np.array([2 + m for m in range(n, len(steps)) if steps[m].t_end - t_k < Tp - 1e-9], dtype=int)
+        ends = self._step_ends
+        m = n
+        while m < len(ends) and ends[m] - t_k < Tp - 1e-9:
+            m += 1
+        return np.arange(2 + n, 2 + m)
 
     def _kin_boxes(self, n: int, F: int) -> tuple[np.ndarray, np.ndarray]:
-        """K-bar bounds of f_j - f_{j-1} for j = 2..F (entry 0 is the first-footstep region)."""
-        pr = self.params
-        lo, hi = np.zeros((2, F)), np.zeros((2, F))
-        for j in range(1, F):
-            side = 1.0 if self.plan.steps[n + j].swing_foot == "left" else -1.0
-            lo[0, j], hi[0, j] = -pr.kar_x / 2, pr.kar_x / 2
-            c = side * pr.lateral_displacement
-            lo[1, j], hi[1, j] = c - pr.kar_y / 2, c + pr.kar_y / 2
-        return lo, hi
+        """K-bar bounds of f_j - f_{j-1} for j = 2..F (entry 0 is the first-footstep region).
+
+        They depend on (n, F) only: computed once each (read-only arrays)."""
+        key = (n, F)
+        boxes = self._kin_cache.get(key)
+        if boxes is None:
+            pr = self.params
+            lo, hi = np.zeros((2, F)), np.zeros((2, F))
+            for j in range(1, F):
+                side = 1.0 if self.plan.steps[n + j].swing_foot == "left" else -1.0
+                lo[0, j], hi[0, j] = -pr.kar_x / 2, pr.kar_x / 2
+                c = side * pr.lateral_displacement
+                lo[1, j], hi[1, j] = c - pr.kar_y / 2, c + pr.kar_y / 2
+            lo.setflags(write=False)
+            hi.setflags(write=False)
+            boxes = self._kin_cache[key] = (lo, hi)
+        return boxes
 
     def _first_step_regions(
         self, stance: np.ndarray, stance_foot: str, obstacles: Sequence[Obstacle]
@@ -267,9 +284,17 @@ class ISMPC:
     ) -> tuple[np.ndarray | None, np.ndarray | None, QPSolution]:
         """Solve x and y (decoupled, or coupled for a polygonal region); returns (vx, vy, worst).
 
-        ``growth``: ZMP-box growth per axis [m] (the fallbacks)."""
+        ``growth``: ZMP-box growth per axis [m] (the fallbacks).
+
+        Warm start: the previous solution of the same QP, shifted by one sample
+        (:meth:`_shift_warm`). Its ZMP samples lie on the bounds the ZMP box has at the same
+        instants now, so daqp recovers the working set from it. The sole QP's growth is
+        recomputed from the DCM at every sample, which moves all its box bounds: there the
+        previous working set is passed on as such (its multipliers, shifted alike); with about
+        one active constraint per ZMP sample that saves some hundred daqp iterations."""
         st = self.state
         key = "relaxed" if relaxed else ("sole" if max(growth) > 0.0 else "nominal")
+        use_dual = key == "sole"
         if region is None or region.is_box:
             if region is None:
                 bx = by = None
@@ -280,16 +305,22 @@ class ISMPC:
             sols = []
             for axis, (m, b) in enumerate(((mx, bx), (my, by))):
                 prob = self._qp.build(m, float(u[axis]), b if m.F else None, relaxed, growth[axis])
-                warm = st.warm.get(f"{key}{axis}") if self.warm_start else None
+                name = f"{key}{axis}"
+                warm = st.warm.get(name) if self.warm_start else None
                 if warm is not None and len(warm) != len(prob.q):
                     warm = None
-                sol = solve_qp(prob, self.solver, warm)
+                dual = st.warm_dual.get(name) if self.warm_start and use_dual else None
+                if dual is not None and len(dual) != len(prob.lb):
+                    dual = None
+                sol = solve_qp(prob, self.solver, warm, dual_start=dual)
                 sols.append(sol)
                 out.append(sol.v)
-                st.warm[f"{key}{axis}"] = sol.v
+                st.warm[name] = sol.v
+                if use_dual:
+                    st.warm_dual[name] = sol.dual
             worst = sols[0] if not sols[0].ok else sols[1]
             worst = QPSolution(worst.v, worst.status, worst.solver, sols[0].solve_time_s + sols[1].solve_time_s,
-                               worst.exitflag, max(s.residual if s.ok else np.inf for s in sols))
+                               worst.exitflag, parts=tuple(sols))
             if not all(s.ok for s in sols):
                 return None, None, worst
             return out[0], out[1], worst
@@ -300,19 +331,24 @@ class ISMPC:
         return sol.v[:nx], sol.v[nx:], sol
 
     def _shift_warm(self, key: tuple) -> None:
-        """Shift the stored solutions by one sample (warm start of the next QP)."""
+        """Shift the stored solutions and multipliers by one sample (warm start of the next QP);
+        drop them when the running step or the number of decision footsteps (``key``) changed.
+
+        Solutions: ZMP velocities 1..C-1 move to 0..C-2 (the last is repeated). Multipliers: the
+        ZMP-box rows 2..C (rows of A: stability, C box rows, kinematic rows) move to 1..C-1."""
         st = self.state
         same = key == st.warm_key
-        for name, v in list(st.warm.items()):
-            if v is None:
-                continue
-            C = self.params.C
-            w = v.copy()
-            w[: C - 1] = v[1:C]
-            if not same:
-                st.warm[name] = None
-            else:
-                st.warm[name] = w
+        C = self.params.C
+        for store, first in ((st.warm, 0), (st.warm_dual, 1)):
+            for name, v in list(store.items()):
+                if v is None:
+                    continue
+                if not same:
+                    store[name] = None
+                    continue
+                w = v.copy()
+                w[first : first + C - 1] = v[first + 1 : first + C]
+                store[name] = w
         st.warm_key = key
 
     # -- the iteration -----------------------------------------------------
@@ -332,9 +368,11 @@ class ISMPC:
         z = st.zmp.copy() if zmp is None else np.asarray(zmp, dtype=float).reshape(-1)
         if z.shape != (2,):
             raise ValueError("zmp: expected 2 numbers (x, y) [m] or None")
-        for name, v in (("com_pos", c), ("com_vel", cv), ("zmp", z)):
-            if not np.all(np.isfinite(v)):
-                raise ValueError(f"{name}: must be finite, got {v.tolist()}")
+        # fast path: a NaN or inf makes the sum non-finite (np.add.reduce: .sum() without its wrapper)
+        if not math.isfinite(np.add.reduce(c) + np.add.reduce(cv) + np.add.reduce(z)):
+            for name, v in (("com_pos", c), ("com_vel", cv), ("zmp", z)):
+                if not np.all(np.isfinite(v)):
+                    raise ValueError(f"{name}: must be finite, got {v.tolist()}")
         t_k = self.time
         n = plan.step_index_at(t_k)
         phase = plan.phase_at(t_k)
@@ -349,11 +387,12 @@ class ISMPC:
         decision = self._decision(n, t_k) if n < N else np.zeros(0, dtype=int)
         F = len(decision)
         lo, hi = self._kin_boxes(n, F)
-        timing = HorizonTiming.at(pr, plan.anchor_weights, plan.ramp_starts, plan.ramp_durations, t_k)
+        timing = self._horizon.at(t_k)
+        columns = DecisionColumns.of(timing, decision)
         models = tuple(
             AxisModel.build(
                 pr, timing, st.landed[a], self._cand[a, decision], decision, stance[a], lo[a], hi[a], z[a],
-                (pr.footprint_x if a == 0 else pr.footprint_y) / 2,
+                (pr.footprint_x if a == 0 else pr.footprint_y) / 2, columns,
             )
             for a in (0, 1)
         )
@@ -449,7 +488,8 @@ class ISMPC:
             steps_xy = np.column_stack([self._cand[0, d], self._cand[1, d]])
         else:
             zd = np.array([vx[0], vy[0]])
-            steps_xy = np.column_stack([vx[C : C + F], vy[C : C + F]])
+            steps_xy = np.empty((F, 2))
+            steps_xy[:, 0], steps_xy[:, 1] = vx[C : C + F], vy[C : C + F]
 
         # CoM / ZMP references: LIP integrated one sample from the measured state
         c, cv, z = it.com_pos, it.com_vel, it.zmp

@@ -45,17 +45,19 @@ class AxisFeasibility:
     @classmethod
     def from_model(cls, m: AxisModel) -> "AxisFeasibility":
         w0, w = m.zmp_weights()
-        const = w0 * m.z0 + w @ m.m_known + m.t_known
-        gain = float(np.abs(w).sum())
+        const = float(w0 * m.z0 + w @ m.m_known + m.t_known)  # (Python floats from here: exact, faster)
+        gain = m.box_gain
         spread = m.half_box * gain
         if m.F == 0:
             return cls(const - spread, const + spread, 0.0, gain)
         # coefficient of every footstep, then of every displacement (reverse cumulative sum)
-        cf = m.Md.T @ w + m.tD
-        const += float(cf.sum()) * m.stance
-        c = np.cumsum(cf[::-1])[::-1]
-        lo = np.minimum(c[1:] * m.kin_lo[1:], c[1:] * m.kin_hi[1:]).sum()
-        hi = np.maximum(c[1:] * m.kin_lo[1:], c[1:] * m.kin_hi[1:]).sum()
+        # (np.add.reduce / accumulate: what .sum() / np.cumsum compute, without their Python wrappers)
+        cf = m.footstep_gains  # Md^T w + tD
+        const += float(np.add.reduce(cf)) * m.stance
+        c = np.add.accumulate(cf[::-1])[::-1]
+        at_lo, at_hi = c[1:] * m.kin_lo[1:], c[1:] * m.kin_hi[1:]
+        lo = float(np.add.reduce(np.minimum(at_lo, at_hi)))
+        hi = float(np.add.reduce(np.maximum(at_lo, at_hi)))
         return cls(const - spread + lo, const + spread + hi, float(c[0]), gain)
 
 

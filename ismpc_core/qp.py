@@ -15,13 +15,14 @@ adds a slack ``s`` to the stability constraint, weighted by
 ``fallback_slack_weight``: it is always feasible and returns finite references.
 
 :class:`QPProblem` is plain data (``lb <= A v <= ub``, first ``n_eq`` rows
-equalities); :class:`QPSolution` carries its own residual check.
+equalities); :class:`QPSolution` carries its own residual check (computed when asked for).
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -46,27 +47,49 @@ class QPProblem:
     def residual(self, v: np.ndarray) -> float:
         """Largest constraint violation of ``v`` (0 when feasible)."""
         Av = self.A @ v
-        return float(max(np.max(self.lb - Av, initial=0.0), np.max(Av - self.ub, initial=0.0)))
+        if not len(Av):
+            return 0.0
+        return float(max(0.0, np.maximum.reduce(self.lb - Av), np.maximum.reduce(Av - self.ub)))
 
 
 @dataclass
 class QPSolution:
+    """A solver's answer; :attr:`residual` checks ``v`` against the problem on first access."""
+
     v: np.ndarray | None
     status: str  # "optimal", "infeasible", "failed"
     solver: str
     solve_time_s: float
     exitflag: int = 0
-    residual: float = float("nan")
+    dual: np.ndarray | None = None  # Lagrange multipliers, one per row of A (daqp only; its sign convention)
+    problem: QPProblem | None = field(default=None, repr=False)  # the QP ``v`` solves
+    parts: tuple["QPSolution", ...] = field(default=(), repr=False)  # of a combined (per-axis) answer
 
     @property
     def ok(self) -> bool:
         return self.status == "optimal"
 
+    @cached_property
+    def residual(self) -> float:
+        """Largest constraint violation of ``v`` (0 when feasible; nan without a solution). Of a
+        combined answer, the largest of its parts' (inf if one of them failed)."""
+        if self.parts:
+            return max(p.residual if p.ok else np.inf for p in self.parts)
+        if self.v is None or self.problem is None:
+            return float("nan")
+        return self.problem.residual(self.v)
+
 
 def solve_qp(
-    problem: QPProblem, solver: str = "daqp", warm_start: np.ndarray | None = None, tol: float = 1e-6
+    problem: QPProblem, solver: str = "daqp", warm_start: np.ndarray | None = None, tol: float = 1e-6,
+    dual_start: np.ndarray | None = None,
 ) -> QPSolution:
-    """Solve with daqp directly (exit flag kept) or any qpsolvers backend."""
+    """Solve with daqp directly (exit flag kept) or any qpsolvers backend.
+
+    Warm starts (daqp only; the optimum does not depend on them): ``warm_start`` is a primal
+    point, from which daqp takes the constraints active there (within 1e-9) as its initial working
+    set; ``dual_start`` gives the working set directly, by the signs of multipliers (e.g. a
+    previous :attr:`QPSolution.dual`), which also works when the bounds have moved."""
     t0 = time.perf_counter()
     if solver == "daqp":
         import daqp
@@ -74,13 +97,15 @@ def solve_qp(
         sense = np.zeros(len(problem.lb), dtype=np.int32)
         sense[: problem.n_eq] = 5
         kwargs = {} if warm_start is None else {"primal_start": warm_start}
+        if dual_start is not None:
+            kwargs["dual_start"] = dual_start
         ub = np.minimum(problem.ub, 1e30)
         lb = np.maximum(problem.lb, -1e30)
-        v, _, flag, _ = daqp.solve(problem.H, problem.q, problem.A, ub, lb, sense, **kwargs)
+        v, _, flag, info = daqp.solve(problem.H, problem.q, problem.A, ub, lb, sense, **kwargs)
         dt = time.perf_counter() - t0
         if flag in DAQP_OPTIMAL:
             v = np.asarray(v)
-            return QPSolution(v, "optimal", solver, dt, int(flag), problem.residual(v))
+            return QPSolution(v, "optimal", solver, dt, int(flag), info["lam"], problem)
         status = "infeasible" if flag == DAQP_INFEASIBLE else "failed"
         return QPSolution(None, status, solver, dt, int(flag))
     import qpsolvers
@@ -98,12 +123,18 @@ def solve_qp(
     if sol.found and sol.x is not None and np.all(np.isfinite(sol.x)):
         res = problem.residual(sol.x)
         if res <= 1e3 * tol:
-            return QPSolution(np.asarray(sol.x), "optimal", solver, dt, 1, res)
+            return QPSolution(np.asarray(sol.x), "optimal", solver, dt, 1, problem=problem)
     return QPSolution(None, "infeasible", solver, dt, -1)
 
 
 class AxisQPBuilder:
-    """Assembles the per-axis QP; the constant ``delta L`` block is built once."""
+    """Assembles the per-axis QP.
+
+    Most of ``A`` is the same at every iteration: the ZMP rows' ``delta L`` block, the kinematic
+    chain's +-1 entries and the slack's column. They are written once per QP layout ``(F,
+    relaxed, first-footstep row)`` into a template that :meth:`build` copies and completes with
+    the iteration's data (the stability row, the ``-Md`` columns, the bounds).
+    """
 
     def __init__(self, C: int, delta: float, beta: float, slack_weight: float, centering: float = 0.0) -> None:
         self.C = C
@@ -113,6 +144,7 @@ class AxisQPBuilder:
         self.dL = delta * np.tril(np.ones((C, C)))
         self._dLtdL = centering * self.dL.T @ self.dL
         self._hessians: dict[tuple[int, bool], np.ndarray] = {}
+        self._templates: dict[tuple[int, bool, bool], np.ndarray] = {}
 
     def _hessian(self, F: int, relaxed: bool) -> np.ndarray:
         key = (F, relaxed)
@@ -125,6 +157,29 @@ class AxisQPBuilder:
             H = self._hessians[key] = np.diag(h)
         return H
 
+    def _template(self, F: int, relaxed: bool, first: bool) -> np.ndarray:
+        """The constant entries of ``A`` for one layout (read-only; rows as in :meth:`build`)."""
+        key = (F, relaxed, first)
+        A = self._templates.get(key)
+        if A is None:
+            C = self.C
+            n_kin = F if first else F - 1
+            A = np.zeros((1 + C + max(n_kin, 0), C + F + (1 if relaxed else 0)))
+            if relaxed:
+                A[0, -1] = 1.0  # the stability slack
+            A[1 : 1 + C, :C] = self.dL
+            r = 1 + C
+            if F and first:
+                A[r, C] = 1.0
+                r += 1
+            for j in range(1, F):
+                A[r, C + j] = 1.0
+                A[r, C + j - 1] = -1.0
+                r += 1
+            A.setflags(write=False)
+            self._templates[key] = A
+        return A
+
     def build(
         self, m: AxisModel, x_u: float, first: tuple[float, float] | None, relaxed: bool = False,
         box_growth: float = 0.0,
@@ -135,34 +190,28 @@ class AxisQPBuilder:
         wider on each side [m] (the fallbacks)."""
         C, F = self.C, m.F
         n = C + F + (1 if relaxed else 0)
-        n_kin = F if first is not None else F - 1
-        rows = 1 + C + max(n_kin, 0)
-        A = np.zeros((rows, n))
+        A = self._template(F, relaxed, first is not None).copy()
+        rows = len(A)
         lb = np.empty(rows)
         ub = np.empty(rows)
         # stability (equality)
         A[0, :C] = m.g
         A[0, C : C + F] = m.tD
-        if relaxed:
-            A[0, -1] = 1.0
         lb[0] = ub[0] = m.stability_rhs(x_u)
         # moving ZMP box
         half = m.half_box + box_growth
-        A[1 : 1 + C, :C] = self.dL
-        A[1 : 1 + C, C : C + F] = -m.Md
-        lb[1 : 1 + C] = m.m_known - m.z0 - half
-        ub[1 : 1 + C] = m.m_known - m.z0 + half
+        np.negative(m.Md, out=A[1 : 1 + C, C : C + F])
+        offset = m.m_known - m.z0
+        np.subtract(offset, half, out=lb[1 : 1 + C])
+        np.add(offset, half, out=ub[1 : 1 + C])
         # kinematic chain
         r = 1 + C
         if F and first is not None:
-            A[r, C] = 1.0
             lb[r], ub[r] = m.stance + first[0], m.stance + first[1]
             r += 1
-        for j in range(1, F):
-            A[r, C + j] = 1.0
-            A[r, C + j - 1] = -1.0
-            lb[r], ub[r] = m.kin_lo[j], m.kin_hi[j]
-            r += 1
+        if F > 1:
+            lb[r:] = m.kin_lo[1:]
+            ub[r:] = m.kin_hi[1:]
         q = np.zeros(n)
         q[C : C + F] = -self.beta * m.fhat
         H = self._hessian(F, relaxed)
