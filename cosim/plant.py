@@ -31,7 +31,7 @@ velocity command of the whole-body controller (``cosim.wbc``) is computed once
 per period and held (zero-order hold); the revolute joints use DART
 ``VELOCITY`` actuators, so the robot motion comes from DART's contact dynamics
 (positions are never written while it runs).  It is the faster of the two
-(about 1 ms per period against 1.45), but its double-support load split is not
+(about 0.8 ms per period against 1.3-1.55, ``benchmarks/bench_plant.py``), but its double-support load split is not
 determined by its tasks: with torque-limited stance ankles, DART's contact
 impacts pick one, and a straight walk starting with the right foot falls
 (strides 0.2 and 0.3 m; the left-foot start does not), which the torque
