@@ -46,7 +46,15 @@ Hard constraints:
   frame), v_f the sole's spatial velocity (the damping keeps drift from
   accumulating; 0 = pure rigid contact);
 * linearised friction pyramid at each corner (flat ground, world z normal):
-  |phi_x| <= mu phi_z, |phi_y| <= mu phi_z, phi_z >= phi_min (>= 0).
+  |phi_x| <= mu phi_z, |phi_y| <= mu phi_z, phi_z >= phi_min (>= 0);
+* joint position limits q_lo <= q_j <= q_hi (the skeleton's, from the URDF), as
+  bounds on the joint accelerations with a look-ahead h
+  (``IDGains.joint_limit_horizon``): q_j + h qd_j + h^2/2 qdd_j in [q_lo, q_hi],
+      2 (q_lo - q_j - h qd_j) / h^2 <= qdd_j <= 2 (q_hi - q_j - h qd_j) / h^2
+  (the interval is never empty; a joint past a limit is driven back).  DAQP
+  takes them as simple bounds.  If the QP has no solution with them (a stance
+  leg at a limit whose foot and base cannot both be held) it is solved again
+  without them, and ``IDSolution.joint_limits`` says so.
 
 Cost (sum of weighted squared residuals; every feedback term is a PD):
 
@@ -158,6 +166,9 @@ class IDGains:
             the sole centre (the planned CoP stays that far from the edges,
             where a small model error tips the foot).
         qp_every: DART steps one QP solution (the joint torques) is held.
+        joint_limit_horizon: h [s] of the joint position limits: each joint's
+            acceleration is bounded so that q + h qd + h^2/2 qdd stays within the
+            skeleton's position limits (0 = limits not enforced).
     """
 
     kp_com: float = 100.0
@@ -185,6 +196,7 @@ class IDGains:
     orientation_soft_deg: float = 10.0
     cop_margin: float = 0.85
     qp_every: int = 1
+    joint_limit_horizon: float = 0.1
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -235,6 +247,8 @@ class IDSolution:
         points: the contact points (k, 3) [m], world frame (4 per stance sole).
         exitflag: DAQP's exit flag (1, 2: optimal; otherwise the torques are the
             gravity-compensating fallback, see ``InverseDynamicsController.compute``).
+        joint_limits: the joint-limit bounds were in the solved QP (False: not
+            enforced, or the QP had no solution with them).
     """
 
     tau: np.ndarray
@@ -242,6 +256,7 @@ class IDSolution:
     forces: np.ndarray
     points: np.ndarray
     exitflag: int
+    joint_limits: bool = False
 
 
 def _root_velocities_are_world_twist(root, probes: int = 3, tol: float = 1.0e-12) -> bool:
@@ -313,9 +328,12 @@ class _QPLayout:
     R_stance: np.ndarray  # (n_stance, 3, 3) view of T_stance: their rotations
     p_stance: np.ndarray  # (n_stance, 3) view of T_stance: their positions
     corners: np.ndarray  # (n_stance, 4, 3) the contact points in the sole frames
-    lo: np.ndarray  # (n_eq + 5 k,)
+    lo: np.ndarray  # (n_eq + 5 k,) view of lo_b[nx:]
     hi: np.ndarray
-    sense: np.ndarray  # int32: 5 (equality) on the first n_eq rows
+    sense: np.ndarray  # int32: 5 (equality) on the first n_eq rows; view of sense_b[nx:]
+    lo_b: np.ndarray  # (nx + n_eq + 5 k,): simple bounds on x (DAQP's convention: first), then lo
+    hi_b: np.ndarray
+    sense_b: np.ndarray
     H_force: np.ndarray  # (nf, nf) constant part of the force Hessian: 2 w_com S^T S
     diag: np.ndarray  # (nx,) regularisation and posture diagonal of H
     A_task: np.ndarray  # (n_task, n) motion-task rows: 6 per swing foot, 3 torso, 3 base
@@ -410,6 +428,11 @@ class InverseDynamicsController:
                         self._w_posture[k] = gains.w_posture_legs
                 bn = bn.getParentBodyNode()
         self._tau_max = lim.copy()
+        # joint position limits [rad] (inf = none); enforced as acceleration bounds if the horizon is > 0
+        self._q_lo = np.asarray(skeleton.getPositionLowerLimits(), dtype=float)[6:]
+        self._q_hi = np.asarray(skeleton.getPositionUpperLimits(), dtype=float)[6:]
+        if np.any(self._q_lo > self._q_hi):
+            raise ValueError("skeleton: a joint has a position lower limit above its upper limit")
         self._tau_min = -self._tau_max
         self._mu = float(friction)
         self._world = dart.dynamics.Frame.World()
@@ -479,8 +502,10 @@ class InverseDynamicsController:
         n_eq = 6 + 6 * ns
         n_task = 6 * (2 - ns) + 6
         A = np.zeros((n_eq + 5 * k, nx))
-        lo = np.zeros(n_eq + 5 * k)
-        hi = np.zeros(n_eq + 5 * k)
+        # simple bounds on x first (only the joint accelerations' are finite: set per call), then the rows
+        lo_b, hi_b = np.full(nx + n_eq + 5 * k, -_INF), np.full(nx + n_eq + 5 * k, _INF)
+        lo, hi = lo_b[nx:], hi_b[nx:]
+        lo[:], hi[:] = 0.0, 0.0
         mu = self._mu
         for j in range(k):
             r, ix, iy, iz = n_eq + 5 * j, 3 * j, 3 * j + 1, 3 * j + 2
@@ -492,7 +517,8 @@ class InverseDynamicsController:
             A[r + 4, iz] = 1.0
             lo[r : r + 5] = (-_INF, 0.0, -_INF, 0.0, g.min_normal_force / self._mass)
             hi[r : r + 5] = (0.0, _INF, 0.0, _INF, _INF)
-        sense = np.zeros(n_eq + 5 * k, dtype=np.int32)
+        sense_b = np.zeros(nx + n_eq + 5 * k, dtype=np.int32)
+        sense = sense_b[nx:]
         sense[:n_eq] = 5  # equality
         S = np.tile(np.eye(3), (1, k))  # the CoM task: sum phi = S phi
         w_task = np.zeros(n_task)
@@ -520,7 +546,7 @@ class InverseDynamicsController:
             J_stance=J_stance, Jd_stance=np.zeros((6 * ns, n)),
             T_stance=T_stance, R_stance=R_stance, p_stance=p_stance,
             corners=np.array([c for c, s in zip(self._corners, stance) if s]).reshape(ns, 4, 3),
-            lo=lo, hi=hi, sense=sense,
+            lo=lo, hi=hi, sense=sense, lo_b=lo_b, hi_b=hi_b, sense_b=sense_b,
             H_force=2.0 * g.w_com * (S.T @ S),
             diag=2.0 * np.concatenate([np.full(nf, g.w_force), np.full(6, g.w_qdd), self._w_posture + g.w_qdd]),
             A_task=A_task, b_task=np.zeros(n_task), w_task=w_task, Jc=Jc, views=views,
@@ -661,8 +687,22 @@ class InverseDynamicsController:
         hi = lay.hi
         V.hi_eq[:] = V.lo_eq
         Jc = lay.Jc
-        x, _fval, exitflag, _info = daqp.solve(H, grad, A, hi, lo, lay.sense)
-        exitflag = int(exitflag)
+        hj = g.joint_limit_horizon
+        limited = hj > 0.0
+        if limited:
+            # 2 (q_lim - q - h qd) / h^2 on the joint accelerations (the last n_j variables);
+            # an infinite limit gives an infinite bound, clipped to DAQP's "none"
+            c2, ahead = 2.0 / (hj * hj), q[6:] + hj * qd[6:]
+            nb = nf + n
+            np.clip(c2 * (self._q_hi - ahead), -_INF, _INF, out=lay.hi_b[nf + 6 : nb])
+            np.clip(c2 * (self._q_lo - ahead), -_INF, _INF, out=lay.lo_b[nf + 6 : nb])
+            x, _fval, exitflag, _info = daqp.solve(H, grad, A, lay.hi_b, lay.lo_b, lay.sense_b)
+            exitflag = int(exitflag)
+            if exitflag not in (1, 2):  # no solution with the limits: keep the robot controlled without them
+                limited = False
+        if not limited:
+            x, _fval, exitflag, _info = daqp.solve(H, grad, A, hi, lo, lay.sense)
+            exitflag = int(exitflag)
         if exitflag in (1, 2):
             x = np.asarray(x)
             qdd = x[nf:]
@@ -673,4 +713,5 @@ class InverseDynamicsController:
             f = np.zeros(nf)
             tau = h[6:].copy()
         tau = np.minimum(np.maximum(tau, self._tau_min), self._tau_max)  # = np.clip, cheaper
-        return IDSolution(tau=tau, qdd=qdd, forces=f.reshape(k, 3), points=points, exitflag=exitflag)
+        return IDSolution(tau=tau, qdd=qdd, forces=f.reshape(k, 3), points=points, exitflag=exitflag,
+                          joint_limits=limited)

@@ -259,6 +259,7 @@ def _loop(sc, mode, gp, plan, obstacles, plant, fmu, m, progress, stop_on_fall, 
     prev: dict[str, float] | None = None
     fall_time = None
     stop_at = n
+    joint_limit = (0.0, "", None)  # largest joint-limit excess [rad], its DoF, when [s]
     for k in range(n):
         if k >= stop_at:
             break
@@ -290,6 +291,10 @@ def _loop(sc, mode, gp, plan, obstacles, plant, fmu, m, progress, stop_on_fall, 
             raise
         plant_s += time.perf_counter() - t1
         fmu_s += t1 - t0
+        if not plant.fallen:  # (until a fall, like the obstacle clearance)
+            excess, dof = plant.joint_limit_violation()
+            if excess > joint_limit[0]:
+                joint_limit = (excess, dof, t + h)
         if prev is not None and prev["phase"] == 1 and out["phase"] == 0:  # a touch-down at t
             swing = "right" if prev["support_foot"] == 1 else "left"
             meas = m.rfoot_pos if swing == "right" else m.lfoot_pos
@@ -311,7 +316,8 @@ def _loop(sc, mode, gp, plan, obstacles, plant, fmu, m, progress, stop_on_fall, 
     fell = fall_time is not None
     return CosimRun(sc, mode, gp, plan, obstacles, log, list(plant.events), footsteps,
                     completed=(not fell) and len(log) == n, fell=fell, fall_time=fall_time,
-                    extra={"zmp_feedback": zmp_feedback, "controller": plant.config.controller},
+                    extra={"zmp_feedback": zmp_feedback, "controller": plant.config.controller,
+                           "joint_limit_violation": joint_limit},
                     wall_s=wall, setup_s=setup_s, fmu_s=fmu_s, plant_s=plant_s, fmu_path=Path(fmu_file))
 
 

@@ -116,7 +116,10 @@ the contact forces at the corners of the stance soles being decision variables
 (friction pyramid, unilateral): the CoP is bounded by the forces themselves, so
 the CoP-based ankle limits above (and ``ankle_torque_limit``) do not apply.  The
 QP is solved every ``IDGains.qp_every`` DART steps (default 1: every step) and
-its torques are held in between.  At DART step i = 0..n-1 of a period, with
+its torques are held in between.  It keeps the joints within the URDF's
+position limits (acceleration bounds, ``IDGains.joint_limit_horizon``; the
+velocity controller does not know them): ``joint_limit_violation()`` reports
+how far they are beyond, and the co-simulation summary its largest value.  At DART step i = 0..n-1 of a period, with
 s = T - i dt the time left to the end of the period (where the references are):
 
     CoM    c* = c_ref - s v_ref + s^2/2 a_ref,  cd* = v_ref - s a_ref,  cdd* = a_ref
@@ -589,6 +592,9 @@ class HRP4Plant:
         self._ankles = self._setup_ankles() if self.config.ankle_torque_limit and not self._torque else []
         self._measurement = self._measure()
         self._initial_measurement = self._measurement
+        # joint position limits [rad or m] of the actuated DoFs (for joint_limit_violation)
+        self._q_lo = np.asarray(self._skel.getPositionLowerLimits(), dtype=float)[6:]
+        self._q_hi = np.asarray(self._skel.getPositionUpperLimits(), dtype=float)[6:]
 
     # ------------------------------------------------------------------ construction
     @staticmethod
@@ -868,6 +874,19 @@ class HRP4Plant:
     def measure(self) -> Measurement:
         """Measurement at the current time (the one returned by the last ``step``)."""
         return _copy_measurement(self._measurement)
+
+    def joint_limit_violation(self) -> tuple[float, str]:
+        """How far the joints are beyond their position limits now: the largest excess [rad]
+        and that DoF's name (0.0 and "" when every joint is within its limits).
+
+        The torque controller keeps them within (``IDGains.joint_limit_horizon``); the
+        velocity controller does not enforce them."""
+        q = self._skel.getPositions()[6:]
+        excess = np.maximum(self._q_lo - q, q - self._q_hi)
+        i = int(np.argmax(excess))
+        if not excess[i] > 0.0:
+            return 0.0, ""
+        return float(excess[i]), self._skel.getDof(6 + i).getName()
 
     def apply_push(self, force: Sequence[float], duration: float, body: str = "torso") -> None:
         """Apply ``force`` [N] (world frame) at the CoM of ``body`` for ``duration`` [s].

@@ -89,6 +89,8 @@ def summarize(run: CosimRun) -> dict[str, Any]:
         "obstacle_contacts": sum(e.kind == "obstacle_contact" for e in run.events),
         "sole_sole_contacts": sum(e.kind == "sole_sole_contact" for e in run.events),
         "min_obstacle_clearance": min_obstacle_clearance(run),
+        "joint_limit_violation": dict(zip(("max_rad", "dof", "time"),
+                                          run.extra.get("joint_limit_violation", (0.0, "", None)))),
         "pushes": [{"time": p.time, "force": list(p.force), "duration": p.duration, "body": p.body}
                    for p in run.scenario.pushes],
         "obstacles": [{"center": list(c), "size": list(s)} for c, s in run.obstacles],

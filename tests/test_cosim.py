@@ -190,6 +190,7 @@ MECHANISM_SCALE = 0.78
 def test_reduced_push_torque_plant_nonconvex_recovers_with_a_crossing_step(fmu):
     s = _summary(fmu, "push_recovery", "nonconvex", MECHANISM_SCALE, "torque")
     assert s["completed"] and not s["fell"] and s["qp_infeasible_count"] == 0
+    assert s["joint_limit_violation"]["max_rad"] < 0.02  # the crossing step within the URDF's joint limits
     assert any(f["region_kind"] in ("K2", "K3") and f["qp"] == "nominal" for f in s["footsteps"] if f["t"] > 4.0)
 
 
@@ -209,6 +210,7 @@ MIXED_MECHANISM_SCALE = 0.65
 def test_reduced_pushes_mixed_nonconvex_completes_without_touching_the_obstacle(fmu):
     s = _summary(fmu, "mixed", "nonconvex", MIXED_MECHANISM_SCALE, "torque")
     assert s["completed"] and not s["fell"] and s["qp_infeasible_count"] == 0
+    assert s["joint_limit_violation"]["max_rad"] < 0.02
     assert s["obstacle_contacts"] == 0
     assert "K1b" in [f["region_kind"] for f in s["footsteps"]]
 

@@ -656,3 +656,34 @@ def test_torque_control_disabled_holds_posture():
     for _ in range(20):
         plant.step(refs)
     assert np.max(np.abs(plant.skeleton.getPositions()[6:] - q0)) < 1e-6
+
+
+def _reach_above(plant: HRP4Plant, dz: float, periods: int) -> float:
+    """Ask for the CoM dz [m] above the standing pose (beyond the legs' reach); return the largest
+    joint-limit excess seen [rad] (the run stops early if DART diverges)."""
+    import dataclasses
+
+    refs = TaskReferences.standing(plant.measure())
+    refs = dataclasses.replace(refs, com_pos=refs.com_pos + np.array([0.0, 0.0, dz]))
+    worst = 0.0
+    for _ in range(periods):
+        try:
+            plant.step(refs)
+        except RuntimeError:
+            break
+        worst = max(worst, plant.joint_limit_violation()[0])
+    return worst
+
+
+def test_torque_controller_keeps_the_joints_within_their_limits():
+    """A CoM reference 0.12 m above the knees-bent pose asks for straighter-than-straight knees
+    (URDF knee limit 0.012 rad): with the QP's joint-limit bounds the knees stop at the limit (up to
+    the bounds' small overshoot) and the robot stays up; without them they hyperextend."""
+    plant = _torque_plant()
+    worst = _reach_above(plant, 0.12, 150)
+    print(f"joint limits enforced: max excess {worst:.4f} rad")
+    assert worst < 0.03
+    assert not plant.fallen and plant._last_id.joint_limits
+    assert plant.measure().com_pos[2] > plant.initial_measurement.com_pos[2] + 0.08  # it did rise
+    free = _torque_plant(id_gains=IDGains(joint_limit_horizon=0.0))
+    assert _reach_above(free, 0.12, 150) > 0.1
