@@ -62,8 +62,10 @@ FMU_PARAMETERS: dict[str, type] = {
     "n_steps": int,
     "nonconvex": bool,
     "first_swing_right": bool,
+    "fallback_use_sole": bool,
     "plan_file": str,
     "tail": str,
+    "crossing_swing": str,
     "crossing_regions": bool,
     "qp_solver": str,
 }

@@ -274,3 +274,15 @@ def test_a_plant_that_diverges_ends_the_run_as_a_fall(fmu, monkeypatch):
     monkeypatch.setattr(plant_mod.HRP4Plant, "step", diverging_step)
     s = summarize(run_cosim(load_scenario("push_recovery"), fmu_path=fmu))
     assert s["fell"] and not s["completed"] and abs(s["fall_time"] - 1.5) < 0.011
+
+
+def test_scenario_params_are_exactly_the_fmus_parameters(fmu):
+    """A scenario's [params] accepts every FMU parameter, with its type, and nothing else."""
+    from fmpy import read_model_description
+
+    from cosim.scenario import FMU_PARAMETERS
+
+    fmi_type = {float: "Real", int: "Integer", bool: "Boolean", str: "String"}
+    md = read_model_description(str(fmu))
+    declared = {v.name: v.type for v in md.modelVariables if v.causality == "parameter"}
+    assert {k: fmi_type[t] for k, t in FMU_PARAMETERS.items()} == declared
