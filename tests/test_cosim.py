@@ -160,7 +160,7 @@ def test_obstacle_nonconvex_never_touches_it(fmu):
 # Not reproduced at the paper's full push (see the README's "Results"): on the ideal LIP the push at
 # t = 4 s puts the DCM about 1 cm outside F^k(K2) as well as F^k(K1) (the non-convex scheme keeps a
 # feasible QP up to 0.9x of it; the sole fallback then still recovers it with a crossing step), and
-# the DART HRP-4 falls from 0.81x (torque plant) in both modes; the mixed scenario's two pushes make
+# the DART HRP-4 falls from 0.85x (torque plant) in both modes; the mixed scenario's two pushes make
 # it take two crossing steps and fall. The mechanisms are reproduced at 0.78x (push_recovery) and
 # 0.65x (mixed) (tests below). strict=True:
 # these fail the suite as soon as they start passing, so the README must then be updated.
