@@ -247,6 +247,7 @@ def run_cosim(
 def _loop(sc, mode, gp, plan, obstacles, plant, fmu, m, progress, stop_on_fall, fall_grace_s, wall0, fmu_file,
           zmp_feedback, com_feedback_gain):
     h = gp.sampling_time
+    eta = gp.eta
     n = int(round(sc.duration / h))
     pushes = {}
     for pu in sc.pushes:
@@ -301,7 +302,7 @@ def _loop(sc, mode, gp, plan, obstacles, plant, fmu, m, progress, stop_on_fall, 
             footsteps.append(Footstep(t, prev["next_footstep_x"], prev["next_footstep_y"], swing,
                                       int(prev["used_region_kind"]), int(prev["fallback_qp"]),
                                       (float(meas[0]), float(meas[1]))))
-        log.add({"t": t, **_measured_row(m), **out})
+        log.add({"t": t, **_measured_row(m), **out, **dcm_prediction_error(m_next, out, eta)})
         prev = out
         m = m_next
         if progress is not None:
@@ -316,10 +317,20 @@ def _loop(sc, mode, gp, plan, obstacles, plant, fmu, m, progress, stop_on_fall, 
     fell = fall_time is not None
     return CosimRun(sc, mode, gp, plan, obstacles, log, list(plant.events), footsteps,
                     completed=(not fell) and len(log) == n, fell=fell, fall_time=fall_time,
-                    extra={"zmp_feedback": zmp_feedback, "controller": plant.config.controller,
+                    extra={"zmp_feedback": zmp_feedback, "controller": plant.config.controller, "mass": plant.mass,
                            "joint_limit_violation": joint_limit},
                     wall_s=wall, setup_s=setup_s, fmu_s=fmu_s, plant_s=plant_s, fmu_path=Path(fmu_file))
 
+
+
+def dcm_prediction_error(m_next: Measurement, out: dict[str, float], eta: float) -> dict[str, float]:
+    """How far the plant's DCM x_u = c + c_dot / eta at the end of a sample is from the gait
+    generator's LIP prediction for it (its CoM references, integrated one sample from the measured
+    state) [m]: the plant-model mismatch of that sample (a push shows up here too)."""
+    return {
+        f"dcm_err_{a}": float(m_next.com_pos[i] + m_next.com_vel[i] / eta - out[f"com_ref_{a}"] - out[f"com_ref_v{a}"] / eta)
+        for i, a in enumerate("xy")
+    }
 
 
 def _measured_row(m: Measurement) -> dict[str, float]:

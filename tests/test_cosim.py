@@ -11,6 +11,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from cosim.cli import main as cli_main
@@ -39,8 +40,14 @@ def _summary(fmu: Path, scenario: str, mode: str, push_scale: float = 1.0, contr
         sc = load_scenario(scenario).with_pushes_scaled(push_scale)
         if controller is not None:
             sc = sc.with_settings(plant={"controller": controller})
-        _runs[key] = summarize(run_cosim(sc, mode=mode, fmu_path=fmu))
+        run = run_cosim(sc, mode=mode, fmu_path=fmu)
+        _runs[key] = summarize(run)
+        _logs[key] = {c: run.log.array(c) for c in ("t", "dcm_err_x", "dcm_err_y")}
+        _logs[key].update(eta=run.params.eta, mass=run.extra["mass"])
     return _runs[key]
+
+
+_logs: dict = {}
 
 
 SHORT = """
@@ -286,3 +293,22 @@ def test_scenario_params_are_exactly_the_fmus_parameters(fmu):
     md = read_model_description(str(fmu))
     declared = {v.name: v.type for v in md.modelVariables if v.causality == "parameter"}
     assert {k: fmi_type[t] for k, t in FMU_PARAMETERS.items()} == declared
+
+
+def test_the_plant_departs_from_the_lip_by_the_push_and_little_else(fmu):
+    """log.csv's DCM prediction error (the plant's DCM against the generator's one-sample LIP
+    prediction): in the walk before the push it stays below 1 mm per sample and 2 mm in total (it
+does not drift); over the push's samples
+    it adds up to the push's DCM jump, impulse / (m eta) (the LIP's dv = F dt / m, seen in the DCM
+    as dv / eta)."""
+    s = _summary(fmu, "push_recovery", "nonconvex", MECHANISM_SCALE, "torque")
+    log = _logs[("push_recovery", "nonconvex", MECHANISM_SCALE, "torque")]
+    push = s["pushes"][0]
+    t = log["t"]
+    before = t < push["time"] - 1e-9
+    during = (t > push["time"] - 1e-9) & (t < push["time"] + push["duration"] - 1e-9)
+    for i, a in enumerate("xy"):
+        err = log[f"dcm_err_{a}"]
+        assert abs(err[before].sum()) < 2e-3 and np.abs(err[before]).max() < 1e-3
+        jump = push["force"][i] * push["duration"] / log["mass"] / log["eta"]
+        assert 0.9 * jump < err[during].sum() < 1.05 * jump, (a, err[during].sum(), jump)
