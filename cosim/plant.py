@@ -118,8 +118,9 @@ the CoP-based ankle limits above (and ``ankle_torque_limit``) do not apply.  The
 QP is solved every ``IDGains.qp_every`` DART steps (default 1: every step) and
 its torques are held in between.  It keeps the joints within the URDF's
 position limits (acceleration bounds, ``IDGains.joint_limit_horizon``; the
-velocity controller does not know them): ``joint_limit_violation()`` reports
-how far they are beyond, and the co-simulation summary its largest value.  At DART step i = 0..n-1 of a period, with
+velocity controller clips its joint velocity commands instead):
+``joint_limit_violation()`` reports how far they are beyond, and the
+co-simulation summary its largest value.  At DART step i = 0..n-1 of a period, with
 s = T - i dt the time left to the end of the period (where the references are):
 
     CoM    c* = c_ref - s v_ref + s^2/2 a_ref,  cd* = v_ref - s a_ref,  cdd* = a_ref
@@ -879,8 +880,8 @@ class HRP4Plant:
         """How far the joints are beyond their position limits now: the largest excess [rad]
         and that DoF's name (0.0 and "" when every joint is within its limits).
 
-        The torque controller keeps them within (``IDGains.joint_limit_horizon``); the
-        velocity controller does not enforce them."""
+        Both controllers keep them within: the torque one with acceleration bounds
+        (``IDGains.joint_limit_horizon``), the velocity one by clipping its commands."""
         q = self._skel.getPositions()[6:]
         excess = np.maximum(self._q_lo - q, q - self._q_hi)
         i = int(np.argmax(excess))

@@ -46,7 +46,9 @@ The feet have the largest weight, so that a stance foot is (almost) not asked to
 move; the floating-base part v_b of the solution is discarded: the base motion
 results from DART's contact dynamics.  The joint part is uniformly scaled down if
 any joint would exceed its velocity limit (this keeps the direction of the
-task-space motion).  With the command held over a control period T, the error
+task-space motion), then each joint's command is clipped so that the joint
+reaches at most its position limit by the end of the period (q_lo - q) / T <=
+qdot_j <= (q_hi - q) / T (a joint past a limit is driven back).  With the command held over a control period T, the error
 dynamics of each task are e_{k+1} = (1 - k T) e_k, so gains must satisfy k < 2/T
 (k <= 1/T for no overshoot).
 
@@ -244,6 +246,11 @@ class WholeBodyController:
             raise ValueError(f"velocity_limits: expected {self._nj} positive values")
         self._posture = posture.copy()
         self._vlim = vlim.copy()
+        # joint position limits [rad] (inf = none): the commands never drive a joint past them
+        self._q_lo = np.asarray(skeleton.getPositionLowerLimits(), dtype=float)[6:]
+        self._q_hi = np.asarray(skeleton.getPositionUpperLimits(), dtype=float)[6:]
+        if np.any(self._q_lo > self._q_hi):
+            raise ValueError("skeleton: a joint has a position lower limit above its upper limit")
         self._zero3 = np.zeros(3)
         g = gains
         # constant part of the normal matrix: posture regularisation + damping
@@ -294,4 +301,7 @@ class WholeBodyController:
         ratio = float(np.max(np.abs(qdot) / self._vlim))
         if ratio > 1.0:
             qdot = qdot / ratio
+        if dt > 0.0:  # joint position limits: at most reach them by the end of the period
+            T = substeps * dt
+            np.clip(qdot, (self._q_lo - q_j) / T, (self._q_hi - q_j) / T, out=qdot)
         return qdot

@@ -687,3 +687,14 @@ def test_torque_controller_keeps_the_joints_within_their_limits():
     assert plant.measure().com_pos[2] > plant.initial_measurement.com_pos[2] + 0.08  # it did rise
     free = _torque_plant(id_gains=IDGains(joint_limit_horizon=0.0))
     assert _reach_above(free, 0.12, 150) > 0.1
+
+
+def test_velocity_controller_keeps_the_joints_within_their_limits():
+    """The same reach with the velocity-level controller: its clipped commands stop the knees at
+    their limit (the velocity servo lands within a few mrad of it)."""
+    plant = HRP4Plant(PlantConfig(controller="velocity"))
+    worst = _reach_above(plant, 0.12, 150)
+    print(f"velocity controller: max excess {worst:.4f} rad")
+    assert worst < 0.01
+    assert not plant.fallen
+    assert plant.measure().com_pos[2] > plant.initial_measurement.com_pos[2] + 0.05
