@@ -67,6 +67,16 @@ class Horizon:
         self.box_gain = float(np.abs(self.w).sum())
         self.w.setflags(write=False)  # shared by every iteration's model
 
+    def dcm_row(self, t_k: float) -> np.ndarray:
+        """``w . M(t_k) + t_row(t_k)`` (n_p,) [-]: the coefficients of the footstep vector in the
+        DCM's value when every ZMP sample sits at its box centre, the part of Proposition 1's
+        bounds that moves with the timing (M's rows weighted without forming ``M``)."""
+        c = self.centres
+        sigma = np.minimum(np.maximum(((t_k + c.sample_offsets)[:, None] - c.ramp_starts) / c.ramp_durations,
+                                      0.0), 1.0)
+        return float(np.add.reduce(self.w)) * c.first_anchor[0] + (self.w @ sigma) @ c.anchor_steps + \
+            self.stability.tail_row(t_k)
+
     def at(self, t_k: float) -> HorizonTiming:
         st = self.stability
         return HorizonTiming(self.centres.rows(t_k), st.alpha, st.g, st.tail_row(t_k), self.w0, self.w,

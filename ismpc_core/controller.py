@@ -50,9 +50,18 @@ from .plan import FootstepPlan, other_foot
 from .qp import AxisQPBuilder, QPSolution, solve_qp
 from .regions import ConvexRegion
 from .selection import Selection, select_region
-from .swing import SwingPlan, reach_box, swing_step
+from .swing import (H_START, SwingPlan, crossing_corner, crossing_reach_box, reach_box, route_time,
+                    sweeps_stance_sole, swing_step)
+from .timing import Candidate, Exact, choose_shortening, retimed_swing_clock, shortest_time_left
 
 Mode = Literal["standard", "nonconvex"]
+
+
+def _adapted_route(crossing_swing: str) -> str:
+    """The crossing route of a shortened step: it has no time for the "around" detour, so the
+    shortest route around the stance sole, "tangent"; the other routes stay as they are."""
+    return "tangent" if crossing_swing == "around" else crossing_swing
+
 #: the swing foot's horizontal speed is capped at this multiple of ``swing_max_speed``
 SPEED_CAP_FACTOR = 2.5
 
@@ -71,13 +80,23 @@ class ControllerState:
     warm_key: tuple = ()
     swing: SwingPlan = field(default_factory=SwingPlan)
     swing_step_index: int = -1
+    #: how far the plan's clock runs ahead of ``k delta``: the sum of the touch-downs brought
+    #: forward by the step-timing adaptation (later steps keep their durations) [s]
+    clock_shift: float = 0.0
+    #: the step whose single support was last shortened (0-based; -1: none)
+    adapted_step: int = -1
+    #: the clock shift when the running step ``timing_step`` began [s]
+    step_shift: float = 0.0
+    timing_step: int = -1
+    #: (step, swing duration, elapsed offset) [s] of a re-timed swing (see timing.retimed_swing_clock)
+    swing_clock: tuple[int, float, float] | None = None
 
 
 @dataclass
 class Iteration:
     """Everything known before the QP at ``t_k``: models, sub-regions, F^k, selection."""
 
-    t_k: float
+    t_k: float  # the plan's clock [s]: k delta + the clock shift of the step-timing adaptation
     n: int  # 0-based index of the running step (n_steps after the plan)
     phase: str
     stance_foot: str
@@ -136,6 +155,10 @@ class MPCOutput:
     zmp_box_centre: np.ndarray  # (2,) centre of the current ZMP box [m]
     fallback: str = "none"  # "none" | "sole" | "relaxed": the QP that gave the references
     zmp_box_growth: np.ndarray = field(default_factory=lambda: np.zeros(2))  # (2,) [m], see sole_margin
+    #: the running step's touch-down (after the plan: the last one), adapted or planned [s]
+    touchdown_time: float = 0.0
+    #: the running step's single support was shortened by the step-timing adaptation
+    timing_adapted: bool = False
 
     @property
     def regions(self) -> list[ConvexRegion]:
@@ -265,17 +288,66 @@ class ISMPC:
         self._regions_key, self._regions = key, regions
         return regions
 
+    def _models_at(
+        self, n: int, t_plan: float, stance: np.ndarray, z: np.ndarray
+    ) -> tuple[np.ndarray, tuple[AxisModel, AxisModel]]:
+        """The decision footsteps and both axes' models (steps 2-3) at plan time ``t_plan`` [s]."""
+        pr, st = self.params, self.state
+        decision = self._decision(n, t_plan) if n < self.plan.n_steps else np.zeros(0, dtype=int)
+        lo, hi = self._kin_boxes(n, len(decision))
+        timing = self._horizon.at(t_plan)
+        columns = DecisionColumns.of(timing, decision)
+        models = tuple(
+            AxisModel.build(
+                pr, timing, st.landed[a], self._cand[a, decision], decision, stance[a], lo[a], hi[a], z[a],
+                (pr.footprint_x if a == 0 else pr.footprint_y) / 2, columns,
+            )
+            for a in (0, 1)
+        )
+        return decision, models
+
+    def _swing_clock(self, n: int, t_plan: float) -> tuple[float, float]:
+        """``(elapsed, duration)`` of step ``n``'s swing at plan time ``t_plan`` [s]: the plan's
+        single support, or the re-timed one after a step-timing adaptation."""
+        s, sc = self.plan.steps[n], self.state.swing_clock
+        if sc is not None and sc[0] == n:
+            return t_plan - s.t_ss_start + sc[2], sc[1]
+        return t_plan - s.t_ss_start, s.T_ss
+
+    def _reach(
+        self, n: int, stance: np.ndarray, clock: tuple[float, float], region: ConvexRegion | None = None
+    ) -> tuple[float, float, float, float]:
+        """The swing-reach box (:func:`ismpc_core.swing.reach_box`) for the swing clock ``clock``;
+        with ``region``, of a shortened step: through the stance sole's corner if the tangent
+        route must pass it to get there (:func:`ismpc_core.swing.crossing_reach_box`)."""
+        pr, s = self.params, self.plan.steps[n]
+        foot = self.state.feet_pos[s.swing_foot]
+        if region is not None and _adapted_route(pr.crossing_swing) == "tangent":
+            x0, x1, y0, y1 = region.bounds
+            centre = (stance[0] + 0.5 * (x0 + x1), stance[1] + 0.5 * (y0 + y1))
+            if sweeps_stance_sole(foot, centre, stance, pr.foot_length, pr.foot_width):
+                side = 1.0 if s.swing_foot == "left" else -1.0
+                corner = crossing_corner(centre, stance, side, pr.foot_length, pr.foot_width)
+                return crossing_reach_box(foot, stance, corner, clock[0], clock[1], pr.swing_max_speed,
+                                          pr.min_region_size)
+        return reach_box(foot, stance, clock[0], clock[1], pr.swing_max_speed, pr.min_region_size)
+
     def _reachable(self, regions: list[ConvexRegion], n: int, t_k: float, stance: np.ndarray) -> list[ConvexRegion]:
         """Sub-regions cut to what the swing foot can still reach before touch-down (see
         :func:`ismpc_core.swing.reach_box`); if none is reachable, the sub-regions as they are (the
-        swing then saturates at its speed limit and lands where it gets to)."""
-        pr, s = self.params, self.plan.steps[n]
-        box = reach_box(self.state.feet_pos[s.swing_foot], stance, t_k - s.t_ss_start, s.T_ss,
-                        pr.swing_max_speed, pr.min_region_size)
-        x0, x1, y0, y1 = box
-        if all(x0 <= b[0] and b[1] <= x1 and y0 <= b[2] and b[3] <= y1 for b in (r.bounds for r in regions)):
+        swing then saturates at its speed limit and lands where it gets to). A shortened step's
+        crossing regions are reached along its route (:meth:`_reach`)."""
+        pr = self.params
+        clock = self._swing_clock(n, t_k)
+        if self.state.adapted_step == n:
+            boxes = [self._reach(n, stance, clock, r) for r in regions]
+        else:
+            boxes = [self._reach(n, stance, clock)] * len(regions)
+        if all(x0 <= b[0] and b[1] <= x1 and y0 <= b[2] and b[3] <= y1
+               for (x0, x1, y0, y1), b in zip(boxes, (r.bounds for r in regions))):
             return regions  # everything is still reachable
-        out = [c for c in (r.clipped(*box, min_size=pr.min_region_size) for r in regions) if c is not None]
+        out = [c for c in (r.clipped(*box, min_size=pr.min_region_size) for r, box in zip(regions, boxes))
+               if c is not None]
         return out or regions
 
     def _solve(
@@ -373,7 +445,7 @@ class ISMPC:
             for name, v in (("com_pos", c), ("com_vel", cv), ("zmp", z)):
                 if not np.all(np.isfinite(v)):
                     raise ValueError(f"{name}: must be finite, got {v.tolist()}")
-        t_k = self.time
+        t_k = self.time + st.clock_shift
         n = plan.step_index_at(t_k)
         phase = plan.phase_at(t_k)
         N = plan.n_steps
@@ -384,18 +456,8 @@ class ISMPC:
             stance_foot = plan.support_foot_at(t_k)
             stance_idx = plan.final_index[stance_foot]
         stance = st.landed[:, stance_idx].copy()
-        decision = self._decision(n, t_k) if n < N else np.zeros(0, dtype=int)
+        decision, models = self._models_at(n, t_k, stance, z)
         F = len(decision)
-        lo, hi = self._kin_boxes(n, F)
-        timing = self._horizon.at(t_k)
-        columns = DecisionColumns.of(timing, decision)
-        models = tuple(
-            AxisModel.build(
-                pr, timing, st.landed[a], self._cand[a, decision], decision, stance[a], lo[a], hi[a], z[a],
-                (pr.footprint_x if a == 0 else pr.footprint_y) / 2, columns,
-            )
-            for a in (0, 1)
-        )
         u = dcm(c[:2], cv[:2], pr.eta)
         fx, fy = AxisFeasibility.from_model(models[0]), AxisFeasibility.from_model(models[1])
         # timed: decomposition + feasibility check + selection (the reach cut belongs to the
@@ -456,7 +518,15 @@ class ISMPC:
         """One IS-MPC iteration from the measured state (see the module docstring)."""
         t_start = time.perf_counter()
         pr, st = self.params, self.state
+        t_real = self.time
         it = self.prepare(com_pos, com_vel, zmp, obstacles)
+        if it.n != st.timing_step:  # a new step: its single support starts on today's clock
+            st.timing_step, st.step_shift = it.n, st.clock_shift
+        if pr.timing_adaptation and it.selection is not None and not it.selection.feasible and it.phase == "single":
+            shortening = self._timing_search(it, obstacles)
+            if shortening is not None:
+                self._shorten(it, shortening)
+                it = self.prepare(com_pos, com_vel, zmp, obstacles)
         sel, F = it.selection, len(it.decision)
         used = sel.index if sel is not None else None
         if F and used is None:  # every sub-region is blocked: fall back to K-bar, relaxed
@@ -506,8 +576,9 @@ class ISMPC:
         st.zmp = zmp_ref.copy()
         st.k += 1
         N = self.plan.n_steps
+        steps = self.plan.steps
         return MPCOutput(
-            time=it.t_k,
+            time=t_real,
             com_pos_ref=com_ref,
             com_vel_ref=vel_ref,
             com_acc_ref=acc_ref,
@@ -538,7 +609,79 @@ class ISMPC:
             zmp_box_centre=centre,
             fallback=fallback,
             zmp_box_growth=growth,
+            touchdown_time=(steps[min(it.n, N - 1)].t_end - st.clock_shift) if N else 0.0,
+            timing_adapted=st.adapted_step == it.n,
         )
+
+    # -- step-timing adaptation (ismpc_core.timing) --------------------------------------
+    def _timing_search(self, it: Iteration, obstacles: Sequence[Obstacle]) -> float | None:
+        """How much earlier the running step should touch down [s] (rule 2 of
+        :mod:`ismpc_core.timing`), or None. Called in single support when no sub-region is
+        feasible at the planned timing."""
+        pr, st, s = self.params, self.state, self.plan.steps[it.n]
+        left = s.t_end - it.t_k
+        ss_elapsed = (it.t_k - s.t_ss_start) - (st.clock_shift - st.step_shift)  # on the real clock
+        shortest = shortest_time_left(left, ss_elapsed, pr.min_single_support, pr.sampling_time)
+        regions = self._first_step_regions(it.stance, it.stance_foot, obstacles)
+        elapsed, duration = self._swing_clock(it.n, it.t_k)
+        phase = elapsed / duration
+        u = (float(it.dcm[0]), float(it.dcm[1]))
+        axes: dict[float, tuple[AxisFeasibility, AxisFeasibility]] = {}
+
+        def exact(index: int, d: float) -> Exact:
+            if d not in axes:
+                axes[d] = self._axis_feasibility_at(it, self.time + (st.clock_shift + d))
+            cut = regions[index].clipped(
+                *self._reach(it.n, it.stance, retimed_swing_clock(phase, left - d), regions[index]),
+                min_size=pr.min_region_size)
+            if cut is None:
+                return Exact(None, regions[index].bounds, axes[d])
+            return Exact(feasibility_region(*axes[d], cut).margin(u), cut.bounds, axes[d])
+
+        choice = choose_shortening([self._timing_candidate(it, r, phase) for r in regions], u, pr.eta, left,
+                                   shortest, it.axis_feasibility, exact)
+        return None if choice is None else choice.delta_t
+
+    def _axis_feasibility_at(self, it: Iteration, t_plan: float) -> tuple[AxisFeasibility, AxisFeasibility]:
+        """Both axes' F^k data of ``it``'s state at plan time ``t_plan`` [s] (what
+        :meth:`_models_at` then :meth:`AxisFeasibility.from_model` give, without the QP's matrices)."""
+        pr, h = self.params, self._horizon
+        decision = self._decision(it.n, t_plan)
+        lo, hi = self._kin_boxes(it.n, len(decision))
+        row = h.dcm_row(t_plan)
+        return tuple(
+            AxisFeasibility.from_dcm_row(row, h.w0, float(it.zmp[a]), self.state.landed[a], decision,
+                                         float(it.stance[a]), lo[a], hi[a],
+                                         (pr.footprint_x if a == 0 else pr.footprint_y) / 2, h.box_gain)
+            for a in (0, 1)
+        )
+
+    def _timing_candidate(self, it: Iteration, region: ConvexRegion, phase: float) -> Candidate:
+        """``region`` for the timing search, with the time its nearest point needs to be reached
+        along the adapted swing's route (:func:`ismpc_core.swing.route_time`), as time left to
+        touch-down (the re-timed swing moves horizontally for ``1 - max(phase, H_START)`` of the
+        remaining ``1 - phase`` of its clock)."""
+        pr, s = self.params, self.plan.steps[it.n]
+        foot = self.state.feet_pos[s.swing_foot]
+        x0, x1, y0, y1 = region.bounds
+        near = np.array([min(max(foot[0] - it.stance[0], x0), x1), min(max(foot[1] - it.stance[1], y0), y1)])
+        side = 1.0 if s.swing_foot == "left" else -1.0
+        t_route = route_time(foot, it.stance + near, it.stance, side, pr.foot_length, pr.foot_width,
+                             _adapted_route(pr.crossing_swing), pr.swing_max_speed)
+        return Candidate(region.priority, region.bounds,
+                         t_route * (1.0 - phase) / max(1.0 - max(phase, H_START), 1e-9))
+
+    def _shorten(self, it: Iteration, d: float) -> None:
+        """Bring the running step's touch-down ``d`` seconds forward: the plan's clock runs ``d``
+        further ahead (later steps keep their durations), and the swing is re-timed from its
+        current phase so that it lands at the new touch-down."""
+        st, s = self.state, self.plan.steps[it.n]
+        elapsed, duration = self._swing_clock(it.n, it.t_k)
+        st.clock_shift = st.clock_shift + d
+        t_new = self.time + st.clock_shift
+        e, T = retimed_swing_clock(elapsed / duration, s.t_end - t_new)
+        st.swing_clock = (it.n, T, e - (t_new - s.t_ss_start))
+        st.adapted_step = it.n
 
     def _update_feet(self, n: int, t_k: float, phase: str, stance: np.ndarray, steps_xy: np.ndarray) -> None:
         """Advance the feet references to t_k + delta; record touch-downs."""
@@ -553,11 +696,14 @@ class ISMPC:
             st.swing_step_index = n
         foot = s.swing_foot
         side = 1.0 if foot == "left" else -1.0
+        elapsed, duration = self._swing_clock(n, t_k)
+        # a shortened step has no time for the detour: the shortest route around the stance sole
+        route = _adapted_route(pr.crossing_swing) if st.adapted_step == n else pr.crossing_swing
         p, v = swing_step(
             st.feet_pos[foot], st.feet_vel[foot], steps_xy[0], stance, side,
-            t_k - s.t_ss_start, s.T_ss, pr.sampling_time, pr.step_height,
+            elapsed, duration, pr.sampling_time, pr.step_height,
             pr.foot_length, pr.foot_width, st.swing, SPEED_CAP_FACTOR * pr.swing_max_speed,
-            pr.crossing_swing == "around",
+            route,
         )
         st.feet_pos[foot], st.feet_vel[foot] = p, v
         st.feet_vel[other_foot(foot)] = np.zeros(3)

@@ -46,16 +46,36 @@ class AxisFeasibility:
     def from_model(cls, m: AxisModel) -> "AxisFeasibility":
         w0, w = m.zmp_weights()
         const = float(w0 * m.z0 + w @ m.m_known + m.t_known)  # (Python floats from here: exact, faster)
-        gain = m.box_gain
-        spread = m.half_box * gain
-        if m.F == 0:
+        return cls._of(const, m.footstep_gains, m.stance, m.kin_lo, m.kin_hi, m.half_box, m.box_gain)
+
+    @classmethod
+    def from_dcm_row(
+        cls, row: np.ndarray, w0: float, z0: float, p: np.ndarray, decision: np.ndarray, stance: float,
+        kin_lo: np.ndarray, kin_hi: np.ndarray, half_box: float, box_gain: float,
+    ) -> "AxisFeasibility":
+        """The same from ``row = w . M + t_row`` (:meth:`ismpc_core.axis_model.Horizon.dcm_row`),
+        ``x_u``'s coefficients of the footstep vector ``p`` [-]: what :meth:`from_model` computes
+        without building the QP's matrices (the step-timing search evaluates F^k at several
+        timings)."""
+        pk = np.array(p, dtype=float)
+        pk[decision] = 0.0
+        return cls._of(float(w0 * z0 + row @ pk), row[decision], stance, kin_lo, kin_hi, half_box, box_gain)
+
+    @classmethod
+    def _of(
+        cls, const: float, cf: np.ndarray, stance: float, kin_lo: np.ndarray, kin_hi: np.ndarray, half_box: float,
+        gain: float,
+    ) -> "AxisFeasibility":
+        """``const``: x_u's part from the current ZMP and the fixed footsteps; ``cf``: the
+        coefficients ``d x_u / d f_j`` of the decision footsteps."""
+        spread = half_box * gain
+        if len(cf) == 0:
             return cls(const - spread, const + spread, 0.0, gain)
         # coefficient of every footstep, then of every displacement (reverse cumulative sum)
         # (np.add.reduce / accumulate: what .sum() / np.cumsum compute, without their Python wrappers)
-        cf = m.footstep_gains  # Md^T w + tD
-        const += float(np.add.reduce(cf)) * m.stance
+        const += float(np.add.reduce(cf)) * stance
         c = np.add.accumulate(cf[::-1])[::-1]
-        at_lo, at_hi = c[1:] * m.kin_lo[1:], c[1:] * m.kin_hi[1:]
+        at_lo, at_hi = c[1:] * kin_lo[1:], c[1:] * kin_hi[1:]
         lo = float(np.add.reduce(np.minimum(at_lo, at_hi)))
         hi = float(np.add.reduce(np.maximum(at_lo, at_hi)))
         return cls(const - spread + lo, const + spread + hi, float(c[0]), gain)

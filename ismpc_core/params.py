@@ -12,6 +12,10 @@ Notation (paper, Sect. III):
     d_a     kinematic box K-bar size [m]                 -> ``kar_x``, ``kar_y``
     ell     lateral displacement of K-bar [m]            -> ``lateral_displacement``
     beta    footstep tracking weight [-]                 -> ``footstep_weight``
+
+Step-timing adaptation (the paper's future work, Sect. VI; Smaldone et al., RA-L 2021):
+    lambda  exp(-eta (t_s - t_k)), t_s the running step's touch-down [-]
+    T_ss,min shortest single support of an adapted step [s] -> ``min_single_support``
 """
 
 from __future__ import annotations
@@ -23,8 +27,8 @@ from typing import Literal
 
 TailKind = Literal["anticipative", "truncated", "periodic"]
 _TAILS = ("anticipative", "truncated", "periodic")
-_FLAGS = ("fallback_use_sole",)
-_CROSSING_SWINGS = ("around", "direct")
+_FLAGS = ("fallback_use_sole", "timing_adaptation")
+_CROSSING_SWINGS = ("around", "tangent", "direct")
 
 
 @dataclass(frozen=True)
@@ -68,21 +72,29 @@ class ISMPCParams:
     swing_max_speed: float = 1.5
     tail: TailKind = "anticipative"
     #: swing path of a crossing step: "around" the stance sole (x first, then y: the soles
-    #: never overlap) or "direct" (straight; the swing sole passes over the stance sole's
-    #: footprint, as a simulator without self-collision allows), see ismpc_core.swing
-    crossing_swing: Literal["around", "direct"] = "around"
+    #: never overlap), "tangent" (the shortest route around it, both axes at once; what a step
+    #: shortened by the timing adaptation uses in place of "around") or "direct" (straight; the
+    #: swing sole passes over the stance sole's footprint, as a simulator without
+    #: self-collision allows), see ismpc_core.swing
+    crossing_swing: Literal["around", "tangent", "direct"] = "around"
     #: weight of the slack on the stability constraint in the infeasible fallback QP
     fallback_slack_weight: float = 1.0e8
     #: outside every F^k, first let the ZMP use the sole beyond the d_z box (up to its
     #: edges) with the stability constraint kept hard; only if that is not enough soften it
     fallback_use_sole: bool = True
+    #: when no sub-region is feasible at the planned timing, shorten the running step's single
+    #: support, jointly with the choice of sub-region (:mod:`ismpc_core.timing`); off = the paper
+    timing_adaptation: bool = False
+    #: an adapted single support lasts at least this long [s]
+    min_single_support: float = 0.2
 
     def __post_init__(self) -> None:
         positive = (
             "com_height gravity footprint_x footprint_y sampling_time control_horizon "
             "preview_horizon step_duration double_support_duration "
             "initial_double_support_duration kar_x kar_y crossing_x crossing_y "
-            "foot_length foot_width min_region_size footstep_weight fallback_slack_weight swing_max_speed"
+            "foot_length foot_width min_region_size footstep_weight fallback_slack_weight swing_max_speed "
+            "min_single_support"
         ).split()
         for f in dataclasses.fields(self):
             v = getattr(self, f.name)

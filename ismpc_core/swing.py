@@ -22,18 +22,28 @@ go straight to the target like any other step: the swing sole then sweeps
 over the stance sole's footprint, which a real robot's legs would not allow
 but a simulator without self-collision (DART's default) does; it halves the
 path and its accelerations, and is what a swing planner unaware of crossing
-steps does. Distances are in the stance foot's
+steps does. ``"tangent"`` takes the shortest route that keeps the soles apart:
+while the straight line to the target would sweep the swing sole over the
+stance sole, the lateral motion aims at the nearer corner (toe for a target in
+front, heel behind) of the stance sole inflated by the swing sole and
+``CROSSING_CLEARANCE``, the longitudinal one at the target; once the line clears
+the sole, both aim at the target. Both axes move from the start, so the route is
+about as short as the direct one; it is what a shortened crossing step uses
+(:mod:`ismpc_core.timing`). Distances are in the stance foot's
 frame (yaw 0), ``side`` = +1 if the swing foot is the left one.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
 #: fraction of the remaining horizontal window given to the x motion of a crossing step
 CROSSING_X_FRACTION = 0.6
+#: gap kept between the two soles by the tangent crossing route [m]
+CROSSING_CLEARANCE = 0.02
 LIFT = 0.35  # rise / descent fraction of the single support
 H_START, H_END = 0.15, 0.85  # horizontal motion window (fractions of the single support)
 
@@ -94,6 +104,57 @@ def needs_crossing(
     return bool(inside_band and lateral_start >= lateral_target and passes_x)
 
 
+def sweeps_stance_sole(
+    pos: np.ndarray, target: np.ndarray, stance: np.ndarray, foot_length: float, foot_width: float
+) -> bool:
+    """True if the swing sole, moved straight from ``pos`` to ``target``, would overlap the stance
+    sole on the way: the segment of the sole centres crosses the open box ``|dx| < foot_length,
+    |dy| < foot_width`` around the stance centre (two equal soles, yaw 0; Liang-Barsky clip)."""
+    p = (float(pos[0] - stance[0]), float(pos[1] - stance[1]))
+    d = (float(target[0] - pos[0]), float(target[1] - pos[1]))
+    hx, hy = foot_length - 1e-9, foot_width - 1e-9
+    tx, ty = p[0] + d[0], p[1] + d[1]
+    if abs(tx) < hx and abs(ty) < hy:  # the target overlaps a little (a footstep at K2/K3's edge):
+        hx = abs(tx)  # that much overlap is the footstep's, not the route's
+    t0, t1 = 0.0, 1.0
+    for a, half in ((0, hx), (1, hy)):
+        if d[a] == 0.0:
+            if abs(p[a]) >= half:
+                return False
+            continue
+        ta, tb = (-half - p[a]) / d[a], (half - p[a]) / d[a]
+        t0, t1 = max(t0, min(ta, tb)), min(t1, max(ta, tb))
+        if t0 >= t1:
+            return False
+    return True
+
+
+def crossing_corner(
+    target: np.ndarray, stance: np.ndarray, side: float, foot_length: float, foot_width: float
+) -> tuple[float, float]:
+    """The corner of the stance sole, inflated by the swing sole and ``CROSSING_CLEARANCE``, that
+    a crossing step passes: toe for a target in front, heel behind, on the swing foot's side [m]."""
+    fwd = 1.0 if target[0] >= stance[0] else -1.0
+    return (float(stance[0] + fwd * (foot_length + CROSSING_CLEARANCE)),
+            float(stance[1] + side * (foot_width + CROSSING_CLEARANCE)))
+
+
+def tangent_aim(
+    pos: np.ndarray, target: np.ndarray, stance: np.ndarray, side: float, foot_length: float, foot_width: float,
+    T: float,
+) -> tuple[tuple[float, float], float]:
+    """Where the tangent route aims now, and in how much time [s] of the ``T`` left: the target in
+    ``T``; or, while the straight line would sweep the stance sole, the corner of the inflated
+    sole on the swing foot's side (toe for a target in front, heel behind) in the share of ``T``
+    that its distance has in the route's length (each leg then runs at the same mean speed)."""
+    if not sweeps_stance_sole(pos, target, stance, foot_length, foot_width):
+        return (float(target[0]), float(target[1])), T
+    corner = crossing_corner(target, stance, side, foot_length, foot_width)
+    l1 = math.hypot(corner[0] - pos[0], corner[1] - pos[1])
+    l2 = math.hypot(target[0] - corner[0], target[1] - corner[1])
+    return corner, T * l1 / max(l1 + l2, 1e-12)
+
+
 def swing_step(
     pos: np.ndarray,
     vel: np.ndarray,
@@ -108,12 +169,13 @@ def swing_step(
     foot_width: float,
     plan: SwingPlan,
     speed_cap: float = np.inf,
-    route_around: bool = True,
+    route: str = "around",
 ) -> tuple[np.ndarray, np.ndarray]:
     """Next (position (3,), velocity (3,)) of the swing foot; ``t_ss`` = time since lift-off [s].
 
-    ``route_around=False``: a crossing step goes straight to its target (the swing
-    sole sweeps over the stance sole's footprint; see the module docstring).
+    ``route``: how a crossing step passes the stance sole, ``"around"`` (x first, then y),
+    ``"tangent"`` (the shortest route around it) or ``"direct"`` (straight over its footprint);
+    see the module docstring.
     The horizontal speed (norm of the velocity, and distance per sample over ``dt``) is
     saturated at ``speed_cap`` [m/s]."""
     s = t_ss / T_ss
@@ -123,11 +185,17 @@ def swing_step(
         new_p[:2], new_v[:2] = pos[:2], 0.0
         return new_p, new_v
     s_end = H_END if s < H_END - 1e-12 else 1.0  # a target still moving late is reached by touch-down
-    if plan.y_start_phase is None and route_around and needs_crossing(pos, target, stance, side, foot_length, foot_width):
+    if route not in ("around", "tangent", "direct"):
+        raise ValueError(f"route: must be 'around', 'tangent' or 'direct', got {route!r}")
+    if plan.y_start_phase is None and route == "around" and needs_crossing(pos, target, stance, side, foot_length, foot_width):
         s0 = max(s, H_START)
         plan.y_start_phase = s0 + CROSSING_X_FRACTION * (s_end - s0)
     acc = plan.acc
-    if plan.y_start_phase is not None and s < plan.y_start_phase:
+    if route == "tangent":
+        T_h = (s_end - s) * T_ss
+        goals, T_aim = tangent_aim(pos, target, stance, side, foot_length, foot_width, T_h)
+        times = (T_aim, T_aim)
+    elif plan.y_start_phase is not None and s < plan.y_start_phase:
         T_x = (plan.y_start_phase - s) * T_ss
         # stay laterally clear of the stance sole until x is past it
         y_hold = stance[1] + side * max((pos[1] - stance[1]) * side, foot_width)
@@ -150,6 +218,22 @@ def swing_step(
     return new_p, new_v
 
 
+def route_time(
+    pos: np.ndarray, target: np.ndarray, stance: np.ndarray, side: float, foot_length: float, foot_width: float,
+    route: str, max_speed: float,
+) -> float:
+    """Horizontal time [s] the swing foot needs from ``pos`` to ``target`` at a mean speed of
+    ``max_speed`` per axis (the model of :func:`reach_box`), along its ``route``: one straight leg,
+    or for a crossing step routed around the stance sole two legs through the corner that
+    :func:`tangent_aim` aims at (the soles must clear each other first: the legs follow each
+    other)."""
+    legs = [(pos, target)]
+    if route != "direct" and sweeps_stance_sole(pos, target, stance, foot_length, foot_width):
+        corner = np.array(crossing_corner(target, stance, side, foot_length, foot_width))
+        legs = [(pos, corner), (corner, target)]
+    return sum(max(abs(float(b[0] - a[0])), abs(float(b[1] - a[1]))) for a, b in legs) / max_speed
+
+
 def reach_box(
     pos: np.ndarray, stance: np.ndarray, t_ss: float, T_ss: float, max_speed: float, min_size: float
 ) -> tuple[float, float, float, float]:
@@ -164,4 +248,18 @@ def reach_box(
     r = max(max_speed * (T_ss - max(t_ss, H_START * T_ss)), 0.0)
     r = max(r, 0.5 * min_size + 1e-9)
     dx, dy = float(pos[0] - stance[0]), float(pos[1] - stance[1])
+    return dx - r, dx + r, dy - r, dy + r
+
+
+def crossing_reach_box(
+    pos: np.ndarray, stance: np.ndarray, corner: tuple[float, float], t_ss: float, T_ss: float, max_speed: float,
+    min_size: float,
+) -> tuple[float, float, float, float]:
+    """:func:`reach_box` for a crossing step on the tangent route: the foot first reaches the
+    sole's ``corner`` (:func:`crossing_corner`), then covers what time is left, per axis, from
+    there (support frame, yaw 0) [m]."""
+    r = max(max_speed * (T_ss - max(t_ss, H_START * T_ss)), 0.0)
+    r -= max(abs(corner[0] - float(pos[0])), abs(corner[1] - float(pos[1])))
+    r = max(r, 0.5 * min_size + 1e-9)
+    dx, dy = corner[0] - float(stance[0]), corner[1] - float(stance[1])
     return dx - r, dx + r, dy - r, dy + r

@@ -26,7 +26,8 @@ def _fly(start, targets, stance, side=-1.0, T_ss=0.7, route_around=True):
     n = int(round(T_ss / DT))
     for i in range(n):
         pos, vel = swing_step(pos, vel, np.asarray(targets(i)), np.asarray(stance), side, i * DT, T_ss, DT,
-                              P.step_height, P.foot_length, P.foot_width, plan, CAP, route_around)
+                              P.step_height, P.foot_length, P.foot_width, plan, CAP,
+                              "around" if route_around else "direct")
         traj.append(pos.copy())
         vels.append(vel.copy())
     return np.array(traj), np.array(vels), plan
