@@ -62,7 +62,8 @@ OUTPUTS: tuple[str, ...] = tuple(
     + ["support_foot", "phase", "step_index", "next_footstep_x", "next_footstep_y", "dcm_x", "dcm_y",
        "region_count", "feasible_count", "selected_region", "selected_region_kind",
        "feas_xu_min", "feas_xu_max", "feas_yu_min", "feas_yu_max", "feas_margin", "qp_status", "solve_time",
-       "fallback_qp", "zmp_box_growth_x", "zmp_box_growth_y", "used_region_kind"]
+       "fallback_qp", "zmp_box_growth_x", "zmp_box_growth_y", "used_region_kind", "touchdown_time",
+       "timing_adapted"]
 )
 N_OBSTACLE_INPUTS = 4
 
@@ -102,6 +103,7 @@ class Footstep:
     region_kind: int  # code of the sub-region in the QP at touch-down (KIND_CODES; selected or fallback's)
     fallback_qp: int  # 0 the paper's QP gave it, 1 / 2 a fallback QP (sole / relaxed, docs/fmu.md)
     measured: tuple[float, float]  # where the plant's sole actually is [m]
+    adapted: bool = False  # its single support was shortened by the step-timing adaptation
 
 
 @dataclass
@@ -301,7 +303,7 @@ def _loop(sc, mode, gp, plan, obstacles, plant, fmu, m, progress, stop_on_fall, 
             meas = m.rfoot_pos if swing == "right" else m.lfoot_pos
             footsteps.append(Footstep(t, prev["next_footstep_x"], prev["next_footstep_y"], swing,
                                       int(prev["used_region_kind"]), int(prev["fallback_qp"]),
-                                      (float(meas[0]), float(meas[1]))))
+                                      (float(meas[0]), float(meas[1])), prev["timing_adapted"] == 1))
         log.add({"t": t, **_measured_row(m), **out, **dcm_prediction_error(m_next, out, eta)})
         prev = out
         m = m_next

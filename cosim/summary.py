@@ -57,6 +57,49 @@ def min_obstacle_clearance(run: CosimRun) -> float | None:
     return None if math.isinf(best) else float(best)
 
 
+def clock_shifts(run: CosimRun) -> np.ndarray:
+    """How far the FMU's plan clock ran ahead of real time at the start of each sample [s]: the
+    touch-downs brought forward by the step-timing adaptation (0 without it), read off the
+    previous sample's ``touchdown_time`` against the plan."""
+    log, plan = run.log, run.plan
+    n = len(log)
+    shift = np.zeros(n)
+    if not plan.n_steps or n < 2:
+        return shift
+    ends = np.array([s.t_end for s in plan.steps])
+    idx = np.clip(log.array("step_index").astype(int), 1, plan.n_steps) - 1
+    shift[1:] = ends[idx[:-1]] - log.array("touchdown_time")[:-1]
+    return np.maximum(shift, 0.0)
+
+
+def timing_adaptations(run: CosimRun) -> dict[str, Any]:
+    """Steps whose single support the timing adaptation shortened, and the largest shortening [s]."""
+    if not len(run.log):
+        return {"count": 0, "max_shortening_s": 0.0}
+    shift = clock_shifts(run)
+    step = run.log.array("step_index").astype(int)
+    per_step = {}
+    for i in range(1, len(shift)):
+        d = shift[i] - shift[i - 1]
+        if d > 1e-12:
+            per_step[int(step[i - 1])] = per_step.get(int(step[i - 1]), 0.0) + float(d)
+    return {"count": len(per_step), "max_shortening_s": max(per_step.values(), default=0.0)}
+
+
+def swing_peaks(run: CosimRun) -> dict[str, float]:
+    """Peak horizontal speed [m/s] and acceleration [m/s^2] of the feet references (the swing's)."""
+    log, h = run.log, run.params.sampling_time
+    if len(log) < 2:
+        return {"speed": 0.0, "acceleration": 0.0}
+    speed = acc = 0.0
+    for f in ("l", "r"):
+        v = np.column_stack([log.array(f"{f}foot_ref_vx"), log.array(f"{f}foot_ref_vy")])
+        speed = max(speed, float(np.max(np.hypot(v[:, 0], v[:, 1]))))
+        a = np.diff(v, axis=0) / h
+        acc = max(acc, float(np.max(np.hypot(a[:, 0], a[:, 1]))))
+    return {"speed": speed, "acceleration": acc}
+
+
 def summarize(run: CosimRun) -> dict[str, Any]:
     log = run.log
     t = log.array("t")
@@ -82,10 +125,12 @@ def summarize(run: CosimRun) -> dict[str, Any]:
         "footsteps": [
             {"t": round(f.t, 3), "x": round(f.x, 4), "y": round(f.y, 4), "foot": f.foot, "region_kind": k,
              "qp": QP_NAMES[f.fallback_qp], "measured_x": round(f.measured[0], 4),
-             "measured_y": round(f.measured[1], 4)}
+             "measured_y": round(f.measured[1], 4), "timing_adapted": f.adapted}
             for f, k in zip(run.footsteps, kinds)
         ],
         "crossing_steps": sum(k in ("K2", "K3") for k in kinds),
+        "timing_adaptations": timing_adaptations(run),
+        "swing_reference_peak": swing_peaks(run),
         "obstacle_contacts": sum(e.kind == "obstacle_contact" for e in run.events),
         "sole_sole_contacts": sum(e.kind == "sole_sole_contact" for e in run.events),
         "min_obstacle_clearance": min_obstacle_clearance(run),
@@ -126,6 +171,10 @@ def mpc_view(run: CosimRun, k: int) -> Iteration:
     st.landed = landed_vector(run, k)
     log = run.log
     c = log.columns
+    if k > 0 and run.params.timing_adaptation:  # the plan's clock as the FMU had it (its swing clock
+        st.clock_shift = float(clock_shifts(run)[k])  # is not logged: the reach cut uses the plan's)
+        if c["timing_adapted"][k - 1] == 1:
+            st.adapted_step = st.timing_step = int(c["step_index"][k - 1]) - 1
     if k > 0:  # the generator's feet references at t_k are its outputs of the previous sample
         for f in ("l", "r"):
             st.feet_pos["left" if f == "l" else "right"] = np.array(
@@ -143,7 +192,7 @@ def mpc_view(run: CosimRun, k: int) -> Iteration:
 def zmp_box_centres(run: CosimRun) -> np.ndarray:
     """(n, 2) centre of the moving ZMP box at every logged sample, with the landed footsteps [m]."""
     plan = run.plan
-    t = run.log.array("t")
+    t = run.log.array("t") + clock_shifts(run)
     M = centre_rows(plan.anchor_weights, plan.ramp_starts, plan.ramp_durations, t)
     landed = landed_vector(run, len(t))
     return np.column_stack([M @ landed[0], M @ landed[1]])

@@ -37,7 +37,7 @@ from pythonfmu.enums import Fmi2Status
 from nonconvex_ismpc_core import ISMPC, KIND_CODES, FootstepPlan, ISMPCParams, MPCOutput, Obstacle
 
 #: Version of the FMU state layout (bumped when the pickled snapshot changes).
-STATE_VERSION = 2  # 2: ControllerState.warm_dual (multipliers of the sole QP, its warm start)
+STATE_VERSION = 3  # 2: ControllerState.warm_dual (sole QP warm start); 3: the step-timing adaptation's clock
 N_OBSTACLES = 4
 #: Longest communication step, in MPC samples (a huge step size would block the host for hours).
 MAX_SUBSTEPS = 10_000
@@ -132,7 +132,7 @@ PARAM_FIELDS = (
     "step_duration double_support_duration initial_double_support_duration kar_x kar_y "
     "lateral_displacement crossing_x crossing_y foot_length foot_width obstacle_margin "
     "min_region_size footstep_weight step_height fallback_slack_weight crossing_offset_y "
-    "zmp_centering_weight swing_max_speed"
+    "zmp_centering_weight swing_max_speed min_single_support"
 ).split()
 
 
@@ -140,7 +140,8 @@ def ismpc_params(p: dict[str, Any]) -> ISMPCParams:
     """ISMPCParams from the FMU parameters (its ValueError names the field = the FMU parameter)."""
     values = {name: float(p[name]) for name in PARAM_FIELDS}
     return ISMPCParams(tail=str(p["tail"]), crossing_swing=str(p["crossing_swing"]),
-                       fallback_use_sole=bool(p["fallback_use_sole"]), **values)
+                       fallback_use_sole=bool(p["fallback_use_sole"]),
+                       timing_adaptation=bool(p["timing_adaptation"]), **values)
 
 
 def initial_feet(p: dict[str, Any]) -> tuple[tuple[float, float], tuple[float, float]]:
@@ -339,6 +340,11 @@ def fallback(r: StepResult) -> tuple[float | int, ...]:
             KIND_CODES.get(used, KIND_CODES["piece"]))
 
 
+def step_timing(r: StepResult) -> tuple[float | int, ...]:
+    o = r.last
+    return float(o.touchdown_time), int(o.timing_adapted)
+
+
 def solve_time(r: StepResult) -> tuple[float, ...]:
     return (r.solve_time,)
 
@@ -349,6 +355,7 @@ def rest_outputs(params: ISMPCParams, plan: FootstepPlan) -> list[float | int]:
     mx, my = 0.5 * (lf[0] + rf[0]), 0.5 * (lf[1] + rf[1])
     nxt = plan.steps[0].target if plan.steps else (mx, my)
     out: dict[str, float | int] = {n: 0.0 for n in ALL_REAL_OUTPUTS}
+    out.update(touchdown_time=plan.steps[0].t_end if plan.steps else 0.0)
     out.update(com_ref_x=mx, com_ref_y=my, com_ref_z=params.com_height, zmp_ref_x=mx, zmp_ref_y=my,
                lfoot_ref_x=lf[0], lfoot_ref_y=lf[1], rfoot_ref_x=rf[0], rfoot_ref_y=rf[1],
                next_footstep_x=nxt[0], next_footstep_y=nxt[1], dcm_x=mx, dcm_y=my,
@@ -356,7 +363,7 @@ def rest_outputs(params: ISMPCParams, plan: FootstepPlan) -> list[float | int]:
     out.update(support_foot=FOOT_CODES[plan.support_foot_at(0.0)], phase=PHASE_CODES["double"], step_index=0,
                region_count=0, feasible_count=0, selected_region=0, selected_region_kind=KIND_CODES["none"],
                qp_status=QP_STATUS_CODES["optimal"], fallback_qp=FALLBACK_CODES["none"],
-               used_region_kind=KIND_CODES["none"])
+               used_region_kind=KIND_CODES["none"], timing_adapted=0)
     return [out[n] for n in OUTPUT_NAMES]
 
 
@@ -409,6 +416,12 @@ OUTPUT_GROUPS: tuple[OutputGroup, ...] = (
         Port("zmp_box_growth_y", float, "m", "growth of the ZMP box half width y in the fallback QP [m]"),
         Port("used_region_kind", int, "", "kind of the sub-region in the QP (selected, or the least infeasible in a fallback), codes as selected_region_kind"),
     )),
+    OutputGroup(step_timing, (
+        Port("touchdown_time", float, "s", "touch-down of the running step (after the plan: of the last one), "
+             "as adapted by the step-timing adaptation or as planned [s]"),
+        Port("timing_adapted", int, "", "1 when the running step's single support was shortened "
+             "(timing_adaptation), 0 otherwise"),
+    )),
     OutputGroup(solve_time, (Port("solve_time", float, "s", "wall time of the MPC iterations of the last doStep [s] (not reproducible)"),)),
 )
 ALL_REAL_OUTPUTS = tuple(p.name for g in OUTPUT_GROUPS for p in g.ports if p.kind is float)
@@ -458,7 +471,7 @@ class NonConvexISMPC(Fmi2Slave):
     - support_foot, phase, step_index, next_footstep_{x,y}, dcm_{x,y}
     - region_count, feasible_count, selected_region, selected_region_kind
     - feas_{xu_min,xu_max,yu_min,yu_max}, feas_margin, qp_status
-    - fallback_qp, zmp_box_growth_{x,y}, used_region_kind, solve_time
+    - fallback_qp, zmp_box_growth_{x,y}, used_region_kind, touchdown_time, timing_adapted, solve_time
     @endsystem
 
     A ``doStep(t, h)`` with ``h = m * sampling_time`` runs ``m`` MPC iterations:
@@ -513,10 +526,15 @@ class NonConvexISMPC(Fmi2Slave):
         P(Port("swing_max_speed", float, "m/s", "swing-foot reach: first footstep within this speed x time to touch-down"),
           d.swing_max_speed)
         P(Port("tail", str, "", "stability-constraint tail: anticipative, truncated or periodic"), d.tail)
-        P(Port("crossing_swing", str, "", "swing path of a crossing step: around (the stance sole) or direct"),
-          d.crossing_swing)
+        P(Port("crossing_swing", str, "", "swing path of a crossing step: around (the stance sole), tangent "
+               "(the shortest route around it) or direct"), d.crossing_swing)
         P(Port("fallback_use_sole", bool, "", "outside every F^k, first let the ZMP use the whole sole (stability kept hard)"),
           d.fallback_use_sole)
+        P(Port("timing_adaptation", bool, "", "when no sub-region is feasible, shorten the running step's single "
+               "support jointly with the sub-region (the paper's future work; false: the paper's method)"),
+          d.timing_adaptation)
+        P(Port("min_single_support", float, "s", "shortest single support of a step shortened by timing_adaptation"),
+          d.min_single_support)
         P(Port("nonconvex", bool, "", "true: non-convex IS-MPC (KAR decomposition); false: standard IS-MPC (K-bar only)"), True)
         P(Port("crossing_regions", bool, "", "in non-convex mode, include the crossing regions K2, K3"), True)
         P(Port("qp_solver", str, "", "QP solver: daqp (default, direct) or a qpsolvers backend name"), "daqp")
