@@ -32,7 +32,6 @@ from __future__ import annotations
 import copy
 import math
 import time
-from dataclasses import dataclass, field
 from typing import Literal, Sequence
 
 #: extra ZMP-box growth of the sole fallback beyond the closed-form minimum, so that the
@@ -43,138 +42,24 @@ import numpy as np
 
 from .axis_model import AxisModel, DecisionColumns, Horizon
 from .decomposition import Obstacle, canonical_to_support_frame, decompose_for_support, kbar
-from .feasibility import AxisFeasibility, FeasibilityRegion, box_growth_needed, feasibility_region
+from .feasibility import AxisFeasibility, box_growth_needed, feasibility_region
 from .lip import discrete_lip, dcm, lip_acceleration
 from .params import ISMPCParams
 from .plan import FootstepPlan, other_foot
 from .qp import AxisQPBuilder, QPSolution, solve_qp
 from .regions import ConvexRegion
-from .selection import Selection, select_region
-from .swing import (H_START, SwingPlan, crossing_corner, crossing_reach_box, reach_box, route_time,
-                    sweeps_stance_sole, swing_step)
-from .timing import Candidate, Exact, choose_shortening, retimed_swing_clock, shortest_time_left
+from .selection import select_region
+from .swing import SwingPlan, crossing_corner, crossing_reach_box, reach_box, sweeps_stance_sole, swing_step
+from .timing_search import StepTimingSearch, adapted_route
+from .iteration import ControllerState, Iteration, MPCOutput  # noqa: F401  (re-exported)
 
 Mode = Literal["standard", "nonconvex"]
-
-
-def _adapted_route(crossing_swing: str) -> str:
-    """The crossing route of a shortened step: it has no time for the "around" detour, so the
-    shortest route around the stance sole, "tangent"; the other routes stay as they are."""
-    return "tangent" if crossing_swing == "around" else crossing_swing
 
 #: the swing foot's horizontal speed is capped at this multiple of ``swing_max_speed``
 SPEED_CAP_FACTOR = 2.5
 
 
-@dataclass
-class ControllerState:
-    """Everything that changes between two ``step`` calls."""
-
-    k: int
-    landed: np.ndarray  # (2, n_p) footstep vectors (x row, y row): initial feet + landed targets [m]
-    feet_pos: dict[str, np.ndarray]  # foot reference positions (3,) [m]
-    feet_vel: dict[str, np.ndarray]  # (3,) [m/s]
-    zmp: np.ndarray  # last ZMP reference (2,) [m], used when no measurement is given
-    warm: dict[str, np.ndarray | None] = field(default_factory=dict)  # previous QP solutions
-    warm_dual: dict[str, np.ndarray | None] = field(default_factory=dict)  # their multipliers (sole QP)
-    warm_key: tuple = ()
-    swing: SwingPlan = field(default_factory=SwingPlan)
-    swing_step_index: int = -1
-    #: how far the plan's clock runs ahead of ``k delta``: the sum of the touch-downs brought
-    #: forward by the step-timing adaptation (later steps keep their durations) [s]
-    clock_shift: float = 0.0
-    #: the step whose single support was last shortened (0-based; -1: none)
-    adapted_step: int = -1
-    #: the clock shift when the running step ``timing_step`` began [s]
-    step_shift: float = 0.0
-    timing_step: int = -1
-    #: (step, swing duration, elapsed offset) [s] of a re-timed swing (see timing.retimed_swing_clock)
-    swing_clock: tuple[int, float, float] | None = None
-
-
-@dataclass
-class Iteration:
-    """Everything known before the QP at ``t_k``: models, sub-regions, F^k, selection."""
-
-    t_k: float  # the plan's clock [s]: k delta + the clock shift of the step-timing adaptation
-    n: int  # 0-based index of the running step (n_steps after the plan)
-    phase: str
-    stance_foot: str
-    stance: np.ndarray  # f^0 (2,) [m]
-    decision: np.ndarray  # indices into p of the decision footsteps
-    models: tuple[AxisModel, AxisModel]
-    com_pos: np.ndarray
-    com_vel: np.ndarray
-    zmp: np.ndarray
-    dcm: np.ndarray  # (x_u, y_u) [m]
-    axis_feasibility: tuple[AxisFeasibility, AxisFeasibility]
-    regions: list[ConvexRegion]  # first-footstep displacement regions, support frame
-    region_feasibility: list[FeasibilityRegion]  # F^k(K_nu)
-    selection: Selection | None
-    selection_time_s: float = 0.0  # decomposition + feasibility check + selection (not the reach cut) [s]
-
-    def fk(self, index: int | None) -> FeasibilityRegion:
-        """F^k with sub-region ``index`` for the first footstep (``None``/no footstep: none)."""
-        if index is None or not len(self.decision):
-            return feasibility_region(*self.axis_feasibility, None)
-        return self.region_feasibility[index]
-
-
-@dataclass
-class MPCOutput:
-    """References and diagnostics of one iteration (SI units; see docs/architecture.md)."""
-
-    time: float
-    com_pos_ref: np.ndarray
-    com_vel_ref: np.ndarray
-    com_acc_ref: np.ndarray
-    zmp_ref: np.ndarray
-    zmp_vel_ref: np.ndarray
-    lfoot_pos_ref: np.ndarray
-    lfoot_vel_ref: np.ndarray
-    lfoot_yaw_ref: float
-    rfoot_pos_ref: np.ndarray
-    rfoot_vel_ref: np.ndarray
-    rfoot_yaw_ref: float
-    support_foot: str
-    phase: str
-    step_index: int
-    dcm: np.ndarray
-    footsteps: np.ndarray  # (F, 2) predicted footsteps [m]
-    status: str  # "optimal" | "infeasible" | "failed"
-    solve_time_s: float  # the whole iteration [s]
-    selection_time_s: float  # decomposition + feasibility check + selection [s]
-    support_regions: list[ConvexRegion]  # first-footstep displacement sub-regions, support frame
-    stance: np.ndarray  # support foot f^0 (2,) [m]
-    region_feasibility: list[FeasibilityRegion]
-    selected_index: int | None  # None when no sub-region is feasible
-    used_index: int | None  # the sub-region in the QP (selected or least infeasible)
-    feasible_count: int
-    feasibility: FeasibilityRegion  # F^k of the used sub-region (or without footsteps)
-    margin: float  # signed margin of the DCM in ``feasibility`` [m]
-    zmp_box_centre: np.ndarray  # (2,) centre of the current ZMP box [m]
-    fallback: str = "none"  # "none" | "sole" | "relaxed": the QP that gave the references
-    zmp_box_growth: np.ndarray = field(default_factory=lambda: np.zeros(2))  # (2,) [m], see sole_margin
-    #: the running step's touch-down (after the plan: the last one), adapted or planned [s]
-    touchdown_time: float = 0.0
-    #: the running step's single support was shortened by the step-timing adaptation
-    timing_adapted: bool = False
-
-    @property
-    def regions(self) -> list[ConvexRegion]:
-        """The sub-regions in the world frame (positions of the first footstep) [m]."""
-        return [r.translated(self.stance) for r in self.support_regions]
-
-    @property
-    def next_footstep(self) -> np.ndarray:
-        return self.footsteps[0] if len(self.footsteps) else np.full(2, np.nan)
-
-    @property
-    def selected_kind(self) -> str:
-        return self.support_regions[self.selected_index].kind if self.selected_index is not None else "none"
-
-
-class ISMPC:
+class ISMPC(StepTimingSearch):
     """Non-convex IS-MPC gait generator.
 
     Parameters
@@ -322,7 +207,7 @@ class ISMPC:
         route must pass it to get there (:func:`ismpc_core.swing.crossing_reach_box`)."""
         pr, s = self.params, self.plan.steps[n]
         foot = self.state.feet_pos[s.swing_foot]
-        if region is not None and _adapted_route(pr.crossing_swing) == "tangent":
+        if region is not None and adapted_route(pr.crossing_swing) == "tangent":
             x0, x1, y0, y1 = region.bounds
             centre = (stance[0] + 0.5 * (x0 + x1), stance[1] + 0.5 * (y0 + y1))
             if sweeps_stance_sole(foot, centre, stance, pr.foot_length, pr.foot_width):
@@ -613,76 +498,6 @@ class ISMPC:
             timing_adapted=st.adapted_step == it.n,
         )
 
-    # -- step-timing adaptation (ismpc_core.timing) --------------------------------------
-    def _timing_search(self, it: Iteration, obstacles: Sequence[Obstacle]) -> float | None:
-        """How much earlier the running step should touch down [s] (rule 2 of
-        :mod:`ismpc_core.timing`), or None. Called in single support when no sub-region is
-        feasible at the planned timing."""
-        pr, st, s = self.params, self.state, self.plan.steps[it.n]
-        left = s.t_end - it.t_k
-        ss_elapsed = (it.t_k - s.t_ss_start) - (st.clock_shift - st.step_shift)  # on the real clock
-        shortest = shortest_time_left(left, ss_elapsed, pr.min_single_support, pr.sampling_time)
-        regions = self._first_step_regions(it.stance, it.stance_foot, obstacles)
-        elapsed, duration = self._swing_clock(it.n, it.t_k)
-        phase = elapsed / duration
-        u = (float(it.dcm[0]), float(it.dcm[1]))
-        axes: dict[float, tuple[AxisFeasibility, AxisFeasibility]] = {}
-
-        def exact(index: int, d: float) -> Exact:
-            if d not in axes:
-                axes[d] = self._axis_feasibility_at(it, self.time + (st.clock_shift + d))
-            cut = regions[index].clipped(
-                *self._reach(it.n, it.stance, retimed_swing_clock(phase, left - d), regions[index]),
-                min_size=pr.min_region_size)
-            if cut is None:
-                return Exact(None, regions[index].bounds, axes[d])
-            return Exact(feasibility_region(*axes[d], cut).margin(u), cut.bounds, axes[d])
-
-        choice = choose_shortening([self._timing_candidate(it, r, phase) for r in regions], u, pr.eta, left,
-                                   shortest, it.axis_feasibility, exact)
-        return None if choice is None else choice.delta_t
-
-    def _axis_feasibility_at(self, it: Iteration, t_plan: float) -> tuple[AxisFeasibility, AxisFeasibility]:
-        """Both axes' F^k data of ``it``'s state at plan time ``t_plan`` [s] (what
-        :meth:`_models_at` then :meth:`AxisFeasibility.from_model` give, without the QP's matrices)."""
-        pr, h = self.params, self._horizon
-        decision = self._decision(it.n, t_plan)
-        lo, hi = self._kin_boxes(it.n, len(decision))
-        row = h.dcm_row(t_plan)
-        return tuple(
-            AxisFeasibility.from_dcm_row(row, h.w0, float(it.zmp[a]), self.state.landed[a], decision,
-                                         float(it.stance[a]), lo[a], hi[a],
-                                         (pr.footprint_x if a == 0 else pr.footprint_y) / 2, h.box_gain)
-            for a in (0, 1)
-        )
-
-    def _timing_candidate(self, it: Iteration, region: ConvexRegion, phase: float) -> Candidate:
-        """``region`` for the timing search, with the time its nearest point needs to be reached
-        along the adapted swing's route (:func:`ismpc_core.swing.route_time`), as time left to
-        touch-down (the re-timed swing moves horizontally for ``1 - max(phase, H_START)`` of the
-        remaining ``1 - phase`` of its clock)."""
-        pr, s = self.params, self.plan.steps[it.n]
-        foot = self.state.feet_pos[s.swing_foot]
-        x0, x1, y0, y1 = region.bounds
-        near = np.array([min(max(foot[0] - it.stance[0], x0), x1), min(max(foot[1] - it.stance[1], y0), y1)])
-        side = 1.0 if s.swing_foot == "left" else -1.0
-        t_route = route_time(foot, it.stance + near, it.stance, side, pr.foot_length, pr.foot_width,
-                             _adapted_route(pr.crossing_swing), pr.swing_max_speed)
-        return Candidate(region.priority, region.bounds,
-                         t_route * (1.0 - phase) / max(1.0 - max(phase, H_START), 1e-9))
-
-    def _shorten(self, it: Iteration, d: float) -> None:
-        """Bring the running step's touch-down ``d`` seconds forward: the plan's clock runs ``d``
-        further ahead (later steps keep their durations), and the swing is re-timed from its
-        current phase so that it lands at the new touch-down."""
-        st, s = self.state, self.plan.steps[it.n]
-        elapsed, duration = self._swing_clock(it.n, it.t_k)
-        st.clock_shift = st.clock_shift + d
-        t_new = self.time + st.clock_shift
-        e, T = retimed_swing_clock(elapsed / duration, s.t_end - t_new)
-        st.swing_clock = (it.n, T, e - (t_new - s.t_ss_start))
-        st.adapted_step = it.n
-
     def _update_feet(self, n: int, t_k: float, phase: str, stance: np.ndarray, steps_xy: np.ndarray) -> None:
         """Advance the feet references to t_k + delta; record touch-downs."""
         pr, plan, st = self.params, self.plan, self.state
@@ -698,7 +513,7 @@ class ISMPC:
         side = 1.0 if foot == "left" else -1.0
         elapsed, duration = self._swing_clock(n, t_k)
         # a shortened step has no time for the detour: the shortest route around the stance sole
-        route = _adapted_route(pr.crossing_swing) if st.adapted_step == n else pr.crossing_swing
+        route = adapted_route(pr.crossing_swing) if st.adapted_step == n else pr.crossing_swing
         p, v = swing_step(
             st.feet_pos[foot], st.feet_vel[foot], steps_xy[0], stance, side,
             elapsed, duration, pr.sampling_time, pr.step_height,

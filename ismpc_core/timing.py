@@ -166,6 +166,32 @@ class Shortening:
     margin: float  # exact margin of the DCM in F^k(K_index) at that timing [m]
 
 
+@dataclass(frozen=True)
+class TimingProblem:
+    """Everything the search needs at one sample (built by ``ISMPC.timing_problem``)."""
+
+    candidates: list[Candidate]
+    u: tuple[float, float]  # the DCM [m]
+    eta: float  # [1/s]
+    time_left: float  # to the planned touch-down [s]
+    shortest: float  # the earliest touch-down allowed, as time left [s]
+    axes_now: tuple[AxisFeasibility, AxisFeasibility]  # feasibility data at the planned timing
+    exact: Callable[[int, float], Exact]  # sub-region, shortening [s] -> exact F^k margin
+
+    @property
+    def max_shortening(self) -> float:
+        """[s]"""
+        return self.time_left - self.shortest
+
+    def shortening_bound(self, index: int) -> float:
+        """The largest shortening sub-region ``index``'s route allows [s] (< 0: none)."""
+        return self.time_left - max(self.shortest, self.candidates[index].min_time_left)
+
+    def solve(self) -> Shortening | None:
+        return choose_shortening(self.candidates, self.u, self.eta, self.time_left, self.shortest, self.axes_now,
+                                 self.exact)
+
+
 def choose_shortening(
     candidates: list[Candidate],
     u: tuple[float, float],

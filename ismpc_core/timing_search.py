@@ -1,0 +1,119 @@
+"""The step-timing adaptation's side of the gait generator (:class:`ismpc_core.controller.ISMPC`).
+
+:mod:`ismpc_core.timing` has the rule and the closed form; this mixin builds the exact model it is
+checked against (the controller's horizon model read at a shifted plan clock, the sub-regions cut
+to the swing's reach along its route) and applies a chosen shortening to the controller's state.
+It reads the controller's plan, parameters, state and horizon model; docs/timing.md has the
+derivation.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Sequence
+
+import numpy as np
+
+from .decomposition import Obstacle
+from .feasibility import AxisFeasibility, feasibility_region
+from .iteration import Iteration
+from .regions import ConvexRegion
+from .swing import H_START, route_time
+from .timing import Candidate, Exact, TimingProblem, retimed_swing_clock, shortest_time_left
+
+if TYPE_CHECKING:  # the attributes this mixin reads, for type checkers
+    from .axis_model import Horizon
+    from .iteration import ControllerState
+    from .params import ISMPCParams
+    from .plan import FootstepPlan
+
+
+def adapted_route(crossing_swing: str) -> str:
+    """The crossing route of a shortened step: it has no time for the "around" detour, so the
+    shortest route around the stance sole, "tangent"; the other routes stay as they are."""
+    return "tangent" if crossing_swing == "around" else crossing_swing
+
+
+class StepTimingSearch:
+    """Mixin of :class:`~ismpc_core.controller.ISMPC`: the timing search and the shortening."""
+
+    params: "ISMPCParams"
+    plan: "FootstepPlan"
+    state: "ControllerState"
+    _horizon: "Horizon"
+
+    def timing_problem(self, it: Iteration, obstacles: Sequence[Obstacle]) -> TimingProblem | None:
+        """The step-timing search of ``it`` (:mod:`ismpc_core.timing`), or None outside single
+        support; its ``solve()`` is what :meth:`step` uses when no sub-region is feasible."""
+        if it.phase != "single" or it.n >= self.plan.n_steps or not len(it.decision):
+            return None
+        pr, st, s = self.params, self.state, self.plan.steps[it.n]
+        left = s.t_end - it.t_k
+        ss_elapsed = (it.t_k - s.t_ss_start) - (st.clock_shift - st.step_shift)  # on the real clock
+        shortest = shortest_time_left(left, ss_elapsed, pr.min_single_support, pr.sampling_time)
+        regions = self._first_step_regions(it.stance, it.stance_foot, obstacles)
+        elapsed, duration = self._swing_clock(it.n, it.t_k)
+        phase = elapsed / duration
+        u = (float(it.dcm[0]), float(it.dcm[1]))
+        axes: dict[float, tuple[AxisFeasibility, AxisFeasibility]] = {}
+
+        def exact(index: int, d: float) -> Exact:
+            if d not in axes:
+                axes[d] = self._axis_feasibility_at(it, self.time + (st.clock_shift + d))
+            cut = regions[index].clipped(
+                *self._reach(it.n, it.stance, retimed_swing_clock(phase, left - d), regions[index]),
+                min_size=pr.min_region_size)
+            if cut is None:
+                return Exact(None, regions[index].bounds, axes[d])
+            return Exact(feasibility_region(*axes[d], cut).margin(u), cut.bounds, axes[d])
+
+        return TimingProblem([self._timing_candidate(it, r, phase) for r in regions], u, pr.eta, left, shortest,
+                             it.axis_feasibility, exact)
+
+    def _timing_search(self, it: Iteration, obstacles: Sequence[Obstacle]) -> float | None:
+        """How much earlier the running step should touch down [s] (rule 2 of
+        :mod:`ismpc_core.timing`), or None. Called in single support when no sub-region is
+        feasible at the planned timing."""
+        problem = self.timing_problem(it, obstacles)
+        choice = problem.solve() if problem is not None else None
+        return None if choice is None else choice.delta_t
+
+    def _axis_feasibility_at(self, it: Iteration, t_plan: float) -> tuple[AxisFeasibility, AxisFeasibility]:
+        """Both axes' F^k data of ``it``'s state at plan time ``t_plan`` [s] (what
+        :meth:`_models_at` then :meth:`AxisFeasibility.from_model` give, without the QP's matrices)."""
+        pr, h = self.params, self._horizon
+        decision = self._decision(it.n, t_plan)
+        lo, hi = self._kin_boxes(it.n, len(decision))
+        row = h.dcm_row(t_plan)
+        return tuple(
+            AxisFeasibility.from_dcm_row(row, h.w0, float(it.zmp[a]), self.state.landed[a], decision,
+                                         float(it.stance[a]), lo[a], hi[a],
+                                         (pr.footprint_x if a == 0 else pr.footprint_y) / 2, h.box_gain)
+            for a in (0, 1)
+        )
+
+    def _timing_candidate(self, it: Iteration, region: ConvexRegion, phase: float) -> Candidate:
+        """``region`` for the timing search, with the time its nearest point needs to be reached
+        along the adapted swing's route (:func:`ismpc_core.swing.route_time`), as time left to
+        touch-down (the re-timed swing moves horizontally for ``1 - max(phase, H_START)`` of the
+        remaining ``1 - phase`` of its clock)."""
+        pr, s = self.params, self.plan.steps[it.n]
+        foot = self.state.feet_pos[s.swing_foot]
+        x0, x1, y0, y1 = region.bounds
+        near = np.array([min(max(foot[0] - it.stance[0], x0), x1), min(max(foot[1] - it.stance[1], y0), y1)])
+        side = 1.0 if s.swing_foot == "left" else -1.0
+        t_route = route_time(foot, it.stance + near, it.stance, side, pr.foot_length, pr.foot_width,
+                             adapted_route(pr.crossing_swing), pr.swing_max_speed)
+        return Candidate(region.priority, region.bounds,
+                         t_route * (1.0 - phase) / max(1.0 - max(phase, H_START), 1e-9))
+
+    def _shorten(self, it: Iteration, d: float) -> None:
+        """Bring the running step's touch-down ``d`` seconds forward: the plan's clock runs ``d``
+        further ahead (later steps keep their durations), and the swing is re-timed from its
+        current phase so that it lands at the new touch-down."""
+        st, s = self.state, self.plan.steps[it.n]
+        elapsed, duration = self._swing_clock(it.n, it.t_k)
+        st.clock_shift = st.clock_shift + d
+        t_new = self.time + st.clock_shift
+        e, T = retimed_swing_clock(elapsed / duration, s.t_end - t_new)
+        st.swing_clock = (it.n, T, e - (t_new - s.t_ss_start))
+        st.adapted_step = it.n
