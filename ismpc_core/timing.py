@@ -21,8 +21,9 @@ exactly in continuous time; the sampled horizon (ZMP samples on the grid, the ta
 built from two exact evaluations (the planned timing and the shortest one), it gives each
 sub-region's admissible interval ``I_nu`` in closed form (four linear inequalities,
 :func:`lines_between`, :func:`first_at_least`), and the chosen ``lambda`` is then checked with
-the exact ``F^k`` of the QP that will be solved (the same model), refined by secant steps where
-the bend matters. The selection rule stays lexicographic (:mod:`ismpc_core.controller`):
+the exact ``F^k`` of the QP that will be solved (the same model); where the check fails (the
+bend, or the sub-region cut to the swing's reach at that timing), a short exact scan and a
+bisection find the interval's end. The selection rule stays lexicographic (:mod:`ismpc_core.controller`):
 
 1. a sub-region feasible at the planned timing: the paper's rule, timing unchanged;
 2. otherwise the highest priority with a non-empty ``I_nu``, then the smallest shortening, then
@@ -48,8 +49,10 @@ TIMING_MARGIN = 1.0e-3
 PREDICTION_SLACK = 2.0e-4
 #: the touch-down is never moved closer to now than this [s]
 MIN_TIME_LEFT = 0.02
-#: secant refinements of one sub-region's shortening against the exact F^k
-MAX_REFINEMENTS = 3
+#: exact evaluations of one sub-region's admissible interval when the affine prediction fails its
+#: check, then bisection steps for the first point with the margin aimed at
+SCAN_POINTS = 12
+BISECTIONS = 6
 
 
 @dataclass(frozen=True)
@@ -229,36 +232,51 @@ def _shortening_for(
     node_b: tuple[float, tuple[AxisFeasibility, AxisFeasibility]],
     exact: Callable[[int, float], Exact],
 ) -> Shortening | None:
-    """Smallest shortening with sub-region ``index`` (``I_nu``'s end nearest the planned timing),
-    predicted on the affine model between nodes ``(lambda, axes)`` a and b, checked exactly and
-    refined by secant steps (node a moves to the last checked point)."""
+    """Smallest shortening with sub-region ``index`` (``I_nu``'s end nearest the planned timing).
+
+    Predicted on the affine model between nodes ``(lambda, axes)`` a (the planned timing) and b
+    (the shortest), and checked exactly. Where the check fails (the sampled horizon's bend, or the
+    sub-region cut to the swing's reach at that timing, which the model does not see), exact
+    evaluations decide: ``SCAN_POINTS`` over the admissible interval, then bisection for its first
+    point with the margin aimed at."""
     own_shortest = max(shortest, cand.min_time_left)
     if own_shortest >= time_left:
         return None
-    lam_hi = lam(eta, own_shortest)
+    lam_a, lam_b = node_a[0], node_b[0]
+    t_cap = min(1.0, (lam(eta, own_shortest) - lam_a) / (lam_b - lam_a))  # K_nu's own earliest touch-down
 
-    def t_cap() -> float:  # K_nu's own earliest touch-down on the t axis of nodes a, b
-        return min(1.0, (lam_hi - node_a[0]) / (node_b[0] - node_a[0]))
+    def shortening(t: float) -> float:
+        return max(time_left - time_left_of(eta, lam_a + t * (lam_b - lam_a)), 0.0)
 
-    bounds = cand.bounds
-    lines = region_bounds_lines(node_a[1], node_b[1], bounds, u)
-    m_best, _ = best_margin(lines, t_cap())
-    if m_best < -PREDICTION_SLACK:
+    def margin(t: float) -> float:
+        m = exact(index, shortening(t)).margin
+        return -math.inf if m is None else m
+
+    lines = region_bounds_lines(node_a[1], node_b[1], cand.bounds, u)
+    m_pred, _ = best_margin(lines, t_cap)
+    if m_pred < -PREDICTION_SLACK:
         return None
-    want = max(min(TIMING_MARGIN, 0.5 * m_best), 0.0)  # the margin aimed at
-    for _ in range(MAX_REFINEMENTS + 1):
-        t = first_at_least(lines, want, t_cap())
-        if t is None:
-            return None
-        lam_t = node_a[0] + t * (node_b[0] - node_a[0])
-        d = time_left - time_left_of(eta, lam_t)
-        if d <= 0.0:  # feasible at the planned timing on the model, not exactly: move a little
-            d = min(1e-4, time_left - own_shortest)
-        ex = exact(index, d)
-        if ex.margin is None:
-            return None  # unreachable here, and a shorter swing reaches even less
-        if ex.margin >= 0.5 * want:
-            return Shortening(d, index, ex.margin)
-        node_a, bounds = (lam(eta, time_left - d), ex.axes), ex.bounds
-        lines = region_bounds_lines(node_a[1], node_b[1], bounds, u)
-    return None
+    want = max(min(TIMING_MARGIN, 0.5 * m_pred), 0.0)  # the margin aimed at
+    t = first_at_least(lines, want, t_cap)
+    if t is not None:
+        t = max(t, 1e-6)  # the planned timing itself is infeasible (rule 2 runs only then)
+        m = margin(t)
+        if m >= 0.5 * want:
+            return Shortening(shortening(t), index, m)
+    # exact evaluations: the first scan point with the margin aimed at, then bisection before it
+    ts = [t_cap * (i + 1) / SCAN_POINTS for i in range(SCAN_POINTS)]
+    ms = [margin(x) for x in ts]
+    best = max(ms)
+    if best < 0.0:
+        return None
+    want = min(want, 0.5 * best)
+    i = next(i for i, m in enumerate(ms) if m >= want)
+    lo, hi, m_hi = (ts[i - 1] if i else 0.0), ts[i], ms[i]
+    for _ in range(BISECTIONS):
+        mid = 0.5 * (lo + hi)
+        m = margin(mid)
+        if m >= want:
+            hi, m_hi = mid, m
+        else:
+            lo = mid
+    return Shortening(shortening(hi), index, m_hi)

@@ -43,3 +43,24 @@ def box_centre(mpc: ISMPC, zmp_guess=None) -> np.ndarray:
     t = np.array([mpc.time])
     M = centre_rows(plan.anchor_weights, plan.ramp_starts, plan.ramp_durations, t)
     return np.array([(M @ mpc.state.landed[0])[0], (M @ mpc.state.landed[1])[0]])
+
+
+def lp_dcm_range(mpc: ISMPC, it, axis: int, first_bounds) -> tuple[float, float]:
+    """min and max of x_u over the QP's constraint set (ZMP + kinematic) of ``it``'s ``axis``, by
+    HiGHS: the independent check of the closed-form F^k (Proposition 1)."""
+    from scipy.optimize import linprog
+
+    m = it.models[axis]
+    prob = mpc._qp.build(m, 0.0, first_bounds)
+    A, lb, ub = prob.A[1:], prob.lb[1:], prob.ub[1:]
+    A_ub = np.vstack([A, -A])
+    b_ub = np.concatenate([ub, -lb])
+    obj = np.concatenate([m.g, m.tD])
+    const = m.alpha * m.z0 + m.t_known
+    out = []
+    for sign in (1.0, -1.0):
+        r = linprog(sign * obj, A_ub=A_ub, b_ub=b_ub, bounds=(None, None), method="highs")
+        if r.status != 0:
+            raise AssertionError(r.message)
+        out.append(const + sign * r.fun)
+    return out[0], out[1]
