@@ -35,6 +35,7 @@ class LIPScenarioRun:
     run: LIPRun
     mpc: ISMPC
     first_push: float | None  # [s]
+    obstacles: list[tuple[tuple[float, float], tuple[float, float]]]  # (centre, size) [m]
 
     @property
     def after_push(self) -> list:
@@ -95,4 +96,5 @@ def run_scenario_lip(scenario: Scenario, mode: str | None = None, params: dict |
         dv = (pu.force[0] * p.sampling_time / HRP4_MASS, pu.force[1] * p.sampling_time / HRP4_MASS)
         kicks += [Kick(pu.time + i * p.sampling_time, dv) for i in range(n)]
     run = simulate_lip(mpc, sc.duration, kicks, obstacles)
-    return LIPScenarioRun(run, mpc, min((pu.time for pu in sc.pushes), default=None))
+    return LIPScenarioRun(run, mpc, min((pu.time for pu in sc.pushes), default=None),
+                          [(ob.center, ob.size) for ob in obstacles])
