@@ -1,8 +1,12 @@
 """``ismpc-cosim``: co-simulate the gait-generator FMU against the DART HRP-4 plant.
 
-    ismpc-cosim run SCENARIO [--mode nonconvex|standard] [--out DIR] [--fmu PATH] [--no-plots]
-    ismpc-cosim compare SCENARIO [--out DIR] [--fmu PATH] [--no-plots]
+    ismpc-cosim run SCENARIO [--mode nonconvex|standard] [--timing] [--out DIR] [--fmu PATH] [--no-plots]
+    ismpc-cosim compare SCENARIO [--variants V,V] [--timing] [--out DIR] [--fmu PATH] [--no-plots]
     ismpc-cosim list
+
+``--timing``: the step-timing adaptation (``[params] timing_adaptation = true``, docs/timing.md).
+``compare`` runs the variants side by side, by default all four: standard, standard+timing,
+nonconvex, nonconvex+timing (``--variants`` narrows them; ``--timing`` keeps the +timing ones).
 
 SCENARIO is a built-in name (``ismpc-cosim list``) or a TOML file (format:
 README, ``cosim/scenario.py``). Exit code 0 when the run completed, even if
@@ -36,11 +40,28 @@ def _progress(desc: str, total: float):
     return bar, update
 
 
+VARIANTS = ("standard", "standard+timing", "nonconvex", "nonconvex+timing")
+
+
+def parse_variants(text: str | None, timing: bool) -> list[tuple[str, bool]]:
+    """``--variants a,b`` (and ``--timing``) -> [(mode, timing adaptation on)], in VARIANTS order."""
+    names = list(VARIANTS) if text is None else [v.strip() for v in text.split(",") if v.strip()]
+    bad = [v for v in names if v not in VARIANTS]
+    if bad or not names:
+        raise ValueError(f"--variants: expected a comma-separated list of {', '.join(VARIANTS)}, got {text!r}")
+    if timing:
+        names = [v for v in names if v.endswith("+timing")]
+        if not names:
+            raise ValueError("--timing with --variants: none of the variants has '+timing'")
+    return [(v.split("+")[0], v.endswith("+timing")) for v in VARIANTS if v in names]
+
+
 def _run_one(scenario, mode: str | None, out: Path, fmu: str | None, plots: bool) -> dict[str, Any]:
     from .master import run_cosim
-    from .summary import summarize
+    from .summary import summarize, variant_label
 
-    bar, update = _progress(f"{scenario.name} ({mode or scenario.mode})", scenario.duration)
+    bar, update = _progress(f"{scenario.name} ({variant_label(mode or scenario.mode, scenario.params)})",
+                            scenario.duration)
     try:
         run = run_cosim(scenario, mode=mode, fmu_path=fmu, progress=update)
     finally:
@@ -57,16 +78,20 @@ def _run_one(scenario, mode: str | None, out: Path, fmu: str | None, plots: bool
 
 
 def _table(summaries: list[dict[str, Any]]) -> str:
-    keys = ["mode", "controller", "completed", "fell", "fall_time", "qp_infeasible_count", "first_infeasible_time",
-            "steps_taken", "crossing_steps", "obstacle_contacts", "min_obstacle_clearance", "real_time_factor"]
-    rows = [keys] + [[_fmt(s.get(k)) for k in keys] for s in summaries]
-    widths = [max(len(r[i]) for r in rows) for i in range(len(keys))]
-    return "\n".join("  ".join(c.ljust(w) for c, w in zip(r, widths)) for r in rows)
+    """One column per variant (the runs side by side), one row per summary field."""
+    keys = ["variant", "controller", "completed", "fell", "fall_time", "qp_infeasible_count", "first_infeasible_time",
+            "steps_taken", "crossing_steps", "timing_adaptations", "obstacle_contacts", "min_obstacle_clearance",
+            "real_time_factor"]
+    rows = [[k] + [_fmt(s.get(k)) for s in summaries] for k in keys]
+    widths = [max(len(r[i]) for r in rows) for i in range(len(summaries) + 1)]
+    return "\n".join("  ".join(c.ljust(w) for c, w in zip(r, widths)).rstrip() for r in rows)
 
 
 def _fmt(v: Any) -> str:
     if isinstance(v, float):
         return f"{v:.3f}"
+    if isinstance(v, dict) and "count" in v:  # timing_adaptations
+        return f"{v['count']} (max {v['max_shortening_s']:.2f} s)" if v["count"] else "0"
     return str(v)
 
 
@@ -79,14 +104,18 @@ def main(argv: list[str] | None = None) -> int:
     r.add_argument("--out", default=None, help="output folder (default out/SCENARIO_MODE)")
     r.add_argument("--fmu", default=None, help="FMU to use (default dist/NonConvexISMPC.fmu, (re)built when missing or older than the sources)")
     r.add_argument("--no-plots", action="store_true")
-    c = sub.add_parser("compare", help="both modes, side-by-side plots and a table")
+    c = sub.add_parser("compare", help="the variants side by side: a table and plots")
     c.add_argument("scenario")
+    c.add_argument("--variants", default=None, metavar="V,V",
+                   help=f"comma-separated, of {', '.join(VARIANTS)} (default: all four)")
     c.add_argument("--out", default=None, help="output folder (default out/SCENARIO_compare)")
     c.add_argument("--fmu", default=None)
     c.add_argument("--no-plots", action="store_true")
     for p in (r, c):
         p.add_argument("--controller", choices=list(CONTROLLERS), default=None,
                        help="plant whole-body controller (default: the scenario's [plant] controller, else torque)")
+        p.add_argument("--timing", action="store_true",
+                       help="step-timing adaptation on (run); only the +timing variants (compare)")
         p.add_argument("--push-scale", type=float, default=None, metavar="S",
                        help="multiply every push force by S (same timing), e.g. 0.78 for the band in which the "
                             "paper's push-recovery mechanism shows in DART (README: Results)")
@@ -111,8 +140,12 @@ def main(argv: list[str] | None = None) -> int:
             if not (args.push_scale >= 0.0 and args.push_scale < float("inf")):
                 raise ScenarioError(f"--push-scale: must be a finite number >= 0, got {args.push_scale!r}")
             scenario = scenario.with_pushes_scaled(args.push_scale)
+        variants = parse_variants(args.variants, args.timing) if args.cmd == "compare" else None
     except ScenarioError as e:
         print(f"ismpc-cosim: bad scenario: {e}", file=sys.stderr)
+        return 2
+    except ValueError as e:
+        print(f"ismpc-cosim: {e}", file=sys.stderr)
         return 2
     try:
         from .fmu_host import FMUError
@@ -120,13 +153,16 @@ def main(argv: list[str] | None = None) -> int:
 
         if args.cmd == "run":
             mode = args.mode or scenario.mode
-            out = Path(args.out or f"out/{scenario.name}_{mode}")
+            if args.timing:
+                scenario = scenario.with_settings({"timing_adaptation": True})
+            out = Path(args.out or f"out/{scenario.name}_{mode}" + ("_timing" if args.timing else ""))
             res = _run_one(scenario, args.mode, out, args.fmu, not args.no_plots)
             print(json.dumps({k: v for k, v in res["summary"].items() if k != "footsteps"}, indent=2))
             print(f"results in {out}/")
             return 0
         out = Path(args.out or f"out/{scenario.name}_compare")
-        results = [_run_one(scenario, m, out / m, args.fmu, not args.no_plots) for m in ("standard", "nonconvex")]
+        results = [_run_one(scenario.with_settings({"timing_adaptation": t}), m, out / (m + ("_timing" if t else "")),
+                            args.fmu, not args.no_plots) for m, t in variants]
         summaries = [x["summary"] for x in results]
         table = _table(summaries)
         if not args.no_plots:

@@ -21,7 +21,7 @@ from ismpc_core import KIND_CODES
 from ismpc_core.decomposition import inflate_rect
 
 from .master import CosimRun
-from .summary import mpc_view, zmp_box_centres
+from .summary import mpc_view, variant_label, zmp_box_centres
 
 COLOURS = {1: "tab:green", 0: "tab:orange"}  # by priority
 
@@ -34,6 +34,10 @@ def _mpl():
     from matplotlib.patches import Polygon, Rectangle
 
     return plt, Polygon, Rectangle
+
+
+def _label(run: CosimRun) -> str:
+    return variant_label(run.mode, run.scenario.params)
 
 
 def default_instants(run: CosimRun) -> list[float]:
@@ -93,7 +97,7 @@ def top_view(run: CosimRun, t: float, path: Path) -> Path:
     cx = run.log.columns["com_x"][k]
     ax.set_xlim(cx - 0.6, cx + 0.8)
     ax.set_ylim(-0.5, 0.5)
-    ax.set_title(f"{run.scenario.name} ({run.mode}), t = {k * run.params.sampling_time:.2f} s")
+    ax.set_title(f"{run.scenario.name} ({_label(run)}), t = {k * run.params.sampling_time:.2f} s")
     ax.legend(loc="lower right", fontsize=7)
     # feasibility regions F^k(K_nu) in the DCM plane
     for r, fk in zip(it.regions, it.region_feasibility):
@@ -137,7 +141,7 @@ def com_zmp(runs: Sequence[CosimRun], path: Path) -> Path:
                 ax.axvspan(p.time, p.time + p.duration, color="tab:red", alpha=0.3)
             ax.set_ylabel(f"{a} [m]")
             if row == 0:
-                ax.set_title(f"{run.scenario.name} ({run.mode})" + (" - fell" if run.fell else ""))
+                ax.set_title(f"{run.scenario.name} ({_label(run)})" + (" - fell" if run.fell else ""))
             if row == 1:
                 ax.set_xlabel("t [s]")
         axes[0, col].legend(loc="upper left", fontsize=7)
@@ -162,7 +166,7 @@ def animation(run: CosimRun, path: Path, frame_dt: float = 0.1) -> Path:
         cx = run.log.columns["com_x"][k]
         ax.set_xlim(cx - 0.6, cx + 0.8)
         ax.set_ylim(-0.45, 0.45)
-        ax.set_title(f"{run.scenario.name} ({run.mode})  t = {k * run.params.sampling_time:.1f} s")
+        ax.set_title(f"{run.scenario.name} ({_label(run)})  t = {k * run.params.sampling_time:.1f} s")
         return []
 
     anim = FuncAnimation(fig, draw, frames=frames, blit=False)

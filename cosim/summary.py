@@ -100,6 +100,11 @@ def swing_peaks(run: CosimRun) -> dict[str, float]:
     return {"speed": speed, "acceleration": acc}
 
 
+def variant_label(mode: str, params: dict[str, Any]) -> str:
+    """"standard", "nonconvex", or either with "+timing" (the step-timing adaptation on)."""
+    return mode + ("+timing" if params.get("timing_adaptation") else "")
+
+
 def summarize(run: CosimRun) -> dict[str, Any]:
     log = run.log
     t = log.array("t")
@@ -112,6 +117,7 @@ def summarize(run: CosimRun) -> dict[str, Any]:
     return {
         "scenario": run.scenario.name,
         "mode": run.mode,
+        "variant": variant_label(run.mode, run.scenario.params),
         "controller": run.extra.get("controller", "velocity"),
         "completed": bool(run.completed),
         "fell": bool(run.fell),

@@ -104,17 +104,37 @@ def test_cli_push_scale_scales_every_push(fmu, tmp_path):
     assert s["pushes"] == [{"time": 1.5, "force": [5.0, -10.0, 0.0], "duration": 0.05, "body": "torso"}]
 
 
-def test_cli_compare_runs_both_modes_side_by_side(fmu, tmp_path, capsys):
+def test_cli_compare_runs_the_variants_side_by_side(fmu, tmp_path, capsys):
     sc = tmp_path / "short_walk.toml"
     sc.write_text(SHORT.replace("duration = 4.5", "duration = 2.0"))
     out = tmp_path / "cmp"
-    assert cli_main(["compare", str(sc), "--out", str(out), "--fmu", str(fmu)]) == 0
+    assert cli_main(["compare", str(sc), "--out", str(out), "--fmu", str(fmu),
+                     "--variants", "nonconvex+timing,standard"]) == 0
     summaries = json.loads((out / "compare.json").read_text())
-    assert [x["mode"] for x in summaries] == ["standard", "nonconvex"]
+    assert [x["variant"] for x in summaries] == ["standard", "nonconvex+timing"]  # in the canonical order
     assert all(x["completed"] for x in summaries)
     assert (out / "com_zmp_compare.png").stat().st_size > 10_000
-    assert (out / "standard" / "summary.json").is_file() and (out / "nonconvex" / "log.csv").is_file()
-    assert "nonconvex" in (out / "compare.txt").read_text() and "nonconvex" in capsys.readouterr().out
+    assert (out / "standard" / "summary.json").is_file() and (out / "nonconvex_timing" / "log.csv").is_file()
+    table = (out / "compare.txt").read_text()
+    assert table.splitlines()[0].split() == ["variant", "standard", "nonconvex+timing"]  # a column per variant
+    assert "nonconvex+timing" in capsys.readouterr().out
+
+
+def test_cli_variants_and_timing_flags(fmu, tmp_path, capsys):
+    from cosim.cli import VARIANTS, parse_variants
+
+    assert parse_variants(None, False) == [("standard", False), ("standard", True), ("nonconvex", False),
+                                           ("nonconvex", True)]
+    assert [v for v in VARIANTS] == ["standard", "standard+timing", "nonconvex", "nonconvex+timing"]
+    assert parse_variants(None, True) == [("standard", True), ("nonconvex", True)]
+    assert cli_main(["compare", "push_recovery", "--variants", "nonconvex,fast", "--fmu", str(fmu)]) == 2
+    assert "--variants" in capsys.readouterr().err
+    sc = tmp_path / "short_walk.toml"
+    sc.write_text(SHORT.replace("duration = 4.5", "duration = 1.0"))
+    out = tmp_path / "timed"
+    assert cli_main(["run", str(sc), "--timing", "--out", str(out), "--fmu", str(fmu), "--no-plots"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["variant"] == "nonconvex+timing" and summary["timing_adaptations"]["count"] == 0
 
 
 def test_plant_table_reaches_the_plant_config():
