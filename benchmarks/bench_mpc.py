@@ -4,8 +4,11 @@ Runs a 12-step walk on an ideal LIP (standard and non-convex modes, plus the
 non-convex mode with an obstacle on the path) and prints JSON with the median
 and p99 of ``MPCOutput.solve_time_s`` [ms]. Also reports the cost of the
 non-convex additions (decomposition + feasibility check + selection) as a ratio
-to the standard iteration, and the cost of brute-force enumeration (one QP per
-sub-region) for comparison.
+to the standard iteration, the cost of brute-force enumeration (one QP per
+sub-region) for comparison, and the step-timing adaptation's cost: with it on
+where it is never needed (a nominal walk, interleaved with it off), and the
+search itself at the samples of the paper's full push where it runs, against
+the median non-convex iteration.
 
     .venv/bin/python benchmarks/bench_mpc.py [--repeat 3]
 """
@@ -23,7 +26,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from ismpc_core import ISMPC, FootstepPlan, ISMPCParams, Obstacle  # noqa: E402
-from ismpc_core.lip_sim import simulate_lip  # noqa: E402
+from ismpc_core.lip_sim import Kick, simulate_lip  # noqa: E402
 
 
 def _walk_times(mode, obstacles=(), repeat=3):
@@ -80,6 +83,57 @@ def _selection_overhead(obstacles, repeat=3):
     }
 
 
+def _timing_cost(repeat=3):
+    """The step-timing adaptation: (a) on but never needed, a nominal non-convex walk against the
+    same walk with it off (interleaved runs, median iteration); (b) the search (timing problem +
+    rule) at the samples of the paper's full push where it runs, against (a)'s median iteration
+    and against the iterations of the same push without it that need a fallback QP (the cost the
+    search adds to the iteration it runs in)."""
+    from ismpc_core import controller as ctl
+
+    p = ISMPCParams(com_height=0.724)
+    plan = FootstepPlan.from_walk(p, 0.2, 0.0, 10, "left", (0.007, 0.1016), (0.007, -0.1016))
+    on, off = [], []
+    for _ in range(repeat):
+        for flag, acc in ((False, off), (True, on)):
+            run = simulate_lip(ISMPC(p.replace(timing_adaptation=flag), plan, mode="nonconvex"), plan.end_time)
+            acc += [o.solve_time_s for o in run.outputs if len(o.footsteps)]
+    search, found = [], []
+    original = ctl.ISMPC._timing_search
+
+    def timed(self, it, obstacles):
+        t0 = time.perf_counter()
+        d = original(self, it, obstacles)
+        search.append(time.perf_counter() - t0)
+        found.append(d is not None)
+        return d
+
+    dv = (100.0 * p.sampling_time / 40.05, 135.0 * p.sampling_time / 40.05)
+    kicks = [Kick(4.0 + i * p.sampling_time, dv) for i in range(10)]
+    fallback = []  # the same push without the adaptation: the iterations that need a fallback QP
+    for _ in range(repeat):
+        run = simulate_lip(ISMPC(p, plan, mode="nonconvex"), plan.end_time, kicks)
+        fallback += [o.solve_time_s for o in run.outputs if o.status != "optimal"]
+        ctl.ISMPC._timing_search = timed
+        try:
+            simulate_lip(ISMPC(p.replace(timing_adaptation=True), plan, mode="nonconvex"), plan.end_time, kicks)
+        finally:
+            ctl.ISMPC._timing_search = original
+    med = lambda a: float(np.median(a))  # noqa: E731
+    return {
+        "iteration_off_ms": round(1e3 * med(off), 4),
+        "iteration_on_not_needed_ms": round(1e3 * med(on), 4),
+        "not_needed_over_off": round(med(on) / med(off) - 1.0, 4),
+        "searches": len(search),
+        "searches_that_found_a_timing": int(sum(found)),
+        "search_median_ms": round(1e3 * med(search), 4),
+        "search_p90_ms": round(1e3 * float(np.percentile(search, 90)), 4),
+        "search_over_iteration": round(med(search) / med(off), 4),
+        "fallback_iteration_ms": round(1e3 * med(fallback), 4),
+        "search_over_fallback_iteration": round(med(search) / med(fallback), 4),
+    }
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeat", type=int, default=3)
@@ -93,6 +147,7 @@ def main() -> None:
         "nonconvex_obstacle": _walk_times("nonconvex", obstacle, repeat=a.repeat),
         "selection_cost_no_obstacle": _selection_overhead((), a.repeat),
         "selection_cost_obstacle": _selection_overhead(obstacle, a.repeat),
+        "timing_adaptation": _timing_cost(a.repeat),
     }
     print(json.dumps(out, indent=2))
 

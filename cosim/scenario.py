@@ -56,7 +56,7 @@ FMU_PARAMETERS: dict[str, type] = {
             "foot_length foot_width obstacle_margin footstep_weight step_height stride_x stride_y "
             "initial_left_foot_x initial_left_foot_y initial_right_foot_x initial_right_foot_y "
             "initial_double_support_duration min_region_size fallback_slack_weight crossing_offset_y "
-            "zmp_centering_weight swing_max_speed min_single_support"
+            "zmp_centering_weight swing_max_speed min_single_support timing_margin"
         ).split()
     },
     "n_steps": int,

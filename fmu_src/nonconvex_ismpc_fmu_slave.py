@@ -132,7 +132,7 @@ PARAM_FIELDS = (
     "step_duration double_support_duration initial_double_support_duration kar_x kar_y "
     "lateral_displacement crossing_x crossing_y foot_length foot_width obstacle_margin "
     "min_region_size footstep_weight step_height fallback_slack_weight crossing_offset_y "
-    "zmp_centering_weight swing_max_speed min_single_support"
+    "zmp_centering_weight swing_max_speed min_single_support timing_margin"
 ).split()
 
 
@@ -535,6 +535,8 @@ class NonConvexISMPC(Fmi2Slave):
           d.timing_adaptation)
         P(Port("min_single_support", float, "s", "shortest single support of a step shortened by timing_adaptation"),
           d.min_single_support)
+        P(Port("timing_margin", float, "m", "how far inside F^k timing_adaptation puts the DCM, where it can"),
+          d.timing_margin)
         P(Port("nonconvex", bool, "", "true: non-convex IS-MPC (KAR decomposition); false: standard IS-MPC (K-bar only)"), True)
         P(Port("crossing_regions", bool, "", "in non-convex mode, include the crossing regions K2, K3"), True)
         P(Port("qp_solver", str, "", "QP solver: daqp (default, direct) or a qpsolvers backend name"), "daqp")

@@ -87,6 +87,9 @@ class ISMPCParams:
     timing_adaptation: bool = False
     #: an adapted single support lasts at least this long [s]
     min_single_support: float = 0.2
+    #: how far inside F^k the adapted timing puts the DCM, where the sub-region allows it [m]
+    #: (the plant's drift from the LIP eats into it before the next adaptation)
+    timing_margin: float = 1.0e-3
 
     def __post_init__(self) -> None:
         positive = (
@@ -116,7 +119,7 @@ class ISMPCParams:
                 raise ValueError(f"{f.name}: must be finite, got {v!r}")
             if f.name in positive and v <= 0.0:
                 raise ValueError(f"{f.name}: must be > 0, got {v!r}")
-        for name in ("lateral_displacement", "obstacle_margin", "step_height", "zmp_centering_weight"):
+        for name in ("lateral_displacement", "obstacle_margin", "step_height", "zmp_centering_weight", "timing_margin"):
             if getattr(self, name) < 0.0:
                 raise ValueError(f"{name}: must be >= 0, got {getattr(self, name)!r}")
         if self.double_support_duration >= self.step_duration:

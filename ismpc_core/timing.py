@@ -20,10 +20,10 @@ exactly in continuous time; the sampled horizon (ZMP samples on the grid, the ta
 ``T_p``, a footstep entering the preview window) bends them slightly. So the affine model is
 built from two exact evaluations (the planned timing and the shortest one), it gives each
 sub-region's admissible interval ``I_nu`` in closed form (four linear inequalities,
-:func:`lines_between`, :func:`first_at_least`), and the chosen ``lambda`` is then checked with
-the exact ``F^k`` of the QP that will be solved (the same model); where the check fails (the
-bend, or the sub-region cut to the swing's reach at that timing), a short exact scan and a
-bisection find the interval's end. The selection rule stays lexicographic (:mod:`ismpc_core.controller`):
+:func:`region_bounds_lines`, :func:`first_at_least`; where the swing's reach cuts the sub-region,
+the model with the cut is evaluated on a grid), and the chosen ``lambda`` is then checked with
+the exact ``F^k`` of the QP that will be solved (the same model), and moved back to the earliest
+timing the exact check accepts. The selection rule stays lexicographic (:mod:`ismpc_core.controller`):
 
 1. a sub-region feasible at the planned timing: the paper's rule, timing unchanged;
 2. otherwise the highest priority with a non-empty ``I_nu``, then the smallest shortening, then
@@ -31,7 +31,7 @@ bisection find the interval's end. The selection rule stays lexicographic (:mod:
 3. otherwise the fallback QPs.
 
 The required margin (distance of the DCM inside ``F^k`` at the chosen ``lambda``) is
-``TIMING_MARGIN`` when the sub-region allows it, else half of the best it allows: the chosen
+``ISMPCParams.timing_margin`` (1 mm) when the sub-region allows it, else half of the best it allows: the chosen
 touch-down is not on the boundary, where the next sample's solver tolerance would decide.
 """
 
@@ -39,20 +39,24 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Callable
+
+import numpy as np
 
 from .feasibility import AxisFeasibility
 
-#: wanted distance of the DCM inside F^k at the adapted timing [m]
-TIMING_MARGIN = 1.0e-3
 #: a sub-region whose predicted best margin is below -PREDICTION_SLACK is not tried [m]
 PREDICTION_SLACK = 2.0e-4
 #: the touch-down is never moved closer to now than this [s]
 MIN_TIME_LEFT = 0.02
-#: exact evaluations of one sub-region's admissible interval when the affine prediction fails its
-#: check, then bisection steps for the first point with the margin aimed at
-SCAN_POINTS = 12
-BISECTIONS = 6
+#: timings at which the affine model is evaluated per sub-region (vectorised; 1/100 of the range)
+PREDICTION_POINTS = 100
+#: exact checks of one sub-region's predicted timings before it is given up; then, from the first
+#: that passes, steps back (doubling) until one fails and bisections for the earliest that passes
+MAX_CHECKS = 4
+BACK_OFFS = 4
+BISECTIONS = 5
 
 
 @dataclass(frozen=True)
@@ -66,22 +70,29 @@ class Line:
         return self.a + self.b * t
 
 
+Bounds = tuple[float, float, float, float]
+
+
 def region_bounds_lines(
     f0: tuple[AxisFeasibility, AxisFeasibility], f1: tuple[AxisFeasibility, AxisFeasibility],
-    k_bounds: tuple[float, float, float, float], u: tuple[float, float],
+    k0: Bounds, k1: Bounds, u: tuple[float, float],
 ) -> list[Line]:
     """The four margins ``u_x - x_u^m, x_u^M - u_x, u_y - y_u^m, y_u^M - u_y`` of the DCM ``u`` in
-    ``F^k(K)`` as lines in ``t`` between node 0 (``f0``) and node 1 (``f1``), the axes'
-    feasibility data at the two timings; ``K``'s box ``k_bounds`` = (x0, x1, y0, y1) [m].
+    ``F^k(K)`` as lines in ``t`` between node 0 and node 1: the axes' feasibility data ``f0``,
+    ``f1`` and ``K``'s box (x0, x1, y0, y1) ``k0``, ``k1`` [m] at the two timings (the box as cut
+    to the swing's reach there).
 
     ``F^k``'s bounds are ``base + c1 k`` (``c1 >= 0``: :class:`AxisFeasibility`), each affine in
-    ``lambda``, so linear interpolation in ``t = (lambda - lambda_0) / (lambda_1 - lambda_0)``."""
+    ``lambda``, so linear interpolation in ``t = (lambda - lambda_0) / (lambda_1 - lambda_0)``
+    (the reach cut moves ``K``'s box about linearly in the time left, close to linear in ``t``
+    over a step's range)."""
     out: list[Line] = []
     for axis in (0, 1):
         a, b = f0[axis], f1[axis]
-        k0, k1 = k_bounds[2 * axis], k_bounds[2 * axis + 1]
-        lo0, lo1 = a.base_min + min(a.c1 * k0, a.c1 * k1), b.base_min + min(b.c1 * k0, b.c1 * k1)
-        hi0, hi1 = a.base_max + max(a.c1 * k0, a.c1 * k1), b.base_max + max(b.c1 * k0, b.c1 * k1)
+        ka0, ka1 = k0[2 * axis], k0[2 * axis + 1]
+        kb0, kb1 = k1[2 * axis], k1[2 * axis + 1]
+        lo0, lo1 = a.base_min + min(a.c1 * ka0, a.c1 * ka1), b.base_min + min(b.c1 * kb0, b.c1 * kb1)
+        hi0, hi1 = a.base_max + max(a.c1 * ka0, a.c1 * ka1), b.base_max + max(b.c1 * kb0, b.c1 * kb1)
         out.append(Line(u[axis] - lo0, lo0 - lo1))
         out.append(Line(hi0 - u[axis], hi1 - hi0))
     return out
@@ -105,12 +116,12 @@ def first_at_least(lines: list[Line], c: float, t_hi: float = 1.0) -> float | No
     """Smallest ``t`` in [0, t_hi] with every ``line_i(t) >= c`` (None if there is none): each
     line bounds ``t`` from below (rising) or above (falling); ``I_nu`` is their intersection."""
     lo, hi = 0.0, t_hi
-    for l in lines:
-        if l.b > 0.0:
-            lo = max(lo, (c - l.a) / l.b)
-        elif l.b < 0.0:
-            hi = min(hi, (c - l.a) / l.b)
-        elif l.a < c:
+    for ln in lines:
+        if ln.b > 0.0:
+            lo = max(lo, (c - ln.a) / ln.b)
+        elif ln.b < 0.0:
+            hi = min(hi, (c - ln.a) / ln.b)
+        elif ln.a < c:
             return None
     return lo if lo <= hi else None
 
@@ -142,13 +153,26 @@ def retimed_swing_clock(phase: float, time_left: float) -> tuple[float, float]:
 
 
 @dataclass(frozen=True)
+class Reach:
+    """The swing's reach box at time left ``L`` (support frame) [m]: ``centre +- r(L)``, with
+    ``r = max(slope L - offset, floor)`` (:func:`ismpc_core.swing.reach_box` on the re-timed
+    clock; through the stance sole's corner for a crossing step, ``offset`` its first leg)."""
+
+    centre: tuple[float, float]
+    slope: float  # [m/s]
+    offset: float  # [m]
+    floor: float  # [m]
+
+
+@dataclass(frozen=True)
 class Candidate:
     """One sub-region as the timing search sees it."""
 
     priority: int
-    bounds: tuple[float, float, float, float]  # K_nu's box (or bounding box) (x0, x1, y0, y1) [m]
+    bounds: Bounds  # K_nu's box (or bounding box) (x0, x1, y0, y1) [m]
     #: the swing's route to K_nu needs at least this much time left [s] (see ismpc_core.swing.route_time)
     min_time_left: float = 0.0
+    reach: Reach | None = None  # None: not cut to the swing's reach
 
 
 @dataclass(frozen=True)
@@ -156,7 +180,7 @@ class Exact:
     """The exact F^k margin of one sub-region at one shortening (what the QP will see)."""
 
     margin: float | None  # [m]; None: the swing cannot reach the sub-region in the time left
-    bounds: tuple[float, float, float, float]  # the sub-region as cut to the swing's reach [m]
+    bounds: Bounds  # the sub-region as cut to the swing's reach [m]
     axes: tuple[AxisFeasibility, AxisFeasibility]  # both axes' feasibility data at that timing
 
 
@@ -173,13 +197,21 @@ class Shortening:
 class TimingProblem:
     """Everything the search needs at one sample (built by ``ISMPC.timing_problem``)."""
 
-    candidates: list[Candidate]
+    regions: list[tuple[int, Bounds]]  # (priority, box or bounding box) of every sub-region
+    candidate_of: Callable[[int], Candidate]  # sub-region -> its route bound and reach (built on demand)
     u: tuple[float, float]  # the DCM [m]
     eta: float  # [1/s]
     time_left: float  # to the planned touch-down [s]
     shortest: float  # the earliest touch-down allowed, as time left [s]
     axes_now: tuple[AxisFeasibility, AxisFeasibility]  # feasibility data at the planned timing
     exact: Callable[[int, float], Exact]  # sub-region, shortening [s] -> exact F^k margin
+    axes_at: Callable[[float], tuple[AxisFeasibility, AxisFeasibility]]  # shortening [s] -> F^k data
+    min_size: float  # sub-regions cut thinner than this are dropped [m]
+    margin: float  # the margin aimed at where the sub-region allows it [m] (ISMPCParams.timing_margin)
+
+    @cached_property
+    def candidates(self) -> list[Candidate]:
+        return [self.candidate_of(i) for i in range(len(self.regions))]
 
     @property
     def max_shortening(self) -> float:
@@ -191,92 +223,125 @@ class TimingProblem:
         return self.time_left - max(self.shortest, self.candidates[index].min_time_left)
 
     def solve(self) -> Shortening | None:
-        return choose_shortening(self.candidates, self.u, self.eta, self.time_left, self.shortest, self.axes_now,
-                                 self.exact)
-
-
-def choose_shortening(
-    candidates: list[Candidate],
-    u: tuple[float, float],
-    eta: float,
-    time_left: float,
-    shortest: float,
-    axes_now: tuple[AxisFeasibility, AxisFeasibility],
-    exact: Callable[[int, float], Exact],
-) -> Shortening | None:
-    """Rule 2 of the module docstring: the highest priority with a non-empty ``I_nu``, then the
-    smallest shortening, then the largest margin. ``time_left`` / ``shortest``: the planned and
-    the earliest touch-down as time from now [s]; ``axes_now``: the feasibility data at the planned
-    timing; ``exact(nu, delta_t)``: the exact F^k of sub-region ``nu`` touching down ``delta_t``
-    earlier. A sub-region is not touched down earlier than its ``min_time_left`` allows. None when
-    no sub-region admits a shortening."""
-    d_max = time_left - shortest
-    if d_max <= 0.0:
+        """Rule 2 of the module docstring: the highest priority with a non-empty ``I_nu``, then
+        the smallest shortening, then the largest margin; None when no sub-region admits one."""
+        if self.max_shortening <= 0.0:
+            return None
+        axes_short: list[tuple[AxisFeasibility, AxisFeasibility]] = []  # computed once, when needed
+        for p in sorted({q for q, _ in self.regions}, reverse=True):
+            found = [s for s in (_shortening_for(self, i, axes_short) for i, (q, _) in enumerate(self.regions)
+                                 if q == p) if s is not None]
+            if found:
+                d_best = min(s.delta_t for s in found)
+                near = [s for s in found if s.delta_t <= d_best + 1e-9]
+                return max(near, key=lambda s: s.margin)
         return None
-    lam0, lam1 = lam(eta, time_left), lam(eta, shortest)
-    axes_short = exact(0, d_max).axes  # the same for every sub-region
-    for p in sorted({c.priority for c in candidates}, reverse=True):
-        found = [s for s in (_shortening_for(i, c, u, eta, time_left, shortest, (lam0, axes_now), (lam1, axes_short),
-                                             exact)
-                             for i, c in enumerate(candidates) if c.priority == p) if s is not None]
-        if found:
-            d_best = min(s.delta_t for s in found)
-            near = [s for s in found if s.delta_t <= d_best + 1e-9]
-            return max(near, key=lambda s: s.margin)
-    return None
+
+
+def _cut_binds(cand: Candidate, time_left: float) -> bool:
+    """True if the swing's reach at ``time_left`` [s] cuts into K_nu's box."""
+    if cand.reach is None:
+        return False
+    rc = cand.reach
+    r = max(rc.slope * time_left - rc.offset, rc.floor)
+    x0, x1, y0, y1 = cand.bounds
+    return x0 < rc.centre[0] - r or x1 > rc.centre[0] + r or y0 < rc.centre[1] - r or y1 > rc.centre[1] + r
+
+
+def _margins(
+    prob: TimingProblem, cand: Candidate, t: np.ndarray, ax0: tuple[AxisFeasibility, AxisFeasibility],
+    ax1: tuple[AxisFeasibility, AxisFeasibility], time_left: np.ndarray,
+) -> np.ndarray:
+    """Predicted margins [m] of the DCM in F^k(K_nu) at many timings at once: the axes' F^k data
+    interpolated linearly in ``t`` between ``ax0`` (t = 0) and ``ax1`` (t = 1), K_nu cut to the
+    swing's reach at each ``time_left`` [s]; -inf where the cut leaves nothing."""
+    x0, x1, y0, y1 = cand.bounds
+    k = [x0, x1, y0, y1]
+    valid = np.ones(len(time_left), dtype=bool)
+    if cand.reach is not None:
+        rc = cand.reach
+        r = np.maximum(rc.slope * time_left - rc.offset, rc.floor)
+        k = [np.maximum(x0, rc.centre[0] - r), np.minimum(x1, rc.centre[0] + r),
+             np.maximum(y0, rc.centre[1] - r), np.minimum(y1, rc.centre[1] + r)]
+        size = max(prob.min_size, 1e-12)
+        valid = (k[1] - k[0] >= size) & (k[3] - k[2] >= size)
+    m = np.full(len(time_left), np.inf)
+    for axis, (a, b) in enumerate(zip(ax0, ax1)):
+        c1 = a.c1 + t * (b.c1 - a.c1)
+        lo_b = a.base_min + t * (b.base_min - a.base_min) + np.minimum(c1 * k[2 * axis], c1 * k[2 * axis + 1])
+        hi_b = a.base_max + t * (b.base_max - a.base_max) + np.maximum(c1 * k[2 * axis], c1 * k[2 * axis + 1])
+        m = np.minimum(m, np.minimum(prob.u[axis] - lo_b, hi_b - prob.u[axis]))
+    return np.where(valid, m, -np.inf)
 
 
 def _shortening_for(
-    index: int, cand: Candidate, u: tuple[float, float], eta: float, time_left: float, shortest: float,
-    node_a: tuple[float, tuple[AxisFeasibility, AxisFeasibility]],
-    node_b: tuple[float, tuple[AxisFeasibility, AxisFeasibility]],
-    exact: Callable[[int, float], Exact],
+    prob: TimingProblem, index: int, axes_short: list[tuple[AxisFeasibility, AxisFeasibility]]
 ) -> Shortening | None:
     """Smallest shortening with sub-region ``index`` (``I_nu``'s end nearest the planned timing).
 
-    Predicted on the affine model between nodes ``(lambda, axes)`` a (the planned timing) and b
-    (the shortest), and checked exactly. Where the check fails (the sampled horizon's bend, or the
-    sub-region cut to the swing's reach at that timing, which the model does not see), exact
-    evaluations decide: ``SCAN_POINTS`` over the admissible interval, then bisection for its first
-    point with the margin aimed at."""
-    own_shortest = max(shortest, cand.min_time_left)
-    if own_shortest >= time_left:
+    The affine model runs between the exact F^k data at the planned and at the shortest timing
+    (``axes_short`` caches the latter: one evaluation per search). Where the swing's reach does not
+    cut K_nu, ``I_nu``'s end is in closed form (:func:`first_at_least`); where it does, the model
+    with the cut is evaluated on ``PREDICTION_POINTS`` timings. The predicted timing is checked
+    exactly (then the next predicted ones, ``MAX_CHECKS`` in all); from the first that passes,
+    ``BACK_OFFS`` steps back and ``BISECTIONS`` on the exact F^k find the earliest that passes (the
+    sampled horizon bends the affine law by up to a millimetre or two)."""
+    eta, left, bounds = prob.eta, prob.time_left, prob.regions[index][1]
+    if not axes_short:
+        axes_short.append(prob.axes_at(prob.max_shortening))
+    ax_a, ax_b = prob.axes_now, axes_short[0]
+    # quick rejection, before the route and reach are worked out: the cut and the route only
+    # shrink K_nu and its timings, so the uncut lines over all timings bound the margin from above
+    lines = region_bounds_lines(ax_a, ax_b, bounds, bounds, prob.u)
+    if best_margin(lines)[0] < -PREDICTION_SLACK:
         return None
-    lam_a, lam_b = node_a[0], node_b[0]
-    t_cap = min(1.0, (lam(eta, own_shortest) - lam_a) / (lam_b - lam_a))  # K_nu's own earliest touch-down
-
-    def shortening(t: float) -> float:
-        return max(time_left - time_left_of(eta, lam_a + t * (lam_b - lam_a)), 0.0)
-
-    def margin(t: float) -> float:
-        m = exact(index, shortening(t)).margin
-        return -math.inf if m is None else m
-
-    lines = region_bounds_lines(node_a[1], node_b[1], cand.bounds, u)
-    m_pred, _ = best_margin(lines, t_cap)
-    if m_pred < -PREDICTION_SLACK:
+    cand = prob.candidates[index]
+    own_shortest = max(prob.shortest, cand.min_time_left)
+    if own_shortest >= left:
         return None
-    want = max(min(TIMING_MARGIN, 0.5 * m_pred), 0.0)  # the margin aimed at
-    t = first_at_least(lines, want, t_cap)
-    if t is not None:
-        t = max(t, 1e-6)  # the planned timing itself is infeasible (rule 2 runs only then)
-        m = margin(t)
-        if m >= 0.5 * want:
-            return Shortening(shortening(t), index, m)
-    # exact evaluations: the first scan point with the margin aimed at, then bisection before it
-    ts = [t_cap * (i + 1) / SCAN_POINTS for i in range(SCAN_POINTS)]
-    ms = [margin(x) for x in ts]
-    best = max(ms)
-    if best < 0.0:
-        return None
-    want = min(want, 0.5 * best)
-    i = next(i for i, m in enumerate(ms) if m >= want)
-    lo, hi, m_hi = (ts[i - 1] if i else 0.0), ts[i], ms[i]
-    for _ in range(BISECTIONS):
-        mid = 0.5 * (lo + hi)
-        m = margin(mid)
-        if m >= want:
-            hi, m_hi = mid, m
-        else:
-            lo = mid
-    return Shortening(shortening(hi), index, m_hi)
+    lam_a, lam_b = lam(eta, left), lam(eta, prob.shortest)
+    t_cap = min(1.0, (lam(eta, own_shortest) - lam_a) / (lam_b - lam_a))
+
+    def time_left_at(x: float) -> float:
+        return time_left_of(eta, lam_a + x * (lam_b - lam_a))
+
+    best = best_margin(lines, t_cap)[0]
+    want = max(min(prob.margin, 0.5 * best), 0.0)  # the margin aimed at; accepted from half of it
+    t_closed = first_at_least(lines, want, t_cap)
+    if t_closed is not None and not _cut_binds(cand, time_left_at(t_closed)):
+        tries = [max(t_closed, 1e-6)]  # (t = 0, the planned timing, is infeasible: rule 2 runs)
+    else:
+        t = np.linspace(0.0, t_cap, PREDICTION_POINTS + 1)[1:]
+        m = _margins(prob, cand, t, ax_a, ax_b, -np.log(lam_a + t * (lam_b - lam_a)) / eta)
+        best = float(m.max())
+        if best < -PREDICTION_SLACK:
+            return None
+        want = max(min(prob.margin, 0.5 * best), 0.0)
+        tries = [float(t[i]) for i in np.flatnonzero(m >= want)[:MAX_CHECKS]]
+
+    def passes(x: float) -> float | None:  # the exact margin at t = x, if it is accepted
+        mx = prob.exact(index, left - time_left_at(x)).margin
+        return mx if mx is not None and mx >= 0.5 * want else None
+
+    for x0 in tries:
+        hi, m_hi = x0, passes(x0)
+        if m_hi is None:
+            continue
+        step, lo = t_cap / PREDICTION_POINTS, None
+        for _ in range(BACK_OFFS):  # step back (doubling) until the exact check fails ...
+            x = max(hi - step, 0.0)
+            m_x = passes(x) if x > 0.0 else None
+            if m_x is None:
+                lo = x
+                break
+            hi, m_hi, step = x, m_x, 2.0 * step
+        if lo is not None:  # ... then bisect for the earliest timing that passes
+            for _ in range(BISECTIONS):
+                x = 0.5 * (lo + hi)
+                m_x = passes(x)
+                if m_x is None:
+                    lo = x
+                else:
+                    hi, m_hi = x, m_x
+        return Shortening(left - time_left_at(hi), index, m_hi)
+    return None

@@ -17,8 +17,8 @@ from .decomposition import Obstacle
 from .feasibility import AxisFeasibility, feasibility_region
 from .iteration import Iteration
 from .regions import ConvexRegion
-from .swing import H_START, route_time
-from .timing import Candidate, Exact, TimingProblem, retimed_swing_clock, shortest_time_left
+from .swing import H_START, crossing_corner, route_time, sweeps_stance_sole
+from .timing import Candidate, Exact, Reach, TimingProblem, retimed_swing_clock, shortest_time_left
 
 if TYPE_CHECKING:  # the attributes this mixin reads, for type checkers
     from .axis_model import Horizon
@@ -54,20 +54,24 @@ class StepTimingSearch:
         elapsed, duration = self._swing_clock(it.n, it.t_k)
         phase = elapsed / duration
         u = (float(it.dcm[0]), float(it.dcm[1]))
-        axes: dict[float, tuple[AxisFeasibility, AxisFeasibility]] = {}
+        axes: dict[float, tuple[AxisFeasibility, AxisFeasibility]] = {0.0: it.axis_feasibility}
 
-        def exact(index: int, d: float) -> Exact:
+        def axes_at(d: float) -> tuple[AxisFeasibility, AxisFeasibility]:
             if d not in axes:
                 axes[d] = self._axis_feasibility_at(it, self.time + (st.clock_shift + d))
+            return axes[d]
+
+        def exact(index: int, d: float) -> Exact:
             cut = regions[index].clipped(
                 *self._reach(it.n, it.stance, retimed_swing_clock(phase, left - d), regions[index]),
                 min_size=pr.min_region_size)
             if cut is None:
-                return Exact(None, regions[index].bounds, axes[d])
-            return Exact(feasibility_region(*axes[d], cut).margin(u), cut.bounds, axes[d])
+                return Exact(None, regions[index].bounds, axes_at(d))
+            return Exact(feasibility_region(*axes_at(d), cut).margin(u), cut.bounds, axes_at(d))
 
-        return TimingProblem([self._timing_candidate(it, r, phase) for r in regions], u, pr.eta, left, shortest,
-                             it.axis_feasibility, exact)
+        return TimingProblem([(r.priority, r.bounds) for r in regions],
+                             lambda i: self._timing_candidate(it, regions[i], phase), u, pr.eta, left, shortest,
+                             it.axis_feasibility, exact, axes_at, pr.min_region_size, pr.timing_margin)
 
     def _timing_search(self, it: Iteration, obstacles: Sequence[Obstacle]) -> float | None:
         """How much earlier the running step should touch down [s] (rule 2 of
@@ -92,19 +96,29 @@ class StepTimingSearch:
         )
 
     def _timing_candidate(self, it: Iteration, region: ConvexRegion, phase: float) -> Candidate:
-        """``region`` for the timing search, with the time its nearest point needs to be reached
-        along the adapted swing's route (:func:`ismpc_core.swing.route_time`), as time left to
-        touch-down (the re-timed swing moves horizontally for ``1 - max(phase, H_START)`` of the
-        remaining ``1 - phase`` of its clock)."""
+        """``region`` for the timing search: the time its nearest point needs to be reached along
+        the adapted swing's route (:func:`ismpc_core.swing.route_time`), as time left to touch-down
+        (the re-timed swing moves horizontally for ``1 - max(phase, H_START)`` of the remaining
+        ``1 - phase`` of its clock), and the swing's reach box as a function of the time left (what
+        :meth:`_reach` gives on the re-timed clock)."""
         pr, s = self.params, self.plan.steps[it.n]
         foot = self.state.feet_pos[s.swing_foot]
         x0, x1, y0, y1 = region.bounds
         near = np.array([min(max(foot[0] - it.stance[0], x0), x1), min(max(foot[1] - it.stance[1], y0), y1)])
         side = 1.0 if s.swing_foot == "left" else -1.0
-        t_route = route_time(foot, it.stance + near, it.stance, side, pr.foot_length, pr.foot_width,
-                             adapted_route(pr.crossing_swing), pr.swing_max_speed)
-        return Candidate(region.priority, region.bounds,
-                         t_route * (1.0 - phase) / max(1.0 - max(phase, H_START), 1e-9))
+        route = adapted_route(pr.crossing_swing)
+        t_route = route_time(foot, it.stance + near, it.stance, side, pr.foot_length, pr.foot_width, route,
+                             pr.swing_max_speed)
+        moving = (1.0 - max(phase, H_START)) / max(1.0 - phase, 1e-9)  # horizontal share of the time left
+        centre, offset = (float(foot[0] - it.stance[0]), float(foot[1] - it.stance[1])), 0.0
+        if route == "tangent":
+            mid = (it.stance[0] + 0.5 * (x0 + x1), it.stance[1] + 0.5 * (y0 + y1))
+            if sweeps_stance_sole(foot, mid, it.stance, pr.foot_length, pr.foot_width):
+                c = crossing_corner(mid, it.stance, side, pr.foot_length, pr.foot_width)
+                centre = (c[0] - float(it.stance[0]), c[1] - float(it.stance[1]))
+                offset = max(abs(c[0] - float(foot[0])), abs(c[1] - float(foot[1])))
+        reach = Reach(centre, pr.swing_max_speed * moving, offset, 0.5 * pr.min_region_size + 1e-9)
+        return Candidate(region.priority, region.bounds, t_route / max(moving, 1e-9), reach)
 
     def _shorten(self, it: Iteration, d: float) -> None:
         """Bring the running step's touch-down ``d`` seconds forward: the plan's clock runs ``d``

@@ -18,7 +18,7 @@ from hypothesis import strategies as st
 from ismpc_core import ISMPCParams
 from ismpc_core.feasibility import feasibility_region
 from ismpc_core.regions import ConvexRegion
-from ismpc_core.timing import MIN_TIME_LEFT, TIMING_MARGIN, lam, time_left_of
+from ismpc_core.timing import MIN_TIME_LEFT, lam, time_left_of
 
 from helpers import box_centre, lp_dcm_range, mpc_at
 
@@ -170,7 +170,7 @@ def test_selection_finds_a_feasible_timing_whenever_one_exists(k, nu, d_frac, bo
        eps=st.sampled_from([-3e-4, -1e-3, -3e-3, -6e-3]), other=st.floats(0.1, 0.9))
 def test_the_touch_down_change_is_minimal_within_the_chosen_priority(k, nu, d_frac, bound, eps, other):
     """No smaller shortening (by more than 5 ms) gives any sub-region of the chosen priority the
-    margin the rule aims at (TIMING_MARGIN); and no higher priority admits a feasible timing."""
+    margin the rule aims at (timing_margin); and no higher priority admits a feasible timing."""
     mpc, it, prob, nu, d = _place(k, nu, d_frac, bound, eps, other)
     assume(it.selection is not None and not it.selection.feasible)
     choice = prob.solve()
@@ -188,7 +188,7 @@ def test_the_touch_down_change_is_minimal_within_the_chosen_priority(k, nu, d_fr
             if c.priority > top:
                 assert m < BAND, f"priority {c.priority} feasible at {dd:.3f} s, chose priority {top}"
             elif c.priority == top and dd < choice.delta_t - 5e-3:
-                assert m < TIMING_MARGIN, f"sub-region {n} has {m:.2e} m at {dd:.3f} < {choice.delta_t:.3f} s"
+                assert m < P.timing_margin, f"sub-region {n} has {m:.2e} m at {dd:.3f} < {choice.delta_t:.3f} s"
 
 
 @given(k=ss_sample, off=st.tuples(st.floats(-0.05, 0.05), st.floats(-0.05, 0.05)),
