@@ -13,6 +13,7 @@ Cell notation: ``ok`` recovered / ``falls``; ``/n`` samples with an infeasible
 QP; ``x`` at least one crossing step (K2/K3).
 
     .venv/bin/python benchmarks/paper_results.py [--no-dart-scan] [--variants]
+    .venv/bin/python benchmarks/paper_results.py --timing [--no-dart-scan]   # the four compare variants
 """
 
 from __future__ import annotations
@@ -21,18 +22,19 @@ import argparse
 import sys
 from pathlib import Path
 
-import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from cosim.lip_run import run_scenario_lip  # noqa: E402
 from cosim.master import run_cosim  # noqa: E402
 from cosim.scenario import Scenario, load_scenario  # noqa: E402
 from cosim.summary import summarize  # noqa: E402
-from ismpc_core import ISMPC, FootstepPlan, ISMPCParams  # noqa: E402
-from ismpc_core.lip_sim import Kick, simulate_lip  # noqa: E402
 
 SCALES = [0.5, 0.6, 0.7, 0.75, 0.78, 0.8, 0.85, 0.9, 1.0]
-MASS = 40.05  # kg, the HRP-4 model
+TIMING_SCALES = [0.8, 0.85, 0.9, 0.95, 1.0, 1.1, 1.2, 1.25, 1.3]
+#: the compare variants: (label, mode, [params])
+MODES = [("standard", "standard", {}), ("standard+timing", "standard", {"timing_adaptation": True}),
+         ("nonconvex", "nonconvex", {}), ("nonconvex+timing", "nonconvex", {"timing_adaptation": True})]
 #: DART variants of the scan: (label, scenario [params] overrides, push body or None = the scenario's,
 #: plant whole-body controller)
 VARIANTS = [
@@ -57,20 +59,13 @@ def cell(recovered: bool, infeasible: int, crossing: bool) -> str:
     return ("ok" if recovered else "falls") + (f"/{infeasible}" if infeasible else "") + (" x" if crossing else "")
 
 
-def lip_cell(mode: str, s: float) -> str:
-    """The paper's push scaled by ``s`` on the ideal LIP with the plant's initial feet and CoM height."""
-    p = ISMPCParams(com_height=0.724)
-    plan = FootstepPlan.from_walk(p, 0.2, 0.0, 10, "left", (0.007, 0.1016), (0.007, -0.1016))
-    mpc = ISMPC(p, plan, mode=mode)
-    push = load_scenario("push_recovery").pushes[0]
-    n = int(round(push.duration / p.sampling_time))
-    dv = np.array(push.force[:2]) * s * p.sampling_time / MASS
-    run = simulate_lip(mpc, plan.end_time + 1.0, [Kick(push.time + i * p.sampling_time, tuple(dv)) for i in range(n)])
-    ok = bool(np.linalg.norm(run.outputs[-1].dcm - run.zmp[-1]) < 0.05)
-    bad = sum(o.status != "optimal" for o in run.outputs)
-    cross = any(o.support_regions[o.used_index].kind in ("K2", "K3") for o in run.outputs
-                if o.time >= push.time and o.used_index is not None and o.support_regions)
-    return cell(ok, bad, cross)
+def lip_cell(name: str, mode: str, s: float, params: dict | None = None) -> str:
+    """Scenario ``name``'s pushes scaled by ``s`` on the ideal LIP (cosim.lip_run: the plant's initial
+    feet and CoM height); ``ok`` = standing at the end (``/n``: samples that needed a fallback QP);
+    ``T=`` the shortest adapted single support [s]."""
+    r = run_scenario_lip(load_scenario(name).with_pushes_scaled(s), mode, params)
+    ss = r.adapted_single_supports
+    return cell(r.standing, r.infeasible_samples, r.crossing) + (f" T={min(ss.values()):.2f}" if ss else "")
 
 
 def dart_cell(base: Scenario, mode: str, s: float, params: dict, body: str | None, controller: str) -> str:
@@ -78,11 +73,37 @@ def dart_cell(base: Scenario, mode: str, s: float, params: dict, body: str | Non
     return cell(r["completed"], r["qp_infeasible_count"], r["crossing_steps"] > 0)
 
 
+def timing_tables(no_dart: bool) -> None:
+    """Push-scale scans of the four compare variants (TIMING_SCALES)."""
+    print("| push scale | " + " | ".join(str(x) for x in TIMING_SCALES) + " |")
+    print("|---|" + "---|" * len(TIMING_SCALES))
+    for name in ("push_recovery", "mixed"):
+        for extra in ({}, {"swing_max_speed": 2.5}, {"crossing_swing": "direct"}):
+            tag = "".join(f", {k} {v}" for k, v in extra.items())
+            for label, mode, params in MODES:
+                cells = [lip_cell(name, mode, x, {**params, **extra}) for x in TIMING_SCALES]
+                print(f"| LIP {name}{tag}: {label} | " + " | ".join(cells) + " |", flush=True)
+    if no_dart:
+        return
+    for extra in ({}, {"crossing_swing": "direct"}):
+        tag = "".join(f", {k} {v}" for k, v in extra.items())
+        for label, mode, params in MODES:
+            cells = [dart_cell(load_scenario("push_recovery"), mode, x, {**params, **extra}, None, "torque")
+                     for x in TIMING_SCALES]
+            print(f"| DART push_recovery{tag}: {label} | " + " | ".join(cells) + " |", flush=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--no-dart-scan", action="store_true")
     ap.add_argument("--variants", action="store_true", help="also the DART variants (VARIANTS)")
+    ap.add_argument("--timing", action="store_true",
+                    help="only the four compare variants (with and without the step-timing adaptation): LIP "
+                         "scans of push_recovery and mixed, DART scans with the default and the direct crossing swing")
     a = ap.parse_args()
+    if a.timing:
+        timing_tables(a.no_dart_scan)
+        return
     print("| scenario | mode | completed | fell at [s] | infeasible samples (sole / relaxed) | steps "
           "| crossing steps | obstacle contacts | min clearance [m] | RTF |")
     print("|---|---|---|---|---|---|---|---|---|---|")
@@ -99,7 +120,7 @@ def main() -> None:
     print("| push scale | " + " | ".join(str(x) for x in SCALES) + " |")
     print("|---|" + "---|" * len(SCALES))
     for mode in ("standard", "nonconvex"):
-        print(f"| LIP {mode} | " + " | ".join(lip_cell(mode, x) for x in SCALES) + " |", flush=True)
+        print(f"| LIP {mode} | " + " | ".join(lip_cell("push_recovery", mode, x) for x in SCALES) + " |", flush=True)
     if a.no_dart_scan:
         return
     base = load_scenario("push_recovery")
