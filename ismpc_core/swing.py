@@ -215,7 +215,28 @@ def swing_step(
         if v > speed_cap:
             new_v[:2] *= speed_cap / v
         acc[:] = 0.0
+    if route == "tangent":
+        _keep_soles_apart(new_p, new_v, acc, target, stance, foot_length, foot_width)
     return new_p, new_v
+
+
+def _keep_soles_apart(
+    p: np.ndarray, v: np.ndarray, acc: np.ndarray, target: np.ndarray, stance: np.ndarray, foot_length: float,
+    foot_width: float,
+) -> None:
+    """Where the re-planned quintic would cut the corner (a fast swing leaves the corner with
+    speed), move the foot back out along x to the stance sole's toe (heel) line, and stop its
+    inward x motion: the tangent route's soles never overlap. The target's own overlap, a footstep
+    at K2/K3's edge, is allowed (as in :func:`sweeps_stance_sole`)."""
+    dx, dy = float(p[0] - stance[0]), float(p[1] - stance[1])
+    tx = float(target[0] - stance[0])
+    edge = min(foot_length, abs(tx)) if abs(float(target[1] - stance[1])) < foot_width else foot_length
+    if abs(dx) < edge - 1e-12 and abs(dy) < foot_width - 1e-12:
+        s = 1.0 if tx >= 0.0 else -1.0
+        p[0] = stance[0] + s * edge
+        if v[0] * s < 0.0:
+            v[0] = 0.0
+            acc[0] = 0.0
 
 
 def route_time(
