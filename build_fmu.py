@@ -5,7 +5,7 @@ Usage::
     python build_fmu.py [--out DIR] [--no-validate] [--doc-table]
 
 writes ``DIR/NonConvexISMPC.fmu`` (default ``dist/``). The FMU's resources hold
-the slave module ``nonconvex_ismpc_fmu_slave.py`` and a copy of ``ismpc_core/``
+the slave module ``nonconvex_ismpc_fmu_slave.py``, its modules (``SLAVE_MODULES``) and a copy of ``ismpc_core/``
 renamed ``nonconvex_ismpc_core`` (the library uses relative imports only, which
 is checked here), so a host needs only the third-party packages listed in
 docs/fmu.md. ``--doc-table`` prints the variable tables of docs/fmu.md from
@@ -27,6 +27,8 @@ from xml.etree import ElementTree
 
 ROOT = Path(__file__).resolve().parent
 SLAVE = ROOT / "fmu_src" / "nonconvex_ismpc_fmu_slave.py"
+#: Modules the slave imports, shipped next to it in resources/ (product-unique names)
+SLAVE_MODULES = [ROOT / "fmu_src" / "nonconvex_ismpc_fmu_state.py", ROOT / "fmu_src" / "nonconvex_ismpc_fmu_inputs.py"]
 LIBRARY = ROOT / "ismpc_core"
 PACKAGE = "nonconvex_ismpc_core"  # product-unique name of the library inside the FMU
 MODEL = "NonConvexISMPC"
@@ -37,7 +39,7 @@ _ABSOLUTE_IMPORT = re.compile(r"^\s*(from|import)\s+ismpc_core\b", re.MULTILINE)
 
 def source_files() -> list[Path]:
     """Everything the FMU is built from (the slave, the library, the embedded docs)."""
-    return [SLAVE, *sorted(LIBRARY.rglob("*.py")), *([DOCS] if DOCS.exists() else [])]
+    return [SLAVE, *SLAVE_MODULES, *sorted(LIBRARY.rglob("*.py")), *([DOCS] if DOCS.exists() else [])]
 
 
 def source_digest() -> str:
@@ -69,6 +71,8 @@ def stage(dest: Path) -> Path:
             )
     shutil.copytree(LIBRARY, dest / PACKAGE, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
     shutil.copy2(SLAVE, dest / SLAVE.name)
+    for module in SLAVE_MODULES:
+        shutil.copy2(module, dest / module.name)
     return dest / SLAVE.name
 
 
@@ -105,7 +109,7 @@ def build_here(out_dir: Path) -> Path:
         fmu = FmuBuilder.build_FMU(
             slave,
             dest=out_dir,
-            project_files=[staging / PACKAGE],
+            project_files=[staging / PACKAGE, *(staging / m.name for m in SLAVE_MODULES)],
             documentation_folder=docs,
             canGetAndSetFMUstate=True,
             canSerializeFMUstate=True,
@@ -121,7 +125,8 @@ def build_here(out_dir: Path) -> Path:
 def check_contents(fmu: Path) -> None:
     """The archive carries the renamed library and no stray ``ismpc_core`` package."""
     names = zipfile.ZipFile(fmu).namelist()
-    needed = [f"resources/{SLAVE.name}", f"resources/{PACKAGE}/__init__.py", f"resources/{PACKAGE}/controller.py",
+    needed = [f"resources/{SLAVE.name}", *(f"resources/{m.name}" for m in SLAVE_MODULES),
+              f"resources/{PACKAGE}/__init__.py", f"resources/{PACKAGE}/controller.py",
               "resources/slavemodule.txt", f"binaries/linux64/{MODEL}.so", "modelDescription.xml"]
     missing = [n for n in needed if n not in names]
     if missing:

@@ -6,27 +6,27 @@ product-unique, so several Python FMUs (and the host's own ``ismpc_core``) can
 share one interpreter. All the math lives in the library; this file only maps
 FMI variables to :class:`ISMPC` calls. The interface table is docs/fmu.md.
 
-Error handling and pythonfmu 0.7: a Python exception escaping any FMI callback
-becomes ``fmi2Fatal``, and ``do_step`` returning ``False`` becomes
-``fmi2Discard`` -- there is no way to return ``fmi2Error`` from Python. So no
-callback here raises: a rejected ``doStep`` returns ``fmi2Discard`` with a log
-message naming the variable; an invalid parameter set is logged (status error)
-at ``fmi2ExitInitializationMode`` and every later ``doStep`` is discarded with
-the same message. Messages reach the host only with ``loggingOn = fmi2True``.
+Error handling and pythonfmu 0.7 (its C++ wrapper, PySlaveInstance.cpp and
+fmi2.cpp): a Python exception escaping any FMI callback becomes ``fmi2Fatal``
+(``handle_py_exception`` always throws its ``fatal_error``), and ``do_step``
+returning ``False`` becomes ``fmi2Discard``; no Python outcome becomes
+``fmi2Error``. So a rejected ``doStep`` returns ``fmi2Discard`` with a log
+message naming the variable, and only what leaves the instance unusable
+(an invalid parameter set at ``fmi2ExitInitializationMode``, a state that
+``fmi2SetFMUstate`` cannot use) raises, through :meth:`NonConvexISMPC._fail`,
+after logging why. Messages reach the host only with ``loggingOn = fmi2True``.
+The serialized state is :mod:`nonconvex_ismpc_fmu_state` (no pickle), the
+range limits and the plan file reader :mod:`nonconvex_ismpc_fmu_inputs`.
 """
 
 from __future__ import annotations
 
-import copy
-import json
+import ctypes
+import dataclasses
 import math
-import pickle
 import time
-import urllib.parse
-import urllib.request
 from dataclasses import dataclass
-from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, NoReturn, Sequence
 from xml.etree.ElementTree import Element, SubElement
 
 import daqp  # noqa: F401  (the default QP solver; imported here so that a host without it fails at instantiation)
@@ -34,10 +34,11 @@ import numpy as np  # noqa: F401  (likewise)
 from pythonfmu import Boolean, DefaultExperiment, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Status
 
+import nonconvex_ismpc_fmu_state as state_format
 from nonconvex_ismpc_core import ISMPC, KIND_CODES, FootstepPlan, ISMPCParams, MPCOutput, Obstacle
+from nonconvex_ismpc_core.controller import ControllerState
+from nonconvex_ismpc_fmu_inputs import InputError, check_inputs, check_obstacle, check_parameters, read_plan_file
 
-#: Version of the FMU state layout (bumped when the pickled snapshot changes).
-STATE_VERSION = 2  # 2: ControllerState.warm_dual (multipliers of the sole QP, its warm start)
 N_OBSTACLES = 4
 #: Longest communication step, in MPC samples (a huge step size would block the host for hours).
 MAX_SUBSTEPS = 10_000
@@ -56,10 +57,6 @@ QP_STATUS_CODES = {"optimal": 0, "infeasible": 1, "failed": 2}
 FALLBACK_CODES = {"none": 0, "sole": 1, "relaxed": 2}
 FOOT_CODES = {"left": 1, "right": 2}
 PHASE_CODES = {"double": 0, "single": 1}
-
-
-class InputError(ValueError):
-    """An input, parameter or plan file that cannot be used; ``str`` names the variable."""
 
 
 # ---------------------------------------------------------------------------
@@ -157,60 +154,6 @@ def initial_feet(p: dict[str, Any]) -> tuple[tuple[float, float], tuple[float, f
     return feet[0], feet[1]
 
 
-def _plan_path(value: str) -> Path:
-    if value.startswith("file:"):
-        return Path(urllib.request.url2pathname(urllib.parse.urlparse(value).path))
-    return Path(value)
-
-
-def read_plan_file(
-    value: str, feet: tuple[tuple[float, float], tuple[float, float]]
-) -> tuple[list[tuple[float, float, str]], tuple[tuple[float, float], tuple[float, float]]]:
-    """Footsteps ``(x, y, foot)`` and initial feet from a JSON plan file (format: docs/fmu.md)."""
-    path = _plan_path(value)
-    try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise InputError(f"plan_file: cannot read {str(path)!r}: {exc.strerror or exc}") from None
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise InputError(f"plan_file: {str(path)!r} is not valid JSON: {exc}") from None
-    if isinstance(doc, dict):
-        unknown = set(doc) - {"footsteps", "left_foot", "right_foot"}
-        if unknown or "footsteps" not in doc:
-            raise InputError(
-                f"plan_file: an object needs the key 'footsteps' (optional 'left_foot', 'right_foot'), "
-                f"got keys {sorted(doc)}"
-            )
-        new_feet = []
-        for i, foot in enumerate(("left_foot", "right_foot")):
-            xy = doc.get(foot, feet[i])
-            if (
-                not isinstance(xy, (list, tuple))
-                or len(xy) != 2
-                or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in xy)
-            ):
-                raise InputError(f"plan_file: {foot} must be [x, y] with two finite numbers [m], got {xy!r}")
-            new_feet.append((float(xy[0]), float(xy[1])))
-        feet = (new_feet[0], new_feet[1])
-        doc = doc["footsteps"]
-    if not isinstance(doc, list):
-        raise InputError("plan_file: expected a JSON list of footsteps or an object with 'footsteps'")
-    steps = []
-    for i, fs in enumerate(doc, start=1):
-        if not isinstance(fs, dict) or not {"x", "y", "foot"} <= set(fs) or set(fs) - {"x", "y", "foot", "yaw"}:
-            raise InputError(f"plan_file: footstep {i} must be an object with keys x, y, foot (and optional yaw), got {fs!r}")
-        for key in ("x", "y", "yaw"):
-            v = fs.get(key, 0.0)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise InputError(f"plan_file: footstep {i}: {key} must be a finite number, got {v!r}")
-        if fs.get("yaw", 0.0) != 0:
-            raise InputError(f"plan_file: footstep {i}: yaw must be 0 rad (orientations are not supported yet)")
-        if fs["foot"] not in ("left", "right"):
-            raise InputError(f"plan_file: footstep {i}: foot must be 'left' or 'right', got {fs['foot']!r}")
-        steps.append((float(fs["x"]), float(fs["y"]), str(fs["foot"])))
-    return steps, feet
-
-
 def footstep_plan(
     params: ISMPCParams,
     p: dict[str, Any],
@@ -234,6 +177,7 @@ def build_controller(
     feet: tuple[tuple[float, float], tuple[float, float]],
 ) -> ISMPC:
     """The gait generator for a parameter set (raises ValueError naming the variable)."""
+    check_parameters(p)  # first: beyond the limits, building could overflow or never return
     params = ismpc_params(p)
     solver = str(p["qp_solver"])
     if solver != "daqp":
@@ -258,29 +202,13 @@ def substeps(h: float, delta: float) -> int | None:
     return m if m >= 1 and abs(n - m) <= 1e-6 * n else None
 
 
-def measured_state(inputs: dict[str, Any], names: tuple[str, ...]) -> list[float]:
-    """The eight measured quantities (CoM position, velocity, ZMP), checked finite."""
-    values = [inputs[n] for n in names]
-    if not math.isfinite(sum(values)):  # fast path; then find the culprit
-        for n, v in zip(names, values):
-            if not math.isfinite(v):
-                raise InputError(f"{n}: must be finite, got {v!r}")
-    return values
-
-
 def obstacles(inputs: dict[str, Any], names: tuple[tuple[str, str, str, str, str], ...]) -> list[Obstacle]:
     """The active obstacles (inactive ones are ignored whatever their values)."""
     out = []
-    for active, x, y, sx, sy in names:
-        if not inputs[active]:
-            continue
-        for n in (x, y, sx, sy):
-            if not math.isfinite(inputs[n]):
-                raise InputError(f"{n}: must be finite [m] while {active} is true, got {inputs[n]!r}")
-        for n in (sx, sy):
-            if not inputs[n] > 0.0:
-                raise InputError(f"{n}: must be > 0 [m] while {active} is true, got {inputs[n]!r}")
-        out.append(Obstacle(center=(inputs[x], inputs[y]), size=(inputs[sx], inputs[sy])))
+    for active, *geometry in names:
+        if inputs[active]:
+            x, y, sx, sy = check_obstacle(inputs, active, tuple(geometry))
+            out.append(Obstacle(center=(x, y), size=(sx, sy)))
     return out
 
 
@@ -416,6 +344,7 @@ ALL_REAL_OUTPUTS = tuple(p.name for g in OUTPUT_GROUPS for p in g.ports if p.kin
 
 OUTPUT_NAMES = tuple(p.name for g in OUTPUT_GROUPS for p in g.ports)
 OUTPUT_INDEX = {n: i for i, n in enumerate(OUTPUT_NAMES)}
+OUTPUT_KINDS = tuple(p.kind for g in OUTPUT_GROUPS for p in g.ports)
 _CALCS = tuple(g.calc for g in OUTPUT_GROUPS)
 
 
@@ -477,6 +406,7 @@ class NonConvexISMPC(Fmi2Slave):
         d = ISMPCParams()
         self._ctx = Context(parameters={}, inputs={}, outputs=[])
         self._mpc: ISMPC | None = None
+        self._terminated = False  # lifecycle, not model state: not part of the FMU state
         self._getters: dict[type, dict[int, Callable[[], Any]]] = {}
         self._setters: dict[type, dict[int, Callable[[Any], Any]]] = {}
 
@@ -639,6 +569,9 @@ class NonConvexISMPC(Fmi2Slave):
     def exit_initialization_mode(self) -> None:
         ctx = self._ctx
         try:
+            if not math.isfinite(ctx.start_time):
+                raise InputError(f"startTime: fmi2SetupExperiment's startTime must be finite, got {ctx.start_time!r}")
+            check_parameters(ctx.parameters)  # before reading plan_file
             feet = initial_feet(ctx.parameters)
             footsteps = None
             if ctx.parameters["plan_file"]:
@@ -646,15 +579,18 @@ class NonConvexISMPC(Fmi2Slave):
             mpc = build_controller(ctx.parameters, footsteps, feet)
         except ValueError as exc:  # ISMPCParams / FootstepPlan / InputError: the message names the variable
             ctx.error = f"initialization failed: {exc}"
-        except Exception as exc:  # never let an exception reach pythonfmu (fmi2Fatal)
+        except Exception as exc:  # e.g. MemoryError: still say which call failed
             ctx.error = f"initialization failed: {type(exc).__name__}: {exc}"
         else:
             self._mpc = mpc
             ctx.footsteps, ctx.feet = footsteps, feet
             ctx.outputs = rest_outputs(mpc.params, mpc.plan)
             ctx.initialized = True
-        if ctx.error:
-            self._reject(ctx.error + " (every doStep will be discarded; fix it and call fmi2Reset)")
+        if ctx.error:  # every later doStep is discarded with the same message (a host may ignore statuses)
+            self._fail(ctx.error + " (fix it, then fmi2Reset or a new instance)")
+
+    def terminate(self) -> None:
+        self._terminated = True
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         try:
@@ -665,6 +601,9 @@ class NonConvexISMPC(Fmi2Slave):
 
     def _do_step(self, current_time: float, step_size: float) -> bool:
         ctx, mpc = self._ctx, self._mpc
+        if self._terminated:
+            return self._reject("doStep: called after fmi2Terminate (step rejected, state unchanged; "
+                                "fmi2Reset to run again)")
         if ctx.error:
             return self._reject(ctx.error)
         if mpc is None:
@@ -676,15 +615,15 @@ class NonConvexISMPC(Fmi2Slave):
                 f"doStep: communicationStepSize={step_size!r} s is not a positive integer multiple of "
                 f"sampling_time={delta!r} s (at most {MAX_SUBSTEPS} samples; step rejected, state unchanged)")
         expected = ctx.start_time + ctx.k * delta
-        if abs(current_time - expected) > 1e-6 * delta + 1e-12 * abs(expected):
+        if not abs(current_time - expected) <= 1e-6 * delta + 1e-12 * abs(expected):  # NaN: rejected
             return self._reject(
                 f"doStep: currentCommunicationPoint={current_time!r} s does not match the FMU time "
                 f"{expected!r} s (step rejected, state unchanged)")
         try:
-            s = measured_state(ctx.inputs, self._state_inputs)
+            s = check_inputs(ctx.inputs, self._state_inputs)
             obs = obstacles(ctx.inputs, self._obstacle_inputs)
         except InputError as exc:
-            return self._reject(f"{exc} (step rejected, state unchanged)", Fmi2Status.discard)
+            return self._reject(str(exc), Fmi2Status.discard)
         com, vel, zmp = s[0:3], s[3:6], s[6:8]
         t0 = time.perf_counter()
         for _ in range(m):
@@ -705,44 +644,116 @@ class NonConvexISMPC(Fmi2Slave):
                      Fmi2Status.ok if status == 0 else Fmi2Status.warning)
         return True
 
-    # -- FMU state ---------------------------------------------------------
+    def log(self, msg: str, status: Fmi2Status = Fmi2Status.ok, category: str | None = None, debug: Any = None) -> None:
+        # pythonfmu's wrapper encodes messages as strict UTF-8 and dereferences the result unchecked:
+        # a lone surrogate (e.g. from an undecodable file name) would crash the host
+        super().log(msg.encode("utf-8", "backslashreplace").decode("utf-8"), status, category)
+
+    def _fail(self, message: str) -> NoReturn:
+        """Log ``message`` (status error) and raise, which pythonfmu 0.7 reports as fmi2Fatal: the
+        only non-OK status a Python slave can give outside doStep.
+
+        On an exception the wrapper releases its references to this instance, its class and its
+        log queue (``cleanPyObject`` in ``handle_py_exception``) and releases them again in
+        fmi2FreeInstance; after five failed instances the class was freed and the host crashed
+        (SIGSEGV, measured). One extra reference to each balances that. Should a later pythonfmu
+        not release twice, the cost is one leaked instance per failure."""
+        self.log(message, Fmi2Status.error)
+        for obj in (self, type(self), self.log_queue):
+            ctypes.pythonapi.Py_IncRef(ctypes.py_object(obj))
+        raise RuntimeError(message)
+
+    # -- FMU state (format: nonconvex_ismpc_fmu_state; docs/fmu.md) ------------
     def _get_fmu_state(self) -> dict[str, Any]:
+        c = self._ctx
         return {
-            "version": STATE_VERSION,
-            "context": copy.deepcopy(self._ctx),
-            "controller": self._mpc.get_state() if self._mpc is not None else None,
+            "context": {
+                "parameters": dict(c.parameters), "inputs": dict(c.inputs), "outputs": list(c.outputs),
+                "footsteps": None if c.footsteps is None else [[float(x), float(y), f] for x, y, f in c.footsteps],
+                "feet": None if c.feet is None else [[float(v) for v in xy] for xy in c.feet],
+                "start_time": float(c.start_time), "k": int(c.k), "initialized": bool(c.initialized),
+                "error": c.error, "qp_status": int(c.qp_status),
+            },
+            "controller": None if self._mpc is None else state_format.controller_snapshot(self._mpc.state),
         }
 
-    def _set_fmu_state(self, state: dict[str, Any]) -> None:
+    def _set_fmu_state(self, state: Any) -> None:
+        if isinstance(state, state_format.Rejected):
+            self._fail(f"fmi2SetFMUstate: fmi2DeSerializeFMUstate rejected the bytes: {state.reason} "
+                       "(state unchanged)")
         try:
-            if not isinstance(state, dict) or state.get("version") != STATE_VERSION:
-                reason = state.get("error") if isinstance(state, dict) else None
-                self.log(f"fmi2SetFMUstate: not a state of this FMU ({reason or 'wrong layout'}); state unchanged",
-                         Fmi2Status.error)
-                return
-            ctx: Context = copy.deepcopy(state["context"])
-            old = self._ctx
-            if state["controller"] is None:
-                mpc = None
-            elif (self._mpc is not None and old.initialized and ctx.parameters == old.parameters
-                  and ctx.footsteps == old.footsteps and ctx.feet == old.feet):
-                mpc = self._mpc
-            else:
-                mpc = build_controller(ctx.parameters, ctx.footsteps, ctx.feet)
-            if mpc is not None:
-                mpc.set_state(state["controller"])
-            self._ctx, self._mpc = ctx, mpc
-        except Exception as exc:  # never raise into pythonfmu
-            self.log(f"fmi2SetFMUstate: cannot restore ({type(exc).__name__}: {exc}); state unchanged", Fmi2Status.error)
+            ctx, mpc, controller = self._restorable(state)
+        except ValueError as exc:  # StateError, InputError, ISMPCParams: the message says what
+            self._fail(f"fmi2SetFMUstate: not a usable state of this FMU: {exc} (state unchanged)")
+        except Exception as exc:
+            self._fail(f"fmi2SetFMUstate: cannot restore ({type(exc).__name__}: {exc}); state unchanged")
+        if mpc is not None:
+            mpc.set_state(controller)  # the last step: nothing above changed this instance
+        self._ctx, self._mpc = ctx, mpc
+
+    def _restorable(self, snap: dict[str, Any]) -> tuple[Context, ISMPC | None, ControllerState | None]:
+        """Context, controller and its state from a checked snapshot, validated against this
+        instance's variables (raises ValueError); nothing of the instance is changed."""
+        c, old = snap["context"], self._ctx
+        for what, saved, now in (("parameter", c["parameters"], old.parameters), ("input", c["inputs"], old.inputs)):
+            if set(saved) != set(now):
+                raise state_format.StateError(f"the {what}s are not this FMU's ({sorted(set(saved) ^ set(now))[:5]})")
+            for name, v in saved.items():
+                if type(v) is not type(now[name]):
+                    raise state_format.StateError(
+                        f"{what} {name}: a {type(v).__name__}, not a {type(now[name]).__name__}")
+        outputs = c["outputs"]
+        if len(outputs) != len(OUTPUT_NAMES) or any(type(v) is not k for v, k in zip(outputs, OUTPUT_KINDS)):
+            raise state_format.StateError(f"the outputs are not this FMU's {len(OUTPUT_NAMES)} outputs of their types")
+        ctx = Context(
+            parameters=dict(c["parameters"]), inputs=dict(c["inputs"]), outputs=list(outputs),
+            footsteps=None if c["footsteps"] is None else [(x, y, f) for x, y, f in c["footsteps"]],
+            feet=None if c["feet"] is None else (tuple(c["feet"][0]), tuple(c["feet"][1])),
+            start_time=c["start_time"], k=c["k"], initialized=c["initialized"], error=c["error"],
+            qp_status=c["qp_status"])
+        saved = snap["controller"]
+        if (saved is None) != (not ctx.initialized) or (saved is not None and saved["k"] != ctx.k):
+            raise state_format.StateError("the controller does not match the context (initialized, k)")
+        if saved is None:
+            return ctx, None, None
+        if (self._mpc is not None and old.initialized and ctx.parameters == old.parameters
+                and ctx.footsteps == old.footsteps and ctx.feet == old.feet):
+            mpc = self._mpc
+        else:
+            if ctx.feet is None:
+                raise state_format.StateError("an initialized state without its initial feet")
+            mpc = build_controller(ctx.parameters, ctx.footsteps, ctx.feet)
+        controller = state_format.controller_state(saved)
+        if controller.landed.shape != mpc.state.landed.shape:
+            raise state_format.StateError(f"controller.landed has shape {controller.landed.shape}, the plan "
+                                          f"needs {mpc.state.landed.shape}")
+        return ctx, mpc, controller
 
     @staticmethod
     def _fmu_state_to_bytes(state: dict[str, Any]) -> bytes:
-        return pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL)
+        try:
+            return state_format.encode(state)
+        except Exception as exc:  # raising here would release the instance's references (see _fail)
+            return f"NCISMPC-FMUSTATE encoding failed: {type(exc).__name__}: {exc}".encode("ascii", "replace")
 
     @staticmethod
-    def _fmu_state_from_bytes(data: bytes) -> dict[str, Any]:
+    def _fmu_state_from_bytes(data: bytes) -> Any:
+        # Never raises (no instance here whose released references _fail could balance): a
+        # rejection is reported, with an error status, by the fmi2SetFMUstate that uses it.
         try:
-            state = pickle.loads(data)
-        except Exception as exc:
-            return {"version": None, "error": f"cannot deserialize: {type(exc).__name__}: {exc}"}
-        return state if isinstance(state, dict) else {"version": None, "error": "unexpected object"}
+            return state_format.decode(data)
+        except Exception as exc:  # StateError names the problem; anything else is a bug of the checks
+            reason = str(exc) if isinstance(exc, state_format.StateError) else f"{type(exc).__name__}: {exc}"
+            return state_format.Rejected(reason)
+
+
+def check_state_format() -> None:
+    """The state format lists every field of the context (see nonconvex_ismpc_fmu_state, which
+    checks ControllerState's): run at import, so that build_fmu.py fails rather than the FMU."""
+    have = tuple(f.name for f in dataclasses.fields(Context))
+    if have != state_format.CONTEXT_FIELDS:
+        raise ImportError(f"Context fields {list(have)} differ from the FMU state format's "
+                          f"{list(state_format.CONTEXT_FIELDS)}: update nonconvex_ismpc_fmu_state (and its LAYOUT)")
+
+
+check_state_format()

@@ -44,6 +44,7 @@ PLAN = FootstepPlan.from_walk(P, 0.2, 0.0, N_STEPS, "right", (0.0, 0.1), (0.0, -
 N_SAMPLES = int(round((PLAN.end_time + 1.0) / DELTA))
 STATE_INPUTS = ("com_x", "com_y", "com_z", "com_vx", "com_vy", "com_vz", "zmp_x", "zmp_y")
 FMI_DISCARD = 2
+FMI_FATAL = 4  # pythonfmu 0.7: what an exception in a callback becomes (there is no fmi2Error from Python)
 #: outputs that are not a function of the inputs (wall-clock time)
 NON_REPRODUCIBLE = {"solve_time"}
 
@@ -476,11 +477,11 @@ def test_bad_inputs_are_discarded_naming_the_variable_and_leave_the_state_unchan
     ({"qp_solver": "no_such_solver"}, "qp_solver"),
     ({"plan_file": "/nonexistent/plan.json"}, "plan_file"),
 ])
-def test_invalid_parameters_fail_every_step_and_a_new_instance_works(md, unzipped, parameters, word):
+def test_invalid_parameters_fail_initialization_naming_the_parameter_and_a_new_instance_works(
+        md, unzipped, parameters, word):
     host = Host(md, unzipped, "bad")
-    host.initialize(**parameters)  # pythonfmu cannot fail exitInitializationMode without fmi2Fatal
-    assert word in host.log_text()
-    _expect_discard(host, 0.0, DELTA, word, "initialization failed")
+    _expect_failed_initialization(host, word, **parameters)
+    _expect_discard(host, 0.0, DELTA, word, "initialization failed")  # a host that steps anyway
     host.free()
     good = Host(md, unzipped, "good")
     good.initialize()
@@ -489,9 +490,20 @@ def test_invalid_parameters_fail_every_step_and_a_new_instance_works(md, unzippe
     good.free()
 
 
+def _expect_failed_initialization(host: Host, *words: str, **parameters) -> None:
+    """exitInitializationMode fails (fmi2Fatal, the only non-OK status pythonfmu 0.7 allows there)
+    and the log names the parameter."""
+    host.messages.clear()
+    with pytest.raises(FMICallException) as exc:
+        host.initialize(**parameters)
+    assert exc.value.function == "fmi2ExitInitializationMode" and exc.value.status == FMI_FATAL
+    for w in ("initialization failed", *words):
+        assert w in host.log_text(), (w, host.log_text())
+
+
 def test_reset_gives_a_fresh_instance(md, unzipped):
     host = Host(md, unzipped)
-    host.initialize(com_height=-1.0)
+    _expect_failed_initialization(host, "com_height", com_height=-1.0)
     _expect_discard(host, 0.0, DELTA, "com_height")
     host.fmu.reset()
     host.initialize()
@@ -519,8 +531,7 @@ def test_plan_file_footsteps_match_the_library(md, unzipped, tmp_path):
                         "alternate")):
         bad.write_text(text)
         host = Host(md, unzipped, "bad_plan")
-        host.initialize(plan_file=str(bad))
-        _expect_discard(host, 0.0, DELTA, "plan_file", word)
+        _expect_failed_initialization(host, "plan_file", word, plan_file=str(bad))
         host.free()
 
 
