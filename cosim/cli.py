@@ -7,7 +7,8 @@
 SCENARIO is a built-in name (``ismpc-cosim list``) or a TOML file (format:
 README, ``cosim/scenario.py``). Exit code 0 when the run completed, even if
 the robot fell (that is a result, see ``summary.json``); 2 for a bad scenario
-file or command line; 3 for a missing dependency or an FMU that cannot be built
+file or command line (also parameters the FMU rejects: its message names the
+parameter); 3 for a missing dependency or an FMU that cannot be built
 or loaded.
 """
 
@@ -115,7 +116,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"ismpc-cosim: bad scenario: {e}", file=sys.stderr)
         return 2
     try:
-        from .fmu_host import FMUError
+        from .fmu_host import FMUError, FMUParameterError
         from .master import CosimError
 
         if args.cmd == "run":
@@ -141,6 +142,9 @@ def main(argv: list[str] | None = None) -> int:
     except ModuleNotFoundError as e:
         print(f"ismpc-cosim: missing dependency: {e.name} (pip install -e .)", file=sys.stderr)
         return 3
+    except FMUParameterError as e:  # the scenario's [params] (or plan): the user's to fix
+        print(f"ismpc-cosim: bad scenario: the FMU rejected its parameters: {e}", file=sys.stderr)
+        return 2
     except FMUError as e:
         print(f"ismpc-cosim: {e}", file=sys.stderr)
         return 3

@@ -8,13 +8,25 @@ ctypes arrays once (:class:`_Layout`), so that each exchange at 100 Hz is one
 ``fmi2SetReal`` / ``fmi2GetReal`` (``fmi2GetInteger``) call per type with
 prebuilt arrays. :func:`ensure_fmu` finds the FMU built by ``build_fmu.py`` or (re)builds it from
 the checkout when it is missing or stale.
+
+The instance always logs into :attr:`FMUComponent.messages` (printed too with ``logging=True``),
+so that a failed call's :class:`FMUError` carries the FMU's own reason. The FMU is extracted
+into a folder whose path pythonfmu 0.7 can open (:func:`safe_extract_root`): its binary
+crashes the host (SIGSEGV) on a resource path with any character that a file URI
+percent-encodes other than the space (a non-ASCII letter, ``+``, ``@``, ...).
 """
 
 from __future__ import annotations
 
 import ctypes
 import importlib.util
+import os
+import re
 import shutil
+import sys
+import tempfile
+import zipfile
+from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterable, Mapping
@@ -25,6 +37,44 @@ REPO_ROOT = Path(__file__).resolve().parents[1]
 
 class FMUError(RuntimeError):
     """The FMU could not be built, loaded or stepped; the message says what to do."""
+
+
+class FMUParameterError(FMUError):
+    """The FMU rejected its parameters at initialization; the message is the FMU's reason."""
+
+
+#: Characters of a path that pythonfmu 0.7 finds again in its resource URI (it decodes only %20)
+_SAFE_PATH = re.compile(r"[A-Za-z0-9_.~/ -]*")
+#: fmi2Status names
+_STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
+
+
+def is_safe_path(path: str | Path) -> bool:
+    """True if pythonfmu 0.7 can load an FMU extracted under ``path`` (absolute, POSIX)."""
+    return _SAFE_PATH.fullmatch(str(Path(path).resolve())) is not None
+
+
+def safe_extract_root() -> Path:
+    """A temporary folder for extracting FMUs: the system's (``TMPDIR``), else ``/tmp`` or
+    ``/var/tmp``, whichever path pythonfmu 0.7 can open (:func:`is_safe_path`)."""
+    candidates = [tempfile.gettempdir(), "/tmp", "/var/tmp"]
+    for c in candidates:
+        if os.path.isdir(c) and os.access(c, os.W_OK | os.X_OK) and is_safe_path(c):
+            return Path(c)
+    raise FMUError(f"no temporary folder with a path pythonfmu can load an FMU from (tried {candidates}): set "
+                   "TMPDIR to a writable folder whose path has only ASCII letters, digits, '_', '.', '-', '/'")
+
+
+def check_resources(unzipdir: Path) -> None:
+    """The extracted FMU holds the pythonfmu slave its binary will import (the binary crashes the
+    host when it does not)."""
+    res = unzipdir / "resources"
+    try:
+        module = (res / "slavemodule.txt").read_text(encoding="ascii").strip().splitlines()[0]
+    except (OSError, UnicodeDecodeError, IndexError):
+        raise FMUError(f"{res}: no readable slavemodule.txt: not a pythonfmu FMU, or a damaged one") from None
+    if not (res / f"{module}.py").is_file():
+        raise FMUError(f"{res}: the slave module {module}.py named by slavemodule.txt is missing (damaged FMU)")
 
 
 def ensure_fmu(path: str | Path | None = None, build_dir: str | Path | None = None) -> Path:
@@ -95,23 +145,68 @@ class FMUComponent:
         from fmpy.fmi2 import FMU2Slave
 
         self._call_error = FMICallException  # what fmpy raises for an FMI status >= fmi2Error
+        self._closed = True  # until instantiated: close() then only removes the folder
+        self._instantiated = False
+        self._unzipdir: str | None = None
+        self.messages: deque[tuple[str, str]] = deque(maxlen=200)  # (status, message), the latest
+        self._print = logging
 
         self.path = Path(fmu_path)
-        self.md = read_model_description(str(self.path))
+        try:
+            self.md = read_model_description(str(self.path))
+        except (OSError, zipfile.BadZipFile) as e:
+            raise FMUError(f"{self.path}: cannot read the FMU ({e})") from e
         if self.md.coSimulation is None:
             raise FMUError(f"{self.path}: not a co-simulation FMU")
         self.variables = {v.name: v for v in self.md.modelVariables}
-        self._unzipdir = extract(str(self.path))
-        self.slave = FMU2Slave(
-            guid=self.md.guid,
-            unzipDirectory=self._unzipdir,
-            modelIdentifier=self.md.coSimulation.modelIdentifier,
-            instanceName=instance_name,
-        )
-        self.slave.instantiate(loggingOn=logging)
+        try:
+            self._unzipdir = tempfile.mkdtemp(prefix="ismpc_fmu_", dir=safe_extract_root())
+            extract(str(self.path), unzipdir=self._unzipdir)
+            check_resources(Path(self._unzipdir))
+            self.slave = FMU2Slave(
+                guid=self.md.guid,
+                unzipDirectory=self._unzipdir,
+                modelIdentifier=self.md.coSimulation.modelIdentifier,
+                instanceName=instance_name,
+            )
+            self._callbacks = self._logger_callbacks()  # kept: the FMU calls it until freed
+            self.slave.instantiate(callbacks=self._callbacks, loggingOn=True)
+        except BaseException:
+            self._remove_folder()
+            raise
+        self._instantiated = True
         self._closed = False
         self._watched = _Layout(())
         self._set_layouts: dict[tuple[str, ...], _Layout] = {}
+
+    # -- log -------------------------------------------------------------------------
+    def _logger_callbacks(self):
+        import fmpy
+        from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
+                               fmi2CallbackLoggerTYPE)
+        from fmpy.logging import addLoggerProxy
+
+        cb = fmi2CallbackFunctions()
+        cb.logger = fmi2CallbackLoggerTYPE(self._log)
+        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(fmpy.calloc)
+        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(fmpy.free)
+        addLoggerProxy(ctypes.byref(cb))  # formats the variadic message
+        return cb
+
+    def _log(self, env, instance, status, category, message) -> None:
+        text = message.decode("utf-8", "replace") if isinstance(message, bytes) else str(message)
+        word = _STATUS[status] if 0 <= status < len(_STATUS) else str(status)
+        self.messages.append((word, text))
+        if self._print:
+            print(f"[{word}] {text}", file=sys.stderr)
+
+    def reason(self) -> str:
+        """The FMU's latest error messages (status error or fatal), else its latest message."""
+        errors = [m for s, m in self.messages if s in ("error", "fatal", "discard")
+                  and not m.startswith("Fatal py exception encountered")]  # pythonfmu's own, says nothing
+        if errors:
+            return errors[-1]
+        return self.messages[-1][1] if self.messages else "the FMU logged no message"
 
     # -- variables ---------------------------------------------------------------------
     def _var(self, name: str):
@@ -183,25 +278,43 @@ class FMUComponent:
 
     # -- lifecycle ---------------------------------------------------------------------
     def initialize(self, start_time: float = 0.0) -> None:
+        """Set up and initialize; raises :class:`FMUParameterError` with the FMU's reason when it
+        rejects its parameters."""
+        self.messages.clear()
         self.slave.setupExperiment(startTime=start_time)
         self.slave.enterInitializationMode()
-        self.slave.exitInitializationMode()
+        try:
+            self.slave.exitInitializationMode()
+        except self._call_error as e:
+            raise FMUParameterError(self.reason()) from e
 
     def do_step(self, t: float, h: float) -> None:
+        self.messages.clear()
         try:
             self.slave.doStep(currentCommunicationPoint=t, communicationStepSize=h)
         except self._call_error as e:
-            raise FMUError(f"doStep at t = {t:.3f} s failed ({e}); rerun with logging for the FMU's message") from e
+            raise FMUError(f"doStep at t = {t:.3f} s failed ({e}): {self.reason()}") from e
 
     def close(self) -> None:
+        """Terminate and free the instance, and remove the extracted FMU (always)."""
         if self._closed:
+            self._remove_folder()
             return
         self._closed = True
         try:
             self.slave.terminate()
+        except self._call_error:
+            pass  # e.g. after a failed initialization: freeing is what matters
         finally:
-            self.slave.freeInstance()
+            try:
+                self.slave.freeInstance()
+            finally:
+                self._remove_folder()
+
+    def _remove_folder(self) -> None:
+        if self._unzipdir is not None:
             shutil.rmtree(self._unzipdir, ignore_errors=True)
+            self._unzipdir = None
 
     def __enter__(self) -> "FMUComponent":
         return self
