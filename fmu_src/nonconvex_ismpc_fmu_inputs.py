@@ -24,10 +24,10 @@ from typing import Any, Iterable
 #: Samples of the preview horizon (preview_horizon / sampling_time): the QPs have about this many
 #: rows; the default is 250.
 MAX_HORIZON_SAMPLES = 1000
-#: Footsteps of a plan (n_steps, or the footsteps of plan_file). The library's horizon model holds
-#: dense (steps x steps) matrices: 3,000 steps took 250 MB and 150 ms per sample.
-MAX_PLAN_STEPS = 2_000
-#: Size of plan_file [bytes] (a 2,000-step plan is about 120 kB of JSON).
+#: Footsteps of a plan (n_steps, or the footsteps of plan_file): the plan and the horizon model
+#: are O(steps) in memory; a 100,000-step walk initializes in about 2 s (2**31 steps never would).
+MAX_PLAN_STEPS = 100_000
+#: Size of plan_file [bytes] (a 100,000-step plan is about 5 MB of JSON).
 MAX_PLAN_FILE_BYTES = 64 * 2**20
 
 WORLD = 1.0e6  # [m] positions (world frame): 1000 km, where doubles still resolve 1e-10 m

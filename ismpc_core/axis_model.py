@@ -41,6 +41,7 @@ class HorizonTiming:
     w0: float  # [-] total stability weight of the current ZMP z0
     w: np.ndarray  # (C,) [-] stability weights of the ZMP samples z_1..z_C
     box_gain: float  # [-] sum |w|
+    columns: slice | None = None  # columns of p outside which M and t_row are zero (None: not known)
 
     @classmethod
     def at(
@@ -69,8 +70,13 @@ class Horizon:
 
     def at(self, t_k: float) -> HorizonTiming:
         st = self.stability
+        a, b = self.centres.columns(t_k), st.columns(t_k)
+        if b.stop <= b.start:
+            span = a
+        else:
+            span = slice(min(a.start, b.start), max(a.stop, b.stop))
         return HorizonTiming(self.centres.rows(t_k), st.alpha, st.g, st.tail_row(t_k), self.w0, self.w,
-                             self.box_gain)
+                             self.box_gain, span)
 
 
 @dataclass
@@ -143,6 +149,9 @@ class AxisModel:
             columns = DecisionColumns.of(timing, decision)
         pk = np.array(p, dtype=float)  # the fixed footsteps: p with the decision entries zeroed
         pk[decision] = 0.0
+        span = timing.columns if timing.columns is not None else slice(None)
+        # M and t_row vanish outside ``span``: the products cost O(horizon), not O(plan)
+        M, t_row, pk = M[:, span], t_row[span], pk[span]
         return cls(
             delta=params.sampling_time,
             half_box=half_box,

@@ -190,7 +190,7 @@ class ISMPC:
         self._qp = AxisQPBuilder(params.C, params.sampling_time, params.footstep_weight, params.fallback_slack_weight,
                                  params.zmp_centering_weight)
         self._cand = np.vstack([plan.candidate_vector(0), plan.candidate_vector(1)])
-        self._horizon = Horizon(params, plan.anchor_weights, plan.ramp_starts, plan.ramp_durations)
+        self._horizon = Horizon(params, plan.anchor_rows, plan.ramp_starts, plan.ramp_durations)
         self._step_ends = [s.t_end for s in plan.steps]  # [s]
         self._kin_cache: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
         self._regions_key: tuple | None = None

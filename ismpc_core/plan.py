@@ -24,6 +24,7 @@ from typing import Iterable, Literal, Sequence
 import numpy as np
 
 from .params import ISMPCParams
+from .zmp_constraint import AnchorRows
 
 Foot = Literal["left", "right"]
 _EPS_T = 1e-9  # s, tolerance of time comparisons (times are multiples of delta)
@@ -171,21 +172,33 @@ class FootstepPlan:
         self.final_index = dict(last)
         N = len(self.steps)
         n_p = 2 + N
-        # anchors: a_0 = feet midpoint, a_n = stance of step n, a_{N+1} = final midpoint
-        W = np.zeros((N + 2, n_p))
-        W[0, 0] = W[0, 1] = 0.5
-        for n in range(N):
-            W[n + 1, self.stance_index[n]] = 1.0
+        # anchors: a_0 = feet midpoint, a_n = stance of step n, a_{N+1} = final midpoint; kept row by
+        # row (the dense W of a long plan would not fit in memory: 80 GB for 100,000 steps)
+        mid, half = np.array([0, 1]), np.array([0.5, 0.5])
+        one = np.array([1.0])
+        indices = [mid] + [np.array([i]) for i in self.stance_index]
+        values = [half] + [one] * N
         if N:
-            W[N + 1, last["left"]] += 0.5
-            W[N + 1, last["right"]] += 0.5
+            indices.append(np.array([last["left"], last["right"]]))
+            values.append(half)
         else:
-            W[1] = W[0]
-        self.anchor_weights = W
+            indices.append(mid)
+            values.append(half)
+        self.anchor_rows = AnchorRows(tuple(indices), tuple(values), n_p)
+        self._anchor_weights: np.ndarray | None = None
         self.ramp_starts = np.array([s.t_start for s in self.steps] + [self.end_time])
         self.ramp_durations = np.array([s.T_ds for s in self.steps] + [self.final_ds])
         # step n runs while t < t_end^n - eps (increasing in n: found by bisection)
         self._end_thresholds = [s.t_end - _EPS_T for s in self.steps]
+
+    @property
+    def anchor_weights(self) -> np.ndarray:
+        """The dense ``W`` (N+2, n_p) with ``a = W p`` (built on first use; the MPC uses
+        :attr:`anchor_rows`, the same rows without the zeros)."""
+        if self._anchor_weights is None:
+            self._anchor_weights = self.anchor_rows.dense()
+            self._anchor_weights.setflags(write=False)
+        return self._anchor_weights
 
     def candidate_vector(self, axis: int) -> np.ndarray:
         """``p`` for one axis (0 = x, 1 = y) with the candidate targets [m]."""

@@ -20,16 +20,22 @@ Only the tail ``t`` depends on ``t_k`` (through the ramps' times relative to
 ``t_k``); ``alpha`` and ``g`` depend on the parameters alone.
 :class:`StabilityConstraint` computes them, and the tail's ``t_k``-independent
 factors, once for a plan and evaluates the tail at each ``t_k``;
-:func:`stability_row` is the same computation in one call.
+:func:`stability_row` is the same computation in one call. As for the ZMP
+centres (:mod:`ismpc_core.zmp_constraint`), only the ramps that move within
+``[t_k + T_c, t_k + T_p]`` are evaluated: a complete ramp's coefficient is
+``exp(-eta T_c)`` (its integral on ``[T_c, T_p]`` plus the hold), so the
+complete ones fold into ``exp(-eta T_c) a_lo``, and later ramps are 0.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from .params import ISMPCParams
+from .zmp_constraint import AnchorRows, RampTerms, RampWindow
 
 
 def clip(x: np.ndarray, lo: float | np.ndarray, hi: float | np.ndarray) -> np.ndarray:
@@ -81,39 +87,53 @@ class StabilityConstraint:
     g: np.ndarray  # (C,) [s]
     ramp_starts: np.ndarray  # (N+1,) [s], absolute
     ramp_durations: np.ndarray  # (N+1,) [s]
-    anchor_steps: np.ndarray  # (N+1, n_p): W[1:] - W[:-1], anchor increments of the ramps
-    first_anchor_tail: np.ndarray  # (n_p,): W[0] exp(-eta T_c)
+    terms: RampTerms  # the N+2 anchors and the N+1 ramp increments, banded
+    window: RampWindow
+    n_p: int
+    complete_factor: float  # exp(-eta T_c): the coefficient of a complete ramp (and of a_0)
     hold_factor: float  # exp(-eta T_p)
 
     @classmethod
     def for_plan(
-        cls, params: ISMPCParams, anchor_weights: np.ndarray, ramp_starts: np.ndarray, ramp_durations: np.ndarray
+        cls, params: ISMPCParams, anchor_weights: Any, ramp_starts: np.ndarray, ramp_durations: np.ndarray
     ) -> "StabilityConstraint":
+        """``anchor_weights``: :class:`AnchorRows` (``FootstepPlan.anchor_rows``) or the dense ``W``."""
         alpha, g = zmp_velocity_gains(params)
         g.setflags(write=False)  # shared by every iteration's model
-        W = np.asarray(anchor_weights, float)
         eta = params.eta
-        return cls(params, float(alpha), g, np.asarray(ramp_starts, float), np.asarray(ramp_durations, float),
-                   W[1:] - W[:-1], W[0] * np.exp(-eta * params.control_horizon),
-                   float(np.exp(-eta * params.preview_horizon)))
+        s, d = np.asarray(ramp_starts, float), np.asarray(ramp_durations, float)
+        rows = AnchorRows.of(anchor_weights)
+        return cls(params, float(alpha), g, s, d, RampTerms.of(rows), RampWindow.of(s, d), rows.n_p,
+                   float(np.exp(-eta * params.control_horizon)), float(np.exp(-eta * params.preview_horizon)))
 
     def tail_row(self, t_k: float) -> np.ndarray:
         """``t`` at ``t_k`` [s]: the tail's coefficients of the footstep vector ``p`` (zero unless
         the tail is anticipative): ``eta int_{T_c}^inf exp(-eta tau) mc_tail(tau) dtau``."""
         pr = self.params
+        out = np.zeros(self.n_p)
         if pr.tail != "anticipative":
-            return np.zeros(self.anchor_steps.shape[1])
+            return out
         Tc, Tp = pr.control_horizon, pr.preview_horizon
-        s = self.ramp_starts - t_k
-        d = self.ramp_durations
+        lo, hi = self.window.active(t_k + Tc, t_k + Tp)
+        c0, c1, first, steps = self.terms.blocks(lo, hi)
+        s = self.ramp_starts[lo:hi] - t_k
+        d = self.ramp_durations[lo:hi]
         integ = exp_ramp_integrals(s, d, Tc, Tp, pr.eta)
         hold = self.hold_factor * clip((Tp - s) / d, 0.0, 1.0)
-        return self.first_anchor_tail + (integ + hold) @ self.anchor_steps
+        out[c0:c1] = self.complete_factor * first + (integ + hold) @ steps  # a_0 and the complete ramps: a_lo
+        return out
+
+    def columns(self, t_k: float) -> slice:
+        """Columns of p outside which :meth:`tail_row` at ``t_k`` is zero."""
+        pr = self.params
+        if pr.tail != "anticipative":
+            return slice(0, 0)
+        return slice(*self.terms.columns(*self.window.active(t_k + pr.control_horizon, t_k + pr.preview_horizon)))
 
 
 def stability_row(
     params: ISMPCParams,
-    anchor_weights: np.ndarray,
+    anchor_weights: Any,
     ramp_starts: np.ndarray,
     ramp_durations: np.ndarray,
     t_k: float,

@@ -406,6 +406,15 @@ def test_unbounded_sizes_fail_initialization_at_once_naming_the_parameter_and_th
     host.free()
 
 
+def test_the_longest_accepted_plan_initializes_and_steps(md, unzipped):
+    host = Host(md, unzipped, "long")
+    host.initialize(n_steps=fmu_inputs.MAX_PLAN_STEPS)
+    for k in range(3):
+        host.fmu.doStep(k * DELTA, DELTA)
+    assert host.read()["qp_status"] == 0
+    host.free()
+
+
 def test_a_plan_file_that_is_a_fifo_is_refused_without_blocking(md, unzipped, tmp_path):
     fifo = tmp_path / "plan.fifo"
     os.mkfifo(fifo)
