@@ -705,6 +705,9 @@ class NonConvexISMPC(Fmi2Slave):
         outputs = c["outputs"]
         if len(outputs) != len(OUTPUT_NAMES) or any(type(v) is not k for v, k in zip(outputs, OUTPUT_KINDS)):
             raise state_format.StateError(f"the outputs are not this FMU's {len(OUTPUT_NAMES)} outputs of their types")
+        bad = first_non_finite(outputs)
+        if bad is not None:  # the outputs of an fmi2OK are finite: a restored state keeps that
+            raise state_format.StateError(f"output {bad} is not finite")
         ctx = Context(
             parameters=dict(c["parameters"]), inputs=dict(c["inputs"]), outputs=list(outputs),
             footsteps=None if c["footsteps"] is None else [(x, y, f) for x, y, f in c["footsteps"]],

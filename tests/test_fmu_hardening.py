@@ -174,6 +174,7 @@ def _set(path: str, value):
     (_set("context.parameters.gravity", 1e308), "gravity"),
     (_set("context.parameters.n_steps", 2**31 - 1), "n_steps"),
     (_set("context.outputs", [0.0]), "outputs"),
+    (lambda doc: doc["context"]["outputs"].__setitem__(6, float("nan")), "com_ref_ax is not finite"),
     (_set("context.extra", 1), "unknown keys"),
     (_set("controller.k", 7), "controller does not match"),
     (_set("controller.landed.shape", [2, 3]), "controller.landed"),
