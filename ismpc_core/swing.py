@@ -44,6 +44,11 @@ import numpy as np
 CROSSING_X_FRACTION = 0.6
 #: gap kept between the two soles by the tangent crossing route [m]
 CROSSING_CLEARANCE = 0.02
+#: the tangent route gives the leg to the corner at least this share of the time left: a quintic
+#: re-planned over a vanishing horizon near the corner overshoots it (measured: up to 1000 m/s^2
+#: and paths 0.28 m longer than the detour without the floor; with it, never longer than the
+#: detour and at most 2/3 of its peak acceleration)
+CORNER_TIME_FLOOR = 0.5
 LIFT = 0.35  # rise / descent fraction of the single support
 H_START, H_END = 0.15, 0.85  # horizontal motion window (fractions of the single support)
 
@@ -146,13 +151,14 @@ def tangent_aim(
     """Where the tangent route aims now, and in how much time [s] of the ``T`` left: the target in
     ``T``; or, while the straight line would sweep the stance sole, the corner of the inflated
     sole on the swing foot's side (toe for a target in front, heel behind) in the share of ``T``
-    that its distance has in the route's length (each leg then runs at the same mean speed)."""
+    that its distance has in the route's length (each leg then runs at the same mean speed), at
+    least ``CORNER_TIME_FLOOR`` of it."""
     if not sweeps_stance_sole(pos, target, stance, foot_length, foot_width):
         return (float(target[0]), float(target[1])), T
     corner = crossing_corner(target, stance, side, foot_length, foot_width)
     l1 = math.hypot(corner[0] - pos[0], corner[1] - pos[1])
     l2 = math.hypot(target[0] - corner[0], target[1] - corner[1])
-    return corner, T * l1 / max(l1 + l2, 1e-12)
+    return corner, max(T * l1 / max(l1 + l2, 1e-12), CORNER_TIME_FLOOR * T)
 
 
 def swing_step(

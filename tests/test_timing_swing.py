@@ -46,15 +46,20 @@ def test_the_tangent_route_never_sweeps_the_swing_sole_over_the_stance_sole(sx, 
 
 
 @given(**crossing_st)
-def test_the_tangent_route_is_shorter_than_the_detour(sx, sy, tx, ty, T_ss):
+def test_the_tangent_route_is_no_longer_and_no_harsher_than_the_detour(sx, sy, tx, ty, T_ss):
     def length(tr):
         return float(np.sum(np.hypot(*np.diff(tr[:, :2], axis=0).T)))
 
-    tangent = length(_fly((sx, sy), (tx, ty), (0.0, 0.0), "tangent", T_ss))
-    around = length(_fly((sx, sy), (tx, ty), (0.0, 0.0), "around", T_ss))
+    def peak_acceleration(tr):
+        v = np.diff(tr[:, :2], axis=0) / DT
+        return float(np.max(np.hypot(*(np.diff(v, axis=0) / DT).T)))
+
+    tangent = _fly((sx, sy), (tx, ty), (0.0, 0.0), "tangent", T_ss)
+    around = _fly((sx, sy), (tx, ty), (0.0, 0.0), "around", T_ss)
     direct = float(np.hypot(tx - sx, ty - sy))
     # the tangent route keeps CROSSING_CLEARANCE from the sole's corner, the detour does not
-    assert direct - 1e-9 <= tangent <= around + 2.0 * CROSSING_CLEARANCE
+    assert direct - 1e-9 <= length(tangent) <= length(around) + 2.0 * CROSSING_CLEARANCE
+    assert peak_acceleration(tangent) <= peak_acceleration(around) + 1.0
 
 
 def test_from_behind_the_tangent_route_is_close_to_the_shortest_path():
