@@ -211,7 +211,14 @@ class TimingProblem:
 
     @cached_property
     def candidates(self) -> list[Candidate]:
-        return [self.candidate_of(i) for i in range(len(self.regions))]
+        return [self.candidate(i) for i in range(len(self.regions))]
+
+    def candidate(self, index: int) -> Candidate:
+        """Sub-region ``index`` with its route bound and reach, built once, when first needed."""
+        cache = self.__dict__.setdefault("_candidates", {})
+        if index not in cache:
+            cache[index] = self.candidate_of(index)
+        return cache[index]
 
     @property
     def max_shortening(self) -> float:
@@ -220,7 +227,7 @@ class TimingProblem:
 
     def shortening_bound(self, index: int) -> float:
         """The largest shortening sub-region ``index``'s route allows [s] (< 0: none)."""
-        return self.time_left - max(self.shortest, self.candidates[index].min_time_left)
+        return self.time_left - max(self.shortest, self.candidate(index).min_time_left)
 
     def solve(self) -> Shortening | None:
         """Rule 2 of the module docstring: the highest priority with a non-empty ``I_nu``, then
@@ -295,7 +302,7 @@ def _shortening_for(
     lines = region_bounds_lines(ax_a, ax_b, bounds, bounds, prob.u)
     if best_margin(lines)[0] < -PREDICTION_SLACK:
         return None
-    cand = prob.candidates[index]
+    cand = prob.candidate(index)
     own_shortest = max(prob.shortest, cand.min_time_left)
     if own_shortest >= left:
         return None
