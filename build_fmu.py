@@ -28,7 +28,8 @@ from xml.etree import ElementTree
 ROOT = Path(__file__).resolve().parent
 SLAVE = ROOT / "fmu_src" / "nonconvex_ismpc_fmu_slave.py"
 #: Modules the slave imports, shipped next to it in resources/ (product-unique names)
-SLAVE_MODULES = [ROOT / "fmu_src" / "nonconvex_ismpc_fmu_state.py", ROOT / "fmu_src" / "nonconvex_ismpc_fmu_inputs.py"]
+SLAVE_MODULES = [ROOT / "fmu_src" / "nonconvex_ismpc_fmu_state.py", ROOT / "fmu_src" / "nonconvex_ismpc_fmu_inputs.py",
+                 ROOT / "fmu_src" / "nonconvex_ismpc_fmu_outputs.py"]
 LIBRARY = ROOT / "ismpc_core"
 PACKAGE = "nonconvex_ismpc_core"  # product-unique name of the library inside the FMU
 MODEL = "NonConvexISMPC"
