@@ -1,0 +1,102 @@
+"""The rows the QP and F^k are built from: the moving ZMP box (paper eq. (2), method notes Sect. 2)
+and the exponential ramp integrals of the anticipative tail (method notes Sect. 5, 6).
+
+Claims:
+- sigma_m(t) = clip((t - t_s^m) / T_ds^m, 0, 1): 0 up to the ramp's start, 1 from its end,
+  linear in between; sampled at and around both ends;
+- mc(t) = M(t) p with every row of M summing to 1 (the centre is an affine combination of the
+  footsteps), equal to the plan's anchors interpolated by the ramps; ``MovingBoxCentres.rows``
+  is ``centre_rows`` at the horizon's samples t_k + i delta, i = 1..C;
+- ``exp_ramp_integrals`` is eta int_a^b exp(-eta tau) sigma(tau) dtau (adaptive quadrature), with
+  a and b at and around the ramp's ends.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+from scipy.integrate import quad
+
+from ismpc_core import FootstepPlan, ISMPCParams
+from ismpc_core.stability import StabilityConstraint, clip, exp_ramp_integrals, stability_row
+from ismpc_core.zmp_constraint import MovingBoxCentres, centre_rows, ramps
+
+P = ISMPCParams()
+signed_eps = st.builds(lambda s, m: s * m, st.sampled_from([-1.0, 1.0]), st.sampled_from([1e-9, 1e-4, 0.01, 0.2]))
+
+
+@given(start=st.floats(-2.0, 5.0), duration=st.floats(0.05, 1.5), at_end=st.booleans(), eps=signed_eps)
+def test_ramp_is_zero_before_its_start_one_after_its_end_and_linear_between(start, duration, at_end, eps):
+    t = (start + duration if at_end else start) + eps
+    sigma = float(ramps(np.array([t]), np.array([start]), np.array([duration]))[0, 0])
+    want = min(max((t - start) / duration, 0.0), 1.0)
+    assert sigma == pytest.approx(want, abs=1e-12)
+    assert 0.0 <= sigma <= 1.0
+    if at_end and eps > 0 or not at_end and eps < 0:
+        assert sigma == (1.0 if at_end else 0.0)  # clipped: held outside the double support
+
+
+@given(n=st.integers(2, 8), stride=st.floats(-0.3, 0.3), t_k=st.floats(0.0, 10.0),
+       jitter=st.lists(st.floats(-0.05, 0.05), min_size=10, max_size=10))
+def test_box_centre_rows_interpolate_the_anchors_and_sum_to_one(n, stride, t_k, jitter):
+    """Eq. (2): mc(t) = a_0 + sum_m sigma_m(t) (a_m - a_{m-1}), with the anchors a = W p."""
+    plan = FootstepPlan.from_walk(P, stride_x=stride, n_steps=n)
+    W, s, d = plan.anchor_weights, plan.ramp_starts, plan.ramp_durations
+    p = plan.candidate_vector(0) + np.array(jitter[: W.shape[1]])
+    times = t_k + P.sampling_time * np.arange(1, P.C + 1)
+    M = centre_rows(W, s, d, times)
+    assert np.allclose(M.sum(axis=1), 1.0, atol=1e-12)  # an affine combination of footsteps
+    a = W @ p
+    for t, row in zip(times[::17], M[::17]):
+        sig = [min(max((t - s[m]) / d[m], 0.0), 1.0) for m in range(len(s))]
+        want = a[0] + sum(sig[m] * (a[m + 1] - a[m]) for m in range(len(s)))
+        assert row @ p == pytest.approx(want, abs=1e-12)
+    rows = MovingBoxCentres.for_plan(P.sampling_time, P.C, W, s, d).rows(t_k)
+    assert rows.shape == (P.C, W.shape[1])
+    assert np.allclose(rows, M, atol=1e-14, rtol=0.0)
+
+
+@given(start=st.floats(-0.5, 3.0), duration=st.floats(0.05, 1.0), which=st.sampled_from(["a", "b"]),
+       end=st.sampled_from(["start", "end"]), eps=signed_eps, width=st.floats(0.1, 2.0))
+def test_exp_ramp_integral_matches_quadrature_around_the_ramp_ends(start, duration, which, end, eps, width):
+    """eta int_a^b e^{-eta tau} sigma(tau) dtau, with a or b put at a ramp end +- eps."""
+    eta = P.eta
+    edge = (start if end == "start" else start + duration) + eps
+    a, b = (edge, edge + width) if which == "a" else (edge - width, edge)
+    a = max(a, 0.0)
+    if b <= a:
+        return
+    got = float(exp_ramp_integrals(np.array([start]), np.array([duration]), a, b, eta)[0])
+
+    def sigma(t: float) -> float:
+        return min(max((t - start) / duration, 0.0), 1.0)
+
+    pts = [x for x in (start, start + duration) if a < x < b]
+    want = quad(lambda t: eta * np.exp(-eta * t) * sigma(t), a, b, points=pts or None, epsabs=1e-14, epsrel=1e-12)[0]
+    assert got == pytest.approx(want, abs=1e-11)
+
+
+def test_clip_is_min_max():
+    x = np.array([-2.0, -0.5, 0.0, 0.5, 2.0])
+    assert np.array_equal(clip(x, -1.0, 1.0), np.clip(x, -1.0, 1.0))
+    assert np.array_equal(clip(x, np.full(5, 0.1), np.full(5, 0.2)), np.clip(x, 0.1, 0.2))
+
+
+@pytest.mark.parametrize("tail", ["anticipative", "truncated", "periodic"])
+@pytest.mark.parametrize("t_k", [0.0, 2.37, 6.5])
+def test_stability_row_is_the_prepared_constraint_at_t_k(tail, t_k):
+    """The one-call form and the prepared form (built once per plan) are the same constraint; only
+    the anticipative tail has footstep coefficients, and they sum to exp(-eta T_c) (the tail's
+    weight: a plan translated by s moves x_u by exp(-eta T_c) s through the tail)."""
+    p = P.replace(tail=tail)
+    plan = FootstepPlan.from_walk(p, stride_x=0.2, n_steps=6)
+    alpha, g, t_row = stability_row(p, plan.anchor_weights, plan.ramp_starts, plan.ramp_durations, t_k)
+    sc = StabilityConstraint.for_plan(p, plan.anchor_weights, plan.ramp_starts, plan.ramp_durations)
+    assert alpha == sc.alpha and np.array_equal(g, sc.g) and np.array_equal(t_row, sc.tail_row(t_k))
+    assert t_row.shape == (plan.anchor_weights.shape[1],)
+    if tail == "anticipative":
+        assert t_row.sum() == pytest.approx(np.exp(-p.eta * p.control_horizon), abs=1e-12)
+    else:
+        assert not np.any(t_row)
