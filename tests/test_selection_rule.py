@@ -140,7 +140,10 @@ def test_selection_rule_on_lists_with_ties(regions):
 
 
 def test_select_region_rejects_inconsistent_input():
-    with pytest.raises(ValueError):
+    """No sub-region, or a priority list that does not match the margins, is a caller's error
+    that must say which (an empty decomposition is otherwise silently "infeasible")."""
+    with pytest.raises(ValueError, match=r"^select_region: no sub-region given \(the decomposition is empty\)$"):
         select_region([], [])
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match=r"^select_region: 2 priorities for 1 margins$"):
         select_region([1, 0], [0.1])
+    assert select_region([1, 0], [0.1, 0.2]).index == 0  # consistent input is accepted
