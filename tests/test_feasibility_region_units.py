@@ -21,7 +21,7 @@ from hypothesis import strategies as st
 from scipy.optimize import linprog
 
 from ismpc_core import ConvexRegion
-from ismpc_core.feasibility import AxisFeasibility, FeasibilityRegion, feasibility_region
+from ismpc_core.feasibility import AxisFeasibility, FeasibilityRegion, box_growth_needed, feasibility_region
 
 # a signed distance from a bound: either side, close and farther
 signed_eps = st.builds(lambda s, m: s * m, st.sampled_from([-1.0, 1.0]), st.sampled_from([1e-9, 1e-6, 1e-3, 0.02]))
@@ -126,3 +126,23 @@ def test_margin_is_the_signed_distance_to_the_boundary_of_the_rectangle(b, u):
     assert box.margin(u) == want
     as_poly = FeasibilityRegion(b, False, box.vertices)
     assert as_poly.margin(u) == pytest.approx(want, abs=1e-12)
+
+
+@given(b=box_st, gx=st.floats(0.5, 1.0), gy=st.floats(0.5, 1.0), side=st.integers(0, 3), eps=signed_eps,
+       along=st.floats(0.1, 0.9))
+def test_box_growth_needed_for_a_rectangle_is_the_distance_outside_over_the_gain(b, gx, gy, side, eps, along):
+    """Widening the ZMP box by e_a widens a rectangular F^k by e_a g_a on each side, the axes
+    independently: the growth needed is (distance outside along a) / g_a, zero inside. Sampled at
+    each of the four sides +- eps (inside: no growth), and at a corner outside both ways."""
+    x0, x1, y0, y1 = b
+    fk = FeasibilityRegion(b, True)
+    fx, fy = AxisFeasibility(0.0, 0.0, 0.0, gx), AxisFeasibility(0.0, 0.0, 0.0, gy)
+    on = [np.array([x0, y0 + along * (y1 - y0)]), np.array([x1, y0 + along * (y1 - y0)]),
+          np.array([x0 + along * (x1 - x0), y0]), np.array([x0 + along * (x1 - x0), y1])][side]
+    outward = [np.array([-1.0, 0.0]), np.array([1.0, 0.0]), np.array([0.0, -1.0]), np.array([0.0, 1.0])][side]
+    e = box_growth_needed(fk, fx, fy, on + eps * outward, (0.05, 0.05))
+    want = np.abs(outward) * max(eps, 0.0) / np.array([gx, gy])
+    assert np.allclose(e, want, rtol=1e-9, atol=1e-15)
+    corner = np.array([x1, y1]) + abs(eps) * np.array([1.0, 2.0])
+    e = box_growth_needed(fk, fx, fy, corner, (0.05, 0.05))
+    assert np.allclose(e, abs(eps) * np.array([1.0 / gx, 2.0 / gy]), rtol=1e-9, atol=1e-15)
