@@ -20,7 +20,7 @@ from scipy.optimize import linprog
 from ismpc_core import ConvexRegion, ISMPCParams
 from ismpc_core.feasibility import box_growth_needed, feasibility_region
 
-from helpers import box_centre, mpc_at
+from helpers import box_centre, lp_dcm_range, mpc_at
 
 BAND = 1e-4  # m
 
@@ -73,23 +73,6 @@ def test_proposition_1_against_an_independent_solver(params, k, off, vel, zoff):
     assert (vx is not None) == (margin > 0)
 
 
-def _lp_range(mpc, it, axis, first_bounds):
-    """min and max of x_u over the QP's constraint set (ZMP + kinematic), by HiGHS."""
-    m = it.models[axis]
-    prob = mpc._qp.build(m, 0.0, first_bounds)
-    A, lb, ub = prob.A[1:], prob.lb[1:], prob.ub[1:]
-    A_ub = np.vstack([A, -A])
-    b_ub = np.concatenate([ub, -lb])
-    obj = np.concatenate([m.g, m.tD])
-    const = m.alpha * m.z0 + m.t_known
-    out = []
-    for sign in (1.0, -1.0):
-        r = linprog(sign * obj, A_ub=A_ub, b_ub=b_ub, bounds=(None, None), method="highs")
-        assert r.status == 0, r.message
-        out.append(const + sign * r.fun)
-    return out
-
-
 @given(params=params_st, k=state_st["k"], zoff=state_st["zoff"])
 def test_feasibility_bounds_equal_lp_extremes(params, k, zoff):
     mpc, it = _random_iteration(params, k, (0.0, 0.0), (0.0, 0.0), zoff)
@@ -97,7 +80,7 @@ def test_feasibility_bounds_equal_lp_extremes(params, k, zoff):
     fk = it.fk(idx).bounds
     x0, x1, y0, y1 = it.regions[0].bounds if it.regions else (0, 0, 0, 0)
     for axis, b in ((0, (x0, x1)), (1, (y0, y1))):
-        lo, hi = _lp_range(mpc, it, axis, b if it.regions else None)
+        lo, hi = lp_dcm_range(mpc, it, axis, b if it.regions else None)
         assert lo == pytest.approx(fk[2 * axis], abs=1e-7)
         assert hi == pytest.approx(fk[2 * axis + 1], abs=1e-7)
 
