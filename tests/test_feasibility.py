@@ -15,7 +15,6 @@ import numpy as np
 import pytest
 from hypothesis import event, given
 from hypothesis import strategies as st
-from scipy.optimize import linprog
 
 from ismpc_core import ConvexRegion, ISMPCParams
 from ismpc_core.feasibility import box_growth_needed, feasibility_region
