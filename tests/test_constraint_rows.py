@@ -100,3 +100,14 @@ def test_stability_row_is_the_prepared_constraint_at_t_k(tail, t_k):
         assert t_row.sum() == pytest.approx(np.exp(-p.eta * p.control_horizon), abs=1e-12)
     else:
         assert not np.any(t_row)
+
+
+def test_the_shared_stability_gains_are_read_only():
+    """alpha and g do not depend on t_k (module docstring of ismpc_core.stability): one g is built
+    per plan and shared by every iteration's axis models, so it must not be writable (an in-place
+    change by one model would change the constraint of all the others)."""
+    plan = FootstepPlan.from_walk(P, stride_x=0.2, n_steps=4)
+    sc = StabilityConstraint.for_plan(P, plan.anchor_weights, plan.ramp_starts, plan.ramp_durations)
+    assert not sc.g.flags.writeable
+    with pytest.raises(ValueError):
+        sc.g[0] = 0.0
