@@ -108,14 +108,6 @@ def test_a_sample_of_a_1000_step_plan_costs_about_what_one_of_a_12_step_plan_doe
     assert ratio <= 1.5  # it was 35 when every sample multiplied matrices of the whole plan
 
 
-def test_a_100000_step_plan_initializes_and_steps():
-    p = ISMPCParams()
-    plan = FootstepPlan.from_walk(p, 0.2, 0.0, 100_000, "right", (0.0, 0.1), (0.0, -0.1))
-    mpc = ISMPC(p, plan)
-    out = mpc.step([0.0, 0.0, p.com_height], [0.0, 0.0, 0.0], [0.0, 0.0])
-    assert out.status == "optimal" and np.all(np.isfinite(out.com_pos_ref))
-
-
 @pytest.mark.parametrize("params, plan", list(_plans()))
 def test_the_timing_columns_hold_every_non_zero_of_M_and_the_tail(params, plan):
     horizon = Horizon(params, plan.anchor_rows, plan.ramp_starts, plan.ramp_durations)

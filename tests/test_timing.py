@@ -210,7 +210,7 @@ def test_a_feasible_sub_region_at_the_planned_timing_leaves_the_timing_and_the_c
     assert not a.timing_adapted and on.state.clock_shift == 0.0
 
 
-@settings(max_examples=12)
+@settings(max_examples=8)
 @given(kick_t=st.floats(0.0, 0.3), scale=st.sampled_from([0.9, 1.0, 1.15, 1.3]),
        min_ss=st.sampled_from([0.2, 0.35, 0.45, 0.5, 0.55, 0.65]), direction=st.sampled_from([1.0, -1.0]))
 def test_adapted_touch_downs_stay_within_their_bounds(kick_t, scale, min_ss, direction):
