@@ -91,8 +91,10 @@ def _timing_cost(repeat=3):
     search adds to the iteration it runs in)."""
     from ismpc_core import controller as ctl
 
-    p = ISMPCParams(com_height=0.724)
-    plan = FootstepPlan.from_walk(p, 0.2, 0.0, 10, "left", (0.007, 0.1016), (0.007, -0.1016))
+    from cosim.lip_run import HRP4_COM_HEIGHT, HRP4_LEFT_FOOT, HRP4_MASS, HRP4_RIGHT_FOOT
+
+    p = ISMPCParams(com_height=HRP4_COM_HEIGHT)
+    plan = FootstepPlan.from_walk(p, 0.2, 0.0, 10, "left", HRP4_LEFT_FOOT, HRP4_RIGHT_FOOT)
     on, off = [], []
     for _ in range(repeat):
         for flag, acc in ((False, off), (True, on)):
@@ -108,7 +110,7 @@ def _timing_cost(repeat=3):
         found.append(d is not None)
         return d
 
-    dv = (100.0 * p.sampling_time / 40.05, 135.0 * p.sampling_time / 40.05)
+    dv = (100.0 * p.sampling_time / HRP4_MASS, 135.0 * p.sampling_time / HRP4_MASS)  # the paper's push
     kicks = [Kick(4.0 + i * p.sampling_time, dv) for i in range(10)]
     fallback = []  # the same push without the adaptation: the iterations that need a fallback QP
     for _ in range(repeat):
