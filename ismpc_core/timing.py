@@ -163,6 +163,10 @@ class Reach:
     offset: float  # [m]
     floor: float  # [m]
 
+    def radius(self, time_left: float | np.ndarray) -> float | np.ndarray:
+        """``r`` [m] at ``time_left`` [s] (a float or an array of them)."""
+        return np.maximum(self.slope * time_left - self.offset, self.floor)
+
 
 @dataclass(frozen=True)
 class Candidate:
@@ -250,7 +254,7 @@ def _cut_binds(cand: Candidate, time_left: float) -> bool:
     if cand.reach is None:
         return False
     rc = cand.reach
-    r = max(rc.slope * time_left - rc.offset, rc.floor)
+    r = float(rc.radius(time_left))
     x0, x1, y0, y1 = cand.bounds
     return x0 < rc.centre[0] - r or x1 > rc.centre[0] + r or y0 < rc.centre[1] - r or y1 > rc.centre[1] + r
 
@@ -267,7 +271,7 @@ def _margins(
     valid = np.ones(len(time_left), dtype=bool)
     if cand.reach is not None:
         rc = cand.reach
-        r = np.maximum(rc.slope * time_left - rc.offset, rc.floor)
+        r = rc.radius(time_left)
         k = [np.maximum(x0, rc.centre[0] - r), np.minimum(x1, rc.centre[0] + r),
              np.maximum(y0, rc.centre[1] - r), np.minimum(y1, rc.centre[1] + r)]
         size = max(prob.min_size, 1e-12)
