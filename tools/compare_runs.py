@@ -1,0 +1,125 @@
+"""Behaviour identity across a refactor: record the built-in runs, then compare two recordings.
+
+``python tools/compare_runs.py record DIR`` runs, with the checkout it is started from,
+``ismpc-cosim run`` for ``push_recovery``, ``obstacle`` and ``mixed`` in both modes (DART plant,
+no plots) and the LIP demo (``ismpc-lip-demo``), and keeps each run's ``log.csv`` and
+``summary.json`` (the demo: its ``summary.json``) under ``DIR``, with the commit it ran.
+
+``python tools/compare_runs.py compare BASE NEW`` says, run by run, whether the two recordings are
+identical, except what measures the machine rather than the behaviour: the log's ``solve_time``
+column and the summary's wall-clock fields (``mpc_ms``, ``fmu_step_ms``, ``plant_step_ms``,
+``real_time_factor``, ``wall_s``, ``setup_s``) and the FMU's path. Exit 0 when all are identical,
+1 otherwise (with the first differing values). A redesign that claims "behaviour unchanged" is
+checked this way against the commit it started from.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+#: (scenario, mode): the runs a refactor must leave unchanged
+RUNS = [(sc, mode) for sc in ("push_recovery", "obstacle", "mixed") for mode in ("nonconvex", "standard")]
+#: columns and fields that measure the machine (wall-clock), not the behaviour
+LOG_TIMING_COLUMNS = {"solve_time"}
+SUMMARY_TIMING_FIELDS = {"mpc_ms", "fmu_step_ms", "plant_step_ms", "real_time_factor", "wall_s", "setup_s", "fmu"}
+
+
+def _bin(name: str) -> str:
+    return str(Path(sys.executable).with_name(name))
+
+
+def record(out: Path) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True).stdout.strip()
+    (out / "commit.txt").write_text(commit + "\n")
+    for sc, mode in RUNS:
+        d = out / f"{sc}_{mode}"
+        subprocess.run([_bin("ismpc-cosim"), "run", sc, "--mode", mode, "--no-plots", "--out", str(d)],
+                       check=True, stdout=subprocess.DEVNULL)
+        print(f"recorded {d}")
+    demo = out / "lip_demo"
+    demo.mkdir(exist_ok=True)
+    subprocess.run([_bin("ismpc-lip-demo"), "--out", str(demo)], check=True, stdout=subprocess.DEVNULL)
+    print(f"recorded {demo}")
+
+
+def _strip(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {k: _strip(v) for k, v in value.items() if k not in SUMMARY_TIMING_FIELDS}
+    if isinstance(value, list):
+        return [_strip(v) for v in value]
+    return value
+
+
+def _first_difference(a: Any, b: Any, where: str = "") -> str | None:
+    if isinstance(a, dict) and isinstance(b, dict):
+        if a.keys() != b.keys():
+            return f"{where}: keys {sorted(a.keys() ^ b.keys())} in one only"
+        for k in a:
+            d = _first_difference(a[k], b[k], f"{where}.{k}")
+            if d:
+                return d
+        return None
+    if isinstance(a, list) and isinstance(b, list):
+        if len(a) != len(b):
+            return f"{where}: length {len(a)} vs {len(b)}"
+        for i, (x, y) in enumerate(zip(a, b)):
+            d = _first_difference(x, y, f"{where}[{i}]")
+            if d:
+                return d
+        return None
+    same = a == b or (isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b))
+    return None if same else f"{where}: {a!r} vs {b!r}"
+
+
+def _summary(path: Path) -> Any:
+    return _strip(json.loads(path.read_text()))
+
+
+def _log(path: Path) -> list[dict[str, str]]:
+    with path.open() as f:
+        return [{k: v for k, v in row.items() if k not in LOG_TIMING_COLUMNS} for row in csv.DictReader(f)]
+
+
+def compare(base: Path, new: Path) -> int:
+    bad = 0
+    for d in sorted(p.name for p in base.iterdir() if p.is_dir()):
+        diffs = []
+        for name, load in (("summary.json", _summary), ("log.csv", _log)):
+            if not (base / d / name).exists():
+                continue
+            if not (new / d / name).exists():
+                diffs.append(f"{name}: missing in {new / d}")
+                continue
+            diff = _first_difference(load(base / d / name), load(new / d / name), name)
+            if diff:
+                diffs.append(diff)
+        bad += bool(diffs)
+        print(f"{d:26s} {'identical' if not diffs else 'DIFFERENT: ' + '; '.join(diffs)}")
+    return 1 if bad else 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    r = sub.add_parser("record")
+    r.add_argument("out", type=Path)
+    c = sub.add_parser("compare")
+    c.add_argument("base", type=Path)
+    c.add_argument("new", type=Path)
+    args = ap.parse_args(argv)
+    if args.cmd == "record":
+        record(args.out)
+        return 0
+    return compare(args.base, args.new)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
