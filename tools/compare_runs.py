@@ -8,7 +8,7 @@ no plots) and the LIP demo (``ismpc-lip-demo``), and keeps each run's ``log.csv`
 ``python tools/compare_runs.py compare BASE NEW`` says, run by run, whether the two recordings are
 identical, except what measures the machine rather than the behaviour: the log's ``solve_time``
 column and the summary's wall-clock fields (``mpc_ms``, ``fmu_step_ms``, ``plant_step_ms``,
-``real_time_factor``, ``wall_s``, ``setup_s``) and the FMU's path. Exit 0 when all are identical,
+``real_time_factor``, ``wall_s``, ``setup_s``) and the paths it wrote (the FMU, the demo's plot). Exit 0 when all are identical,
 1 otherwise (with the first differing values). A redesign that claims "behaviour unchanged" is
 checked this way against the commit it started from.
 """
@@ -28,7 +28,9 @@ from typing import Any
 RUNS = [(sc, mode) for sc in ("push_recovery", "obstacle", "mixed") for mode in ("nonconvex", "standard")]
 #: columns and fields that measure the machine (wall-clock), not the behaviour
 LOG_TIMING_COLUMNS = {"solve_time"}
-SUMMARY_TIMING_FIELDS = {"mpc_ms", "fmu_step_ms", "plant_step_ms", "real_time_factor", "wall_s", "setup_s", "fmu"}
+#: (and where its files were written: the FMU's path, the demo's plot path)
+SUMMARY_TIMING_FIELDS = {"mpc_ms", "fmu_step_ms", "plant_step_ms", "real_time_factor", "wall_s", "setup_s", "fmu",
+                         "plot"}
 
 
 def _bin(name: str) -> str:
