@@ -100,6 +100,54 @@ def swing_peaks(run: CosimRun) -> dict[str, float]:
     return {"speed": speed, "acceleration": acc}
 
 
+def plant_fidelity(run: CosimRun) -> dict[str, Any]:
+    """How closely the plant followed the gait generator's LIP, per single support (issue #17).
+
+    For every single support (a maximal run of samples with ``phase`` = 1, up to a fall) the sum,
+    over its samples, of the horizontal norm of ``dcm_err`` (log.csv: the plant's DCM at the end
+    of the sample against the generator's one-sample LIP prediction, see
+    ``cosim.master.dcm_prediction_error``) [m]: the DCM drift the LIP did not see in that single
+    support, counted without cancellation. Samples during which a push acts are left out: the
+    push is an external force, not a plant-model mismatch, and its jump (impulse / (m eta)) would
+    swamp the plant's share. ``max_m`` is the largest per-single-support sum of the run [m],
+    ``total_m`` their sum, ``max_sample_m`` the largest single sample's norm [m].
+    """
+    log, h = run.log, run.params.sampling_time
+    empty = {"per_single_support": [], "max_m": 0.0, "total_m": 0.0, "max_sample_m": 0.0}
+    if not len(log):
+        return empty
+    t = log.array("t")
+    err = np.hypot(log.array("dcm_err_x"), log.array("dcm_err_y"))
+    keep = log.array("phase") == 1
+    if run.fall_time is not None:
+        keep &= t < run.fall_time - 1e-9
+    for p in run.scenario.pushes:
+        if any(f != 0.0 for f in p.force):
+            keep &= ~((t < p.time + p.duration - 1e-9) & (t + h > p.time + 1e-9))
+    single = log.array("phase") == 1
+    step = log.array("step_index").astype(int)
+    supports: list[dict[str, Any]] = []
+    i, n = 0, len(t)
+    while i < n:
+        if not single[i]:
+            i += 1
+            continue
+        j = i
+        while j + 1 < n and single[j + 1] and step[j + 1] == step[i]:
+            j += 1
+        sel = keep[i : j + 1]
+        if sel.any():
+            supports.append({"step": int(step[i]), "t_start": round(float(t[i]), 3),
+                             "t_end": round(float(t[j] + h), 3), "samples": int(sel.sum()),
+                             "sum_abs_dcm_err_m": float(err[i : j + 1][sel].sum())})
+        i = j + 1
+    if not supports:
+        return empty
+    sums = [s["sum_abs_dcm_err_m"] for s in supports]
+    return {"per_single_support": supports, "max_m": max(sums), "total_m": float(sum(sums)),
+            "max_sample_m": float(err[keep].max())}
+
+
 def variant_label(mode: str, params: dict[str, Any]) -> str:
     """"standard", "nonconvex", or either with "+timing" (the step-timing adaptation on)."""
     return mode + ("+timing" if params.get("timing_adaptation") else "")
@@ -137,6 +185,7 @@ def summarize(run: CosimRun) -> dict[str, Any]:
         "crossing_steps": sum(k in ("K2", "K3") for k in kinds),
         "timing_adaptations": timing_adaptations(run),
         "swing_reference_peak": swing_peaks(run),
+        "plant_fidelity": plant_fidelity(run),
         "obstacle_contacts": sum(e.kind == "obstacle_contact" for e in run.events),
         "sole_sole_contacts": sum(e.kind == "sole_sole_contact" for e in run.events),
         "min_obstacle_clearance": min_obstacle_clearance(run),
