@@ -5,7 +5,7 @@
         TaskReferences (world frame, SI, desired values at the END of the period,
         t_k + T, like the IS-MPC output):
             com_pos, com_vel, com_acc    (3,) [m], [m/s], [m/s^2]
-            lfoot_pos, lfoot_vel         (3,) [m], [m/s]  left sole frame origin
+            lfoot_pos, lfoot_vel         (3,) [m], [m/s]  left sole centre (bottom face)
             lfoot_yaw                    [rad]
             rfoot_pos, rfoot_vel, rfoot_yaw               likewise
             torso_yaw                    [rad]
@@ -123,13 +123,19 @@ velocity controller clips its joint velocity commands instead):
 co-simulation summary its largest value.  At DART step i = 0..n-1 of a period, with
 s = T - i dt the time left to the end of the period (where the references are):
 
-    CoM    c* = c_ref - s v_ref + s^2/2 a_ref,  cd* = v_ref - s a_ref,  cdd* = a_ref
+    CoM    c* = c_ref - s v_ref + s^2/2 a_ref - s^3/6 j,  cd* = v_ref - s a_ref + s^2/2 j,
+           cdd* = a_ref - (s - dt_h/2) j,                   j = com_jerk
     feet   p* = p_ref - s v_ref + s^2/2 a_f,    v* = v_ref - s a_f,     a_f = (v_ref - v_ref,prev) / T
     yaws   psi* = psi_ref - s r,  r = (psi_ref - psi_ref,prev) / T  (feet, torso)
 
-(constant acceleration over the period; ``v_ref,prev`` and ``psi_ref,prev``, the
+(the CoM on the references' constant jerk j, the LIP's acceleration changing over
+the period, ``PlantConfig.com_jerk_feedforward``, j = 0 without it; cdd* is the
+mean over the dt_h = qp_every dt the QP's torques are held; the feet on a
+constant acceleration; ``v_ref,prev`` and ``psi_ref,prev``, the
 previous period's references, i.e. the references at the current time, are the
-controller memory kept in ``PlantState.controller_memory``).  A foot is a
+controller memory kept in ``PlantState.controller_memory``).  The feet
+references and measurements are the centres of the soles' bottom faces
+(``PlantConfig.feet_at_sole_centre``), converted to the sole frames here.  A foot is a
 contact of the QP while its reference velocity is zero and DART reports a
 contact on its sole in the last DART step (any force: a stance sole the QP
 happens to unload stays a support).  ``control_enabled = False`` switches the
@@ -293,6 +299,18 @@ class PlantConfig:
             (1 = the sole edges; below 1 normal walking can fail, see above).
             Velocity controller only: the torque controller bounds the CoP with
             its contact forces.
+        com_jerk_feedforward: torque controller: within a period, follow the CoM
+            reference as a cubic with the references' ``com_jerk`` (the LIP's
+            acceleration changes over a period: held at its end value it leaves the
+            CoM velocity ~0.2 mm/s off per period, which the DCM shows, issue #17);
+            False = the acceleration held constant (before issue #17).
+        feet_at_sole_centre: the feet positions the plant measures and takes as
+            references are the centres of the soles' bottom faces, the point the
+            gait generator's ZMP box and sole fallback are centred on; False = the
+            sole frames' origins (before issue #17). The HRP-4's sole boxes are
+            1 cm outward of their frames (left y in [-0.055, 0.075] m): centred on
+            the frame, the generator's sole fallback reached 1 cm beyond the inner
+            edge and its nominal box came within 1.5 cm of it.
     """
 
     urdf_path: str | Path | None = None
@@ -317,6 +335,8 @@ class PlantConfig:
     contact_event_gap: float = 0.1
     ankle_torque_limit: bool = True
     ankle_cop_margin: float = 1.0
+    com_jerk_feedforward: bool = True
+    feet_at_sole_centre: bool = True
 
     def __post_init__(self) -> None:
         if self.controller not in CONTROLLERS:
@@ -402,8 +422,11 @@ class TaskReferences:
     rfoot_vel: np.ndarray
     rfoot_yaw: float
     torso_yaw: float
+    #: the CoM jerk over the period [m/s^3] (the LIP's: eta^2 (com_vel - zmp_vel), constant while
+    #: the ZMP velocity is); 0 = the acceleration held (``PlantConfig.com_jerk_feedforward``)
+    com_jerk: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
-    _VECTORS = ("com_pos", "com_vel", "com_acc", "lfoot_pos", "lfoot_vel", "rfoot_pos", "rfoot_vel")
+    _VECTORS = ("com_pos", "com_vel", "com_acc", "lfoot_pos", "lfoot_vel", "rfoot_pos", "rfoot_vel", "com_jerk")
     _SCALARS = ("lfoot_yaw", "rfoot_yaw", "torso_yaw")
 
     def __post_init__(self) -> None:
@@ -505,6 +528,25 @@ def _shifted(p: list[float], v: list[float], a: list[float], s: float, h: float)
     ]  # fmt: skip
 
 
+def _shifted_cubic(p: list[float], v: list[float], a: list[float], j: list[float], s: float, h: float) -> list[float]:
+    """Position, velocity and acceleration s earlier under the constant jerk j (h = s^2 / 2):
+    p - s v + h a - s h j / 3, v - s a + h j, a - s j."""
+    g = s * h / 3.0
+    return [
+        p[0] - s * v[0] + h * a[0] - g * j[0], p[1] - s * v[1] + h * a[1] - g * j[1],
+        p[2] - s * v[2] + h * a[2] - g * j[2],
+        v[0] - s * a[0] + h * j[0], v[1] - s * a[1] + h * j[1], v[2] - s * a[2] + h * j[2],
+        a[0] - s * j[0], a[1] - s * j[1], a[2] - s * j[2],
+    ]  # fmt: skip
+
+
+def _frame_origin(p: list[float], yaw: float, offset: tuple[float, float, float]) -> list[float]:
+    """The sole frame's origin for the referenced point ``p`` of the sole (``offset`` in the sole
+    frame, ``PlantConfig.feet_at_sole_centre``) at yaw ``yaw`` (a flat sole) [m]."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    return [p[0] - (c * offset[0] - s * offset[1]), p[1] - (s * offset[0] + c * offset[1]), p[2] - offset[2]]
+
+
 def _mean_angle(a: float, b: float) -> float:
     return a + 0.5 * math.atan2(math.sin(b - a), math.cos(b - a))
 
@@ -558,6 +600,10 @@ class HRP4Plant:
         self._build_sole_groups()
         self._mass = float(self._skel.getMass())
         self._pose_robot()
+        # sole-frame offsets of the points the feet are measured and referenced at (x, y, 0) [m]
+        self._foot_offsets = tuple(
+            (float(c[0]), float(c[1]), 0.0) if self.config.feet_at_sole_centre else (0.0, 0.0, 0.0)
+            for c in (self._sole_corners(sole).mean(axis=0) for sole in (self._lsole, self._rsole)))
         q = self._skel.getPositions()
         vlim = np.minimum(np.abs(self._skel.getVelocityLowerLimits()[6:]), self._skel.getVelocityUpperLimits()[6:])
         vlim = np.where(np.isfinite(vlim) & (vlim > 0.0), vlim, 5.0)
@@ -959,13 +1005,16 @@ class HRP4Plant:
         rate = [math.remainder(y - y0, 2.0 * math.pi) / T for y, y0 in zip(yaws, prev[6:9])]
         still = (not any(vel_f[0]), not any(vel_f[1]))
         c, cv, a = r["com_pos"], r["com_vel"], r["com_acc"]
+        # CoM jerk over the period (PlantConfig.com_jerk_feedforward): the acceleration at the start
+        # of the period is a_ref - T j, not a_ref
+        jerk = r["com_jerk"] if cfg.com_jerk_feedforward else [0.0] * 3
         tau = np.zeros(self._skel.getNumDofs())
         # per foot: position and velocity references, feed-forward acceleration (list and array), angular velocity
         ff = acc_f[0] + [0.0, 0.0, rate[0]] + acc_f[1] + [0.0, 0.0, rate[1]]
         acc_l, w_l, acc_r, w_r = np.array(ff).reshape(4, 3)
         feet_refs = [
-            (r["lfoot_pos"], vel_f[0], acc_f[0], acc_l, w_l),
-            (r["rfoot_pos"], vel_f[1], acc_f[1], acc_r, w_r),
+            (_frame_origin(r["lfoot_pos"], yaws[0], self._foot_offsets[0]), vel_f[0], acc_f[0], acc_l, w_l),
+            (_frame_origin(r["rfoot_pos"], yaws[1], self._foot_offsets[1]), vel_f[1], acc_f[1], acc_r, w_r),
         ]
 
         def command(i: int) -> np.ndarray:
@@ -974,15 +1023,18 @@ class HRP4Plant:
                 h = 0.5 * s * s
                 # references shifted back by s (constant acceleration): x - s v + s^2/2 a and v - s a, for the
                 # CoM and each foot, built as one (6, 3) array (rows: CoM, left, right foot; position, velocity)
-                flat = _shifted(c, cv, a, s, h)
+                flat = _shifted_cubic(c, cv, a, jerk, s, h)
+                # the QP's torques are held for `every` DART steps: aim at the mean of the (linearly
+                # changing) acceleration over them, the value half-way, not the one at their start
+                flat[6:9] = [x + 0.5 * every * dt * y for x, y in zip(flat[6:9], jerk)]
                 for p, v, af, _, _ in feet_refs:
                     flat += _shifted(p, v, af, s, h)
-                com_p, com_v, lfoot_p, lfoot_v, rfoot_p, rfoot_v = np.array(flat).reshape(6, 3)
+                com_p, com_v, com_a, lfoot_p, lfoot_v, rfoot_p, rfoot_v = np.array(flat).reshape(7, 3)
                 lfoot_r, rfoot_r, torso_r = rotz_stack([yaws[j] - s * rate[j] for j in range(3)])
                 (_, _, _, lfoot_a, lfoot_w), (_, _, _, rfoot_a, rfoot_w) = feet_refs
                 stance = (still[0] and self._touching[0], still[1] and self._touching[1])
                 t = IDTargets(
-                    com_p, com_v, vecs["com_acc"],
+                    com_p, com_v, com_a,
                     lfoot_p, lfoot_v, lfoot_a, lfoot_r, lfoot_w,
                     rfoot_p, rfoot_v, rfoot_a, rfoot_r, rfoot_w,
                     torso_rot=torso_r, base_rot=torso_r, lfoot_stance=stance[0], rfoot_stance=stance[1],
@@ -1052,10 +1104,12 @@ class HRP4Plant:
             com_pos=com_now,
             com_vel=vecs["com_vel"],
             com_acc=acc,
-            lfoot_pos=vecs["lfoot_pos"] - T * vecs["lfoot_vel"],
+            lfoot_pos=np.array(_frame_origin(vecs["lfoot_pos"].tolist(), float(r.lfoot_yaw), self._foot_offsets[0]))
+            - T * vecs["lfoot_vel"],
             lfoot_vel=vecs["lfoot_vel"],
             lfoot_rot=rotz(float(r.lfoot_yaw)),
-            rfoot_pos=vecs["rfoot_pos"] - T * vecs["rfoot_vel"],
+            rfoot_pos=np.array(_frame_origin(vecs["rfoot_pos"].tolist(), float(r.rfoot_yaw), self._foot_offsets[1]))
+            - T * vecs["rfoot_vel"],
             rfoot_vel=vecs["rfoot_vel"],
             rfoot_rot=rotz(float(r.rfoot_yaw)),
             torso_rot=torso,
@@ -1239,8 +1293,8 @@ class HRP4Plant:
             com_pos=skel.getCOM(),  # dartpy returns new arrays (by value): no copies needed
             com_vel=skel.getCOMLinearVelocity(),
             zmp=self._last_zmp.copy(),
-            lfoot_pos=lT.translation(),
-            rfoot_pos=rT.translation(),
+            lfoot_pos=lT.translation() + lT.rotation() @ self._foot_offsets[0],
+            rfoot_pos=rT.translation() + rT.rotation() @ self._foot_offsets[1],
             lfoot_yaw=yaw_of(lT.rotation()),
             rfoot_yaw=yaw_of(rT.rotation()),
             contact_left=self._contact[0],

@@ -669,7 +669,7 @@ def _reach_above(plant: HRP4Plant, dz: float, periods: int) -> float:
     for _ in range(periods):
         try:
             plant.step(refs)
-        except RuntimeError:
+        except (RuntimeError, ValueError):  # DART diverged, or the robot tumbled away from the references
             break
         worst = max(worst, plant.joint_limit_violation()[0])
     return worst
