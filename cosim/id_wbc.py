@@ -161,10 +161,20 @@ class IDGains:
             reference by ~4 %, enough to make the nominal walk infeasible).
         orientation_soft_deg: e_0 [deg]: the torso and base weights are
             w (1 + (e / e_0)^2) for an orientation error e (0 = constant).
+            Default 20 (10 before issue #17): the upper body gives way more
+            before its weight grows, the hip strategy the stance sole's CoP
+            range needs after a push (measured: with 10 the non-convex scheme
+            needs the fallback QPs at 0.87x of the paper's push, with 20 every
+            QP stays optimal; a torso weight of 0.005 instead does as well at
+            0.87x but falls at the full push with the timing adaptation).
         min_normal_force: least normal force per sole corner in contact [N].
         cop_margin: (0, 1]: the sole corners the QP puts forces on, shrunk towards
             the sole centre (the planned CoP stays that far from the edges,
-            where a small model error tips the foot).
+            where a small model error tips the foot).  Default 1: the whole
+            sole, the range the gait generator's sole fallback assumes (issue
+            #17: with 0.85 the CoP pinned at the shrunk toe while the MPC
+            planned within the full sole; measured, the full sole recovers
+            pushes up to 0.87x of the paper's, 0.85 falls from 0.85x).
         qp_every: DART steps one QP solution (the joint torques) is held.
         joint_limit_horizon: h [s] of the joint position limits: each joint's
             acceleration is bounded so that q + h qd + h^2/2 qdd stays within the
@@ -193,8 +203,8 @@ class IDGains:
     w_qdd: float = 1.0e-6
     w_force: float = 1.0e-4
     min_normal_force: float = 0.0
-    orientation_soft_deg: float = 10.0
-    cop_margin: float = 0.85
+    orientation_soft_deg: float = 20.0
+    cop_margin: float = 1.0
     qp_every: int = 1
     joint_limit_horizon: float = 0.1
 
