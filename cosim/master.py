@@ -57,7 +57,7 @@ from .scenario import Scenario
 #: FMU outputs the master reads every step.
 OUTPUTS: tuple[str, ...] = tuple(
     [f"com_ref_{a}" for a in ("x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az")]
-    + ["zmp_ref_x", "zmp_ref_y"]
+    + ["zmp_ref_x", "zmp_ref_y", "zmp_ref_vx", "zmp_ref_vy"]
     + [f"{f}foot_ref_{a}" for f in "lr" for a in ("x", "y", "z", "yaw", "vx", "vy", "vz")]
     + ["support_foot", "phase", "step_index", "next_footstep_x", "next_footstep_y", "dcm_x", "dcm_y",
        "region_count", "feasible_count", "selected_region", "selected_region_kind",
@@ -160,8 +160,10 @@ def obstacle_inputs(obstacles) -> dict[str, Any]:
     return vals
 
 
-def references(out: dict[str, float]) -> TaskReferences:
-    """Plant references from the FMU outputs (torso yaw: mean of the feet yaws)."""
+def references(out: dict[str, float], eta: float = 0.0) -> TaskReferences:
+    """Plant references from the FMU outputs (torso yaw: mean of the feet yaws); with the LIP's
+    ``eta`` [1/s], the CoM jerk over the period, eta^2 (com_ref_v - zmp_ref_v) (the ZMP velocity
+    is the generator's input, constant over the period: issue #17), else 0."""
     v = lambda p: [out[f"{p}_{a}"] for a in ("x", "y", "z")]  # noqa: E731
     dv = lambda p: [out[f"{p}_{a}"] for a in ("vx", "vy", "vz")]  # noqa: E731
     ly, ry = out["lfoot_ref_yaw"], out["rfoot_ref_yaw"]
@@ -170,13 +172,28 @@ def references(out: dict[str, float]) -> TaskReferences:
         lfoot_pos=v("lfoot_ref"), lfoot_vel=dv("lfoot_ref"), lfoot_yaw=ly,
         rfoot_pos=v("rfoot_ref"), rfoot_vel=dv("rfoot_ref"), rfoot_yaw=ry,
         torso_yaw=0.5 * (ly + ry),
+        com_jerk=[eta * eta * (out["com_ref_vx"] - out["zmp_ref_vx"]),
+                  eta * eta * (out["com_ref_vy"] - out["zmp_ref_vy"]), 0.0],
     )  # fmt: skip
+
+
+#: the crossing swing the DART HRP-4 is driven with unless a scenario's [params] sets
+#: ``crossing_swing`` (issue #17): "direct", straight over the stance sole's footprint, which the
+#: plant can follow because DART does not collide the robot with itself (``sole_sole_contacts``
+#: counts where the soles' boxes meet). Measured (README: Results): with the library's default
+#: "around" the swing foot lags its reference by 8-11 cm and lands 1.3 cm short, and the non-convex
+#: scheme falls from 0.85x of the paper's push; "tangent" (the shortest route that keeps the soles
+#: 2 cm apart) falls from 0.78x; "direct" recovers up to 0.87x with every QP optimal. The LIP
+#: runs and the FMU's own default stay the library's ("around").
+DART_CROSSING_SWING = "direct"
 
 
 def fmu_parameters(scenario: Scenario, mode: str, m0: Measurement, plan_file: str) -> dict[str, Any]:
     """FMU parameters: the scenario's walk and [params]; the initial feet and, unless the scenario
-    sets it, the CoM height from the plant's initial measurement."""
+    sets them, the CoM height from the plant's initial measurement and the crossing swing
+    :data:`DART_CROSSING_SWING`."""
     p: dict[str, Any] = {
+        "crossing_swing": DART_CROSSING_SWING,
         "nonconvex": mode == "nonconvex",
         "com_height": float(m0.com_pos[2]),
         "initial_left_foot_x": float(m0.lfoot_pos[0]), "initial_left_foot_y": float(m0.lfoot_pos[1]),
@@ -282,7 +299,7 @@ def _loop(sc, mode, gp, plan, obstacles, plant, fmu, m, progress, stop_on_fall, 
         out = fmu.outputs()
         t1 = time.perf_counter()
         try:
-            m_next = plant.step(references(out))
+            m_next = plant.step(references(out, eta))
         except (RuntimeError, ValueError) as e:
             if plant.fallen:
                 break  # after a fall the plant may diverge or reject references: the run ends here
