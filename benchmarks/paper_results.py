@@ -14,12 +14,14 @@ QP; ``x`` at least one crossing step (K2/K3).
 
     .venv/bin/python benchmarks/paper_results.py [--no-dart-scan] [--variants]
     .venv/bin/python benchmarks/paper_results.py --timing [--no-dart-scan]   # the four compare variants
+    .venv/bin/python benchmarks/paper_results.py --fidelity [--jobs 2]        # issue #17: LIP vs DART, four variants
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 
@@ -31,6 +33,8 @@ from cosim.scenario import Scenario, load_scenario  # noqa: E402
 from cosim.summary import summarize  # noqa: E402
 
 SCALES = [0.5, 0.6, 0.7, 0.75, 0.78, 0.8, 0.85, 0.9, 1.0]
+#: the plant-fidelity scan (issue #17): the README's scales and the claim's 0.87, 0.95
+FIDELITY_SCALES = [0.5, 0.6, 0.7, 0.75, 0.78, 0.8, 0.85, 0.87, 0.9, 0.95, 1.0]
 TIMING_SCALES = [0.8, 0.85, 0.9, 0.95, 1.0, 1.1, 1.2, 1.25, 1.3]
 #: the compare variants: (label, mode, [params])
 MODES = [("standard", "standard", {}), ("standard+timing", "standard", {"timing_adaptation": True}),
@@ -73,6 +77,42 @@ def dart_cell(base: Scenario, mode: str, s: float, params: dict, body: str | Non
     return cell(r["completed"], r["qp_infeasible_count"], r["crossing_steps"] > 0)
 
 
+def fidelity_cell(name: str, mode: str, s: float, params: dict) -> str:
+    """A DART cell of the fidelity scan: as :func:`dart_cell`, with ``T=`` the shortest adapted single
+    support [s], ``jl=`` the joint-limit excess [rad] where it is >= 0.02, and ``fid=`` the run's
+    largest per-single-support sum of |dcm_err| [mm] (summary.json's ``plant_fidelity``)."""
+    r = summarize(run_cosim(scaled(load_scenario(name), s, None, params, "torque"), mode=mode))
+    out = cell(r["completed"], r["qp_infeasible_count"], r["crossing_steps"] > 0)
+    if r["timing_adaptations"]["count"]:
+        t_ss = load_scenario(name).ismpc_params().single_support_duration  # the planned single support [s]
+        out += f" T={t_ss - r['timing_adaptations']['max_shortening_s']:.2f}"
+    if r["joint_limit_violation"]["max_rad"] >= 0.02:
+        out += f" jl={r['joint_limit_violation']['max_rad']:.2f}"
+    if name == "mixed":
+        out += f" oc={r['obstacle_contacts']}"
+    return out + f" fid={1e3 * r['plant_fidelity']['max_m']:.0f}"
+
+
+def fidelity_tables(no_dart: bool, jobs: int) -> None:
+    """Issue #17: the four compare variants on the LIP and in DART (the co-simulation's defaults),
+    push_recovery scaled by FIDELITY_SCALES; DART cells run ``jobs`` at a time."""
+    print("| push scale | " + " | ".join(str(x) for x in FIDELITY_SCALES) + " |")
+    print("|---|" + "---|" * len(FIDELITY_SCALES))
+    for label, mode, params in MODES:
+        cells = [lip_cell("push_recovery", mode, x, params) for x in FIDELITY_SCALES]
+        print(f"| LIP push_recovery: {label} | " + " | ".join(cells) + " |", flush=True)
+    if no_dart:
+        return
+    with ProcessPoolExecutor(max(1, jobs)) as ex:
+        rows = [(label, [ex.submit(fidelity_cell, "push_recovery", mode, x, params) for x in FIDELITY_SCALES])
+                for label, mode, params in MODES]
+        for label, futures in rows:
+            print(f"| DART push_recovery: {label} | " + " | ".join(f.result() for f in futures) + " |", flush=True)
+        mixed = [(label, ex.submit(fidelity_cell, "mixed", mode, 1.0, params)) for label, mode, params in MODES]
+        for label, f in mixed:
+            print(f"| DART mixed (full pushes): {label} | {f.result()} |", flush=True)
+
+
 def timing_tables(no_dart: bool) -> None:
     """Push-scale scans of the four compare variants (TIMING_SCALES)."""
     print("| push scale | " + " | ".join(str(x) for x in TIMING_SCALES) + " |")
@@ -100,7 +140,14 @@ def main() -> None:
     ap.add_argument("--timing", action="store_true",
                     help="only the four compare variants (with and without the step-timing adaptation): LIP "
                          "scans of push_recovery and mixed, DART scans with the default and the direct crossing swing")
+    ap.add_argument("--fidelity", action="store_true",
+                    help="issue #17: push_recovery scaled 0.5-1.0 on the LIP and in DART, the four compare variants "
+                         "(and DART mixed at its full pushes)")
+    ap.add_argument("--jobs", type=int, default=1, help="DART runs at a time (--fidelity)")
     a = ap.parse_args()
+    if a.fidelity:
+        fidelity_tables(a.no_dart_scan, a.jobs)
+        return
     if a.timing:
         timing_tables(a.no_dart_scan)
         return

@@ -227,6 +227,43 @@ def test_reduced_push_torque_plant_standard_hits_infeasibility_or_falls(fmu):
     assert s["crossing_steps"] == 0
 
 
+# Issue #17 (plant fidelity): the ideal LIP recovers the paper's push with the crossing regions up to
+# about 0.89x of it; with the plant's CoM jerk feed-forward, the whole sole in the whole-body QP, the
+# feet referenced at the soles' centres and the direct crossing swing, the DART HRP-4 does too at
+# 0.87x: every QP optimal, a crossing step, while the standard scheme needs the fallback QPs.
+FIDELITY_SCALE = 0.87
+
+
+def test_push_of_087_torque_plant_nonconvex_recovers_with_every_qp_optimal(fmu):
+    s = _summary(fmu, "push_recovery", "nonconvex", FIDELITY_SCALE, "torque")
+    assert s["completed"] and not s["fell"] and s["qp_infeasible_count"] == 0
+    assert s["joint_limit_violation"]["max_rad"] < 0.02
+    assert any(f["region_kind"] in ("K2", "K3") and f["qp"] == "nominal" for f in s["footsteps"] if f["t"] > 4.0)
+
+
+def test_push_of_087_torque_plant_standard_falls_or_needs_the_fallback(fmu):
+    s = _summary(fmu, "push_recovery", "standard", FIDELITY_SCALE, "torque")
+    assert s["fell"] or s["qp_infeasible_count"] > 0
+    assert s["crossing_steps"] == 0
+
+
+def test_plant_fidelity_leaves_the_push_out_and_counts_each_single_support(fmu):
+    """summary.json's plant_fidelity: one entry per single support up to the end of the run; the
+    push's own DCM jump (impulse / (m eta), about 9 cm at 0.78x) is not in the crossing step's
+    sum, which is the plant's drift (a few cm at most), and the run's maximum is the largest sum."""
+    s = _summary(fmu, "push_recovery", "nonconvex", MECHANISM_SCALE, "torque")
+    log = _logs[("push_recovery", "nonconvex", MECHANISM_SCALE, "torque")]
+    fid = s["plant_fidelity"]
+    steps = [f["step"] for f in fid["per_single_support"]]
+    assert steps == sorted(set(steps)) and len(steps) == s["steps_taken"]
+    push = s["pushes"][0]
+    jump = float(np.hypot(*push["force"][:2])) * push["duration"] / log["mass"] / log["eta"]
+    crossing = next(f for f in fid["per_single_support"] if f["t_start"] <= push["time"] < f["t_end"])
+    assert crossing["samples"] == round((crossing["t_end"] - crossing["t_start"] - push["duration"]) / 0.01)
+    assert crossing["sum_abs_dcm_err_m"] < 0.5 * jump
+    assert fid["max_m"] == max(f["sum_abs_dcm_err_m"] for f in fid["per_single_support"])
+
+
 # The mixed scenario's claim (Sect. V-C) at reduced pushes: with both pushes scaled by 0.60-0.70 (a
 # scan, README: Results) the non-convex scheme completes without an obstacle contact or an
 # infeasible QP, while the standard one steps on the obstacle and falls after the pushes. 0.65: the
@@ -242,10 +279,14 @@ def test_reduced_pushes_mixed_nonconvex_completes_without_touching_the_obstacle(
     assert "K1b" in [f["region_kind"] for f in s["footsteps"]]
 
 
-def test_reduced_pushes_mixed_standard_steps_on_the_obstacle_and_falls(fmu):
+def test_reduced_pushes_mixed_standard_steps_on_the_obstacle_and_falls_or_needs_the_fallback(fmu):
+    """Since the plant follows the LIP more closely (issue #17: the whole sole, the feet at the soles'
+    centres, the CoM jerk feed-forward) the standard scheme no longer falls here: it steps on the
+    obstacle and survives the pushes on the fallback QPs (measured: 300 infeasible samples)."""
     s = _summary(fmu, "mixed", "standard", MIXED_MECHANISM_SCALE, "torque")
     assert s["obstacle_contacts"] > 0
-    assert s["fell"] and s["fall_time"] > 6.0  # after the pushes (they start in the 6th step)
+    assert (s["fell"] and s["fall_time"] > 6.0) or (  # after the pushes (they start in the 6th step)
+        s["qp_infeasible_count"] > 0 and s["first_infeasible_time"] > 6.0)
 
 
 def test_mixed_nonconvex_avoids_the_obstacle_before_the_pushes(fmu):
@@ -332,3 +373,24 @@ does not drift); over the push's samples
         assert abs(err[before].sum()) < 2e-3 and np.abs(err[before]).max() < 1e-3
         jump = push["force"][i] * push["duration"] / log["mass"] / log["eta"]
         assert 0.9 * jump < err[during].sum() < 1.05 * jump, (a, err[during].sum(), jump)
+
+
+PLAIN_WALK_FIDELITY = 2e-3  # m of |dcm_err| summed over a single support (issue #17)
+
+
+def _plain_walk(fmu):
+    return _summary(fmu, "push_recovery", "nonconvex", 0.0, "torque")["plant_fidelity"]
+
+
+def test_plain_walk_drifts_from_the_lip_by_less_than_2_mm_per_step_on_average(fmu):
+    fid = _plain_walk(fmu)
+    assert len(fid["per_single_support"]) == 10
+    assert fid["total_m"] / len(fid["per_single_support"]) < PLAIN_WALK_FIDELITY
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "issue #17: in some single supports of the plain walk the stance sole rocks onto an edge for a few "
+    "samples at the swing's lift-off or touch-down (the whole-body QP's CoP stays inside; DART's contact "
+    "does not follow it), 0.1-0.6 mm per sample: those single supports sum to about 3 mm"))
+def test_plain_walk_drifts_from_the_lip_by_less_than_2_mm_in_every_step(fmu):
+    assert _plain_walk(fmu)["max_m"] < PLAIN_WALK_FIDELITY

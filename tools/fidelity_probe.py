@@ -34,6 +34,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--gains", default="{}", help="IDGains overrides (JSON object)")
     ap.add_argument("--plant", default="{}", help="PlantConfig overrides (JSON object)")
     ap.add_argument("--params", default="{}", help="[params] overrides (JSON object)")
+    ap.add_argument("--duration", type=float, default=None, help="stop the scenario here [s]")
     ap.add_argument("--csv", default=None, help="write log.csv here")
     a = ap.parse_args(argv)
     sc = load_scenario(a.scenario).with_pushes_scaled(a.push_scale)
@@ -41,6 +42,8 @@ def main(argv: list[str] | None = None) -> int:
     if a.timing:
         params["timing_adaptation"] = True
     sc = sc.with_settings(params=params)
+    if a.duration is not None:
+        sc = dataclasses.replace(sc, duration=a.duration)
     cfg = plant_config_of(sc.plant)
     cfg = dataclasses.replace(cfg, **json.loads(a.plant))
     cfg = dataclasses.replace(cfg, id_gains=dataclasses.replace(cfg.id_gains, **json.loads(a.gains)))
