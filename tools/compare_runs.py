@@ -19,6 +19,7 @@ import argparse
 import csv
 import json
 import math
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -38,17 +39,23 @@ def _bin(name: str) -> str:
 
 
 def record(out: Path) -> None:
+    out = out.resolve()
     out.mkdir(parents=True, exist_ok=True)
-    commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True).stdout.strip()
+    # the console scripts import the package the environment was installed from (an editable install
+    # points at one checkout): put this checkout first, so a worktree records its own code
+    root = Path(__file__).resolve().parents[1]
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [str(root), os.environ.get("PYTHONPATH")])))
+    commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, cwd=root).stdout.strip()
     (out / "commit.txt").write_text(commit + "\n")
     for sc, mode in RUNS:
         d = out / f"{sc}_{mode}"
         subprocess.run([_bin("ismpc-cosim"), "run", sc, "--mode", mode, "--no-plots", "--out", str(d)],
-                       check=True, stdout=subprocess.DEVNULL)
+                       check=True, stdout=subprocess.DEVNULL, env=env, cwd=root)
         print(f"recorded {d}")
     demo = out / "lip_demo"
     demo.mkdir(exist_ok=True)
-    subprocess.run([_bin("ismpc-lip-demo"), "--out", str(demo)], check=True, stdout=subprocess.DEVNULL)
+    subprocess.run([_bin("ismpc-lip-demo"), "--out", str(demo)], check=True, stdout=subprocess.DEVNULL, env=env,
+                   cwd=root)
     print(f"recorded {demo}")
 
 
