@@ -55,7 +55,7 @@ def run(
     seconds: float, standing: bool, controller: str = "torque", internal_dt: float | None = None, qp_every: int = 1
 ) -> dict:
     plant = HRP4Plant(PlantConfig(controller=controller, internal_dt=internal_dt, id_gains=IDGains(qp_every=qp_every)))
-    ctrl = plant._idc if controller == "torque" else plant._wbc
+    ctrl = plant.controller.whole_body
     wbc_timer = _Timed(ctrl.compute)
     ctrl.compute = wbc_timer  # instance attribute: this plant only
     m = plant.measure()

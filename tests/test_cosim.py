@@ -293,8 +293,7 @@ def test_a_plant_that_diverges_ends_the_run_as_a_fall(fmu, monkeypatch):
 
     def diverging_step(self, refs):
         if self.time >= 1.5:
-            self._fallen = True
-            self._events.append(plant_mod.PlantEvent("fall", self.time, (0.0, 0.0, 0.0), "simulation diverged"))
+            self.sensing.record_fall(self.time, (0.0, 0.0, 0.0), "simulation diverged")
             raise RuntimeError("DART simulation diverged (test)")
         return real_step(self, refs)
 

@@ -521,9 +521,9 @@ def test_centroidal_momentum_matrix_matches_body_sum():
         R = bn.getWorldTransform().rotation()
         L += R @ bn.getInertia().getMoment() @ R.T @ bn.getAngularVelocity()
         L += bn.getMass() * np.cross(bn.getCOM() - c, bn.getCOMLinearVelocity())
-    np.testing.assert_allclose(plant._idc.angular_momentum(), L, atol=1e-9)
+    np.testing.assert_allclose(plant.controller.whole_body.angular_momentum(), L, atol=1e-9)
     # the fast path (world-twist free joint, checked at construction) and the general form agree
-    idc = plant._idc
+    idc = plant.controller.whole_body
     assert idc._world_twist
     args = (skel.getMassMatrix(), skel.getVelocities(), c, skel.getRootBodyNode().getWorldTransform())
     np.testing.assert_allclose(idc._angular_momentum_general(*args), L, atol=1e-9)
@@ -543,7 +543,7 @@ def test_cheaper_dart_overloads_give_the_same_numbers():
     for i in range(skel.getNumBodyNodes()):
         bn = skel.getBodyNode(i)
         np.testing.assert_array_equal(bn.getTransform().matrix(), bn.getWorldTransform().matrix())
-    for sole in (plant._lsole, plant._rsole):
+    for sole in (plant.hrp4.lsole, plant.hrp4.rsole):
         np.testing.assert_array_equal(skel.getWorldJacobian(sole), skel.getWorldJacobian(sole, zero))
         np.testing.assert_array_equal(
             skel.getJacobianClassicDeriv(sole, world), skel.getJacobianClassicDeriv(sole, zero, world)
@@ -576,14 +576,14 @@ def test_torque_stands_still_zmp_under_com():
     refs = TaskReferences.standing(m0)
     for _ in range(100):
         m = plant.step(refs)
-        assert plant._last_id.exitflag in (1, 2)
+        assert plant.controller.last_solution.exitflag in (1, 2)
     assert not plant.fallen and plant.events == []
     assert np.linalg.norm(m.com_pos - m0.com_pos) < 1e-4
     assert np.linalg.norm(m.com_vel) < 1e-4
     assert np.linalg.norm(m.zmp - m.com_pos[:2]) < 0.002
     assert m.contact_left and m.contact_right
     assert plant.ground_reaction_force[2] == pytest.approx(plant.mass * G, rel=0.01)
-    assert plant._last_id.forces.shape == (8, 3)
+    assert plant.controller.last_solution.forces.shape == (8, 3)
 
 
 def test_torque_contact_forces_in_friction_pyramid():
@@ -597,7 +597,7 @@ def test_torque_contact_forces_in_friction_pyramid():
     tangential = 0.0
     for _ in range(60):
         plant.step(refs)
-        f = plant._last_id.forces
+        f = plant.controller.last_solution.forces
         assert np.all(f[:, 2] >= -1e-6)
         worst = max(worst, float(np.max(np.abs(f[:, :2]) - mu * f[:, 2:3])))
         tangential = max(tangential, float(np.max(np.abs(f[:, :2]) / np.maximum(f[:, 2:3], 1e-9))))
@@ -642,7 +642,7 @@ def test_torque_save_restore_bit_identical():
     plant.apply_push((30.0, -40.0, 0.0), 0.1)
     plant.step(refs)
     s = plant.save_state()
-    assert len(s.controller_memory) == 9
+    assert len(s.controller.memory) == 9
     a = _trajectory(plant, refs, 30)
     plant.restore_state(s)
     b = _trajectory(plant, refs, 30)
@@ -683,7 +683,7 @@ def test_torque_controller_keeps_the_joints_within_their_limits():
     worst = _reach_above(plant, 0.12, 150)
     print(f"joint limits enforced: max excess {worst:.4f} rad")
     assert worst < 0.03
-    assert not plant.fallen and plant._last_id.joint_limits
+    assert not plant.fallen and plant.controller.last_solution.joint_limits
     assert plant.measure().com_pos[2] > plant.initial_measurement.com_pos[2] + 0.08  # it did rise
     free = _torque_plant(id_gains=IDGains(joint_limit_horizon=0.0))
     assert _reach_above(free, 0.12, 150) > 0.1
@@ -698,3 +698,62 @@ def test_velocity_controller_keeps_the_joints_within_their_limits():
     assert worst < 0.01
     assert not plant.fallen
     assert plant.measure().com_pos[2] > plant.initial_measurement.com_pos[2] + 0.05
+
+
+def _lift_hold_lower_refs(m0: Measurement, T: float) -> list[TaskReferences]:
+    """CoM over the left foot (1.5 s), right foot up 3 cm (0.5 s), held up at rest (0.3 s), down (0.5 s), rest."""
+    base = TaskReferences.standing(m0)
+    c0 = m0.com_pos.copy()
+    c_left = np.array([m0.lfoot_pos[0], m0.lfoot_pos[1] - 0.01, c0[2]])
+    # lowered 3 mm below the ground, so that it lands rather than hovering just above it
+    r0, up, down = m0.rfoot_pos.copy(), np.array([0.0, 0.0, 0.03]), np.array([0.0, 0.0, -0.033])
+    out = []
+    for name, dur in (("shift", 1.5), ("lift", 0.5), ("hold", 0.3), ("lower", 0.5), ("rest", 0.2)):
+        for i in range(int(round(dur / T))):
+            s, ds, dds = min_jerk((i + 1) * T / dur)
+            c, cv, ca, rf, rv = c_left, np.zeros(3), np.zeros(3), r0 + up + down, np.zeros(3)
+            if name == "shift":
+                c, cv, ca, rf = c0 + (c_left - c0) * s, (c_left - c0) * ds / dur, (c_left - c0) * dds / dur**2, r0
+            elif name == "lift":
+                rf, rv = r0 + up * s, up * ds / dur
+            elif name == "hold":
+                rf = r0 + up
+            elif name == "lower":
+                rf, rv = r0 + up + down * s, down * ds / dur
+            out.append(refs_with(base, com_pos=c, com_vel=cv, com_acc=ca, rfoot_pos=rf, rfoot_vel=rv))
+    return out
+
+
+def test_torque_restore_in_single_support_after_push_replays_bit_identically():
+    """The plant's state is its parts' states, the stance-foot choice included: saved in single support
+    with the swing foot held at rest in the air and a push under way, N periods across the touch-down,
+    restored, the same N periods give bit-identical measurements.  (The QP's contacts are the feet at
+    rest that touched in the last DART step: a restore that kept the touch-down's contacts would make
+    the lifted foot a support in the first QP.)"""
+    plant = _torque_plant()
+    refs = _lift_hold_lower_refs(plant.measure(), plant.config.control_period)
+    hold_start, n_hold = 200, 30
+    for r in refs[: hold_start + 10]:
+        plant.step(r)
+    plant.apply_push((15.0, 10.0, 0.0), 0.1)
+    for r in refs[hold_start + 10 : hold_start + n_hold // 2]:
+        plant.step(r)
+    s = plant.save_state()
+    assert s.sensing.touching == (True, False), "saved in single support"
+    assert s.world.pushes, "with the push still under way"
+    tail = refs[hold_start + n_hold // 2 :]
+    a = _trajectory_of(plant, tail)
+    assert plant.sensing.touching == (True, True), "the run crosses the touch-down"
+    assert not plant.fallen
+    plant.restore_state(s)
+    b = _trajectory_of(plant, tail)
+    assert np.array_equal(a, b), "replay after restore_state must be bit-identical"
+
+
+def _trajectory_of(plant: HRP4Plant, refs: list[TaskReferences]) -> np.ndarray:
+    rows = []
+    for r in refs:
+        m = plant.step(r)
+        rows.append(np.r_[m.time, m.com_pos, m.com_vel, m.zmp, m.lfoot_pos, m.rfoot_pos, m.base_pos, m.base_rpy,
+                          m.contact_left, m.contact_right])
+    return np.array(rows)

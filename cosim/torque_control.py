@@ -1,0 +1,147 @@
+"""The torque controller of the plant: the inverse-dynamics QP (``cosim.id_wbc``) fed per DART step.
+
+@system TorqueController (a ``cosim.control.Controller``; the plant's default)
+    inputs: the period's checked TaskReferences; per DART step, the soles that touched in the last one
+    outputs: joint torques for DART FORCE actuators, one QP every ``IDGains.qp_every`` DART steps
+    parameters: PlantConfig (``id_gains``, ``friction``), the URDF's effort limits
+    state: ControllerState (``enabled``; memory: the previous period's feet velocity references
+        (6,) [m/s] and left / right foot and torso yaw references (3,) [rad])
+
+The joints use DART ``FORCE`` actuators and the QP computes their torques from the generator's CoM
+acceleration, feet and torso references, the contact forces at the corners of the stance soles
+being decision variables (friction pyramid, unilateral): the CoP is bounded by the forces
+themselves, so the velocity controller's CoP-based ankle limits (``PlantConfig.ankle_torque_limit``)
+do not apply.  The QP is solved every ``IDGains.qp_every`` DART steps (default 1: every step) and
+its torques are held in between.  It keeps the joints within the URDF's position limits
+(acceleration bounds, ``IDGains.joint_limit_horizon``).  At DART step i = 0..n-1 of a period, with
+s = T - i dt the time left to the end of the period (where the references are):
+
+    CoM    c* = c_ref - s v_ref + s^2/2 a_ref,  cd* = v_ref - s a_ref,  cdd* = a_ref
+    feet   p* = p_ref - s v_ref + s^2/2 a_f,    v* = v_ref - s a_f,     a_f = (v_ref - v_ref,prev) / T
+    yaws   psi* = psi_ref - s r,  r = (psi_ref - psi_ref,prev) / T  (feet, torso)
+
+(constant acceleration over the period; ``v_ref,prev`` and ``psi_ref,prev``, the previous period's
+references, i.e. the references at the current time, are the controller's memory).  A foot is a
+contact of the QP while its reference velocity is zero and DART reports a contact on its sole in
+the last DART step (any force: a stance sole the QP happens to unload stays a support).
+``enabled = False`` switches the joints back to ``VELOCITY`` actuators with zero command (the
+stiff robot of the velocity plant).  The default DART step is 5 ms (``DEFAULT_INTERNAL_DT``):
+contact is stable with it, and 2 ms neither improved the walk nor the push recovery (measured on
+push_recovery).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from cosim.control import ControllerState, StepCommands
+from cosim.hrp4_world import HRP4World
+from cosim.id_wbc import IDSolution, IDTargets, InverseDynamicsController
+from cosim.plant_config import PlantConfig
+from cosim.plant_signals import CheckedReferences, Measurement, mean_angle
+from cosim.wbc import rotz_stack, yaw_of
+
+__all__ = ["TorqueController"]
+
+
+def _shifted(p: list[float], v: list[float], a: list[float], s: float, h: float) -> list[float]:
+    """Position and velocity s earlier under the constant acceleration a: p - s v + h a, v - s a (h = s^2 / 2)."""
+    return [
+        p[0] - s * v[0] + h * a[0], p[1] - s * v[1] + h * a[1], p[2] - s * v[2] + h * a[2],
+        v[0] - s * a[0], v[1] - s * a[1], v[2] - s * a[2],
+    ]  # fmt: skip
+
+
+class TorqueController:
+    """The inverse-dynamics QP with the reference shifting of the module docstring."""
+
+    def __init__(self, world: HRP4World, config: PlantConfig) -> None:
+        self._w = world
+        self.config = config
+        skel = world.skeleton
+        lim = np.asarray(skel.getForceUpperLimits()[6:], dtype=float)
+        lim = np.where(np.isfinite(lim) & (lim > 0.0), lim, np.inf)
+        #: the QP (``compute(IDTargets) -> IDSolution``), read at every call
+        self.whole_body = InverseDynamicsController(
+            skel, config.id_gains, world.lsole, world.rsole, world.torso,
+            (world.sole_corners(world.lsole), world.sole_corners(world.rsole)),
+            skel.getPositions()[6:], config.friction, lim,
+        )  # fmt: skip
+        world.set_joint_actuators("force")
+        self.enabled = bool(config.control_enabled)
+        #: the last QP solution (for inspection), None before the first
+        self.last_solution: IDSolution | None = None
+        # before the first period: feet at rest, the current yaws
+        ly = yaw_of(world.lsole.getWorldTransform().rotation())
+        ry = yaw_of(world.rsole.getWorldTransform().rotation())
+        self._initial_memory = np.array([0.0] * 6 + [ly, ry, mean_angle(ly, ry)])
+        self._prev_refs = self._initial_memory.copy()
+        self._zero = np.zeros(skel.getNumDofs())
+
+    def save(self) -> ControllerState:
+        return ControllerState(self.enabled, tuple(float(x) for x in self._prev_refs))
+
+    def restore(self, state: ControllerState) -> None:
+        self.enabled = bool(state.enabled)
+        mem = state.memory
+        self._prev_refs = np.array(mem, dtype=float) if mem else self._initial_memory.copy()
+
+    def commands(self, refs: CheckedReferences, measurement: Measurement, foot_forces: np.ndarray) -> StepCommands:
+        w = self._w
+        if not self.enabled:
+            w.set_joint_actuators("velocity")
+            self._zero[:] = 0.0
+            zero = self._zero
+            return lambda _i, _touching: zero
+        w.set_joint_actuators("force")
+        cfg = self.config
+        T, dt = cfg.control_period, cfg.internal_dt
+        every = cfg.id_gains.qp_every
+        vecs, r, ref = refs.vectors, refs.floats, refs.refs
+        # the references' 3-vectors (r) and the memory as Python floats: the targets of each QP are a
+        # few element-wise operations on them (numpy calls on 3-vectors cost more)
+        prev = self._prev_refs.tolist()
+        yaws = [float(ref.lfoot_yaw), float(ref.rfoot_yaw), float(ref.torso_yaw)]
+        # feed-forward foot accelerations a_f = (v_ref - v_ref,prev) / T and yaw rates (module docstring)
+        vel_f = (r["lfoot_vel"], r["rfoot_vel"])
+        acc_f = [[(v - v0) / T for v, v0 in zip(vel, prev[3 * j : 3 * j + 3])] for j, vel in enumerate(vel_f)]
+        rate = [math.remainder(y - y0, 2.0 * math.pi) / T for y, y0 in zip(yaws, prev[6:9])]
+        still = (not any(vel_f[0]), not any(vel_f[1]))
+        c, cv, a = r["com_pos"], r["com_vel"], r["com_acc"]
+        tau = np.zeros(w.skeleton.getNumDofs())
+        # per foot: position and velocity references, feed-forward acceleration (list and array), angular velocity
+        ff = acc_f[0] + [0.0, 0.0, rate[0]] + acc_f[1] + [0.0, 0.0, rate[1]]
+        acc_l, w_l, acc_r, w_r = np.array(ff).reshape(4, 3)
+        feet_refs = [
+            (r["lfoot_pos"], vel_f[0], acc_f[0], acc_l, w_l),
+            (r["rfoot_pos"], vel_f[1], acc_f[1], acc_r, w_r),
+        ]
+        # the memory of the next period: this period's references
+        self._prev_refs = np.array(vel_f[0] + vel_f[1] + yaws)
+
+        def command(i: int, touching: tuple[bool, bool]) -> np.ndarray:
+            if i % every == 0:
+                s = T - i * dt  # time left to the end of the period, where the references are
+                h = 0.5 * s * s
+                # references shifted back by s (constant acceleration): x - s v + s^2/2 a and v - s a, for the
+                # CoM and each foot, built as one (6, 3) array (rows: CoM, left, right foot; position, velocity)
+                flat = _shifted(c, cv, a, s, h)
+                for p, v, af, _, _ in feet_refs:
+                    flat += _shifted(p, v, af, s, h)
+                com_p, com_v, lfoot_p, lfoot_v, rfoot_p, rfoot_v = np.array(flat).reshape(6, 3)
+                lfoot_r, rfoot_r, torso_r = rotz_stack([yaws[j] - s * rate[j] for j in range(3)])
+                (_, _, _, lfoot_a, lfoot_w), (_, _, _, rfoot_a, rfoot_w) = feet_refs
+                stance = (still[0] and touching[0], still[1] and touching[1])
+                t = IDTargets(
+                    com_p, com_v, vecs["com_acc"],
+                    lfoot_p, lfoot_v, lfoot_a, lfoot_r, lfoot_w,
+                    rfoot_p, rfoot_v, rfoot_a, rfoot_r, rfoot_w,
+                    torso_rot=torso_r, base_rot=torso_r, lfoot_stance=stance[0], rfoot_stance=stance[1],
+                )  # fmt: skip
+                self.last_solution = self.whole_body.compute(t)
+                tau[6:] = self.last_solution.tau
+            return tau
+
+        return command
