@@ -73,7 +73,7 @@ Cost (sum of weighted squared residuals; every feedback term is a PD):
   blockdiag(R^T, R^T): then (L_o, P) = M_b qd, A_L = M[0:3] - [c - o]x M[3:6]
   and L = (M_b qd)[0:3] - (c - o) x (M_b qd)[3:6], without the 6 x 6 solve.
   The controller checks this convention once, at construction, on the actual
-  root joint (``_root_velocities_are_world_twist``: J_rel(q) against
+  root joint (``cosim.centroidal.root_velocities_are_world_twist``: J_rel(q) against
   blockdiag(R(q)^T, R(q)^T) at probe poses, without touching the skeleton's
   state) and uses the general form otherwise.  With that convention the base's
   angular velocity is qd[0:3] as well: its angular Jacobian is [I 0] and its
@@ -106,23 +106,12 @@ on the ground.
 
 Implementation
 --------------
-The cost has no (phi, qdd) cross terms: H = blockdiag(H_phi, H_qdd) + D with
-
-    H_phi = 2 w_com S^T S + 2 w_momentum R_x^T R_x,   S = [I ... I],  R_x = [[r_1]x ... [r_k]x],
-    H_qdd = 2 A_task^T W A_task                        (swing feet, torso, base rows),
-
-r_c = p_c - c and D the diagonal of the posture and regularisation terms.  The
-QP's dimensions, sparsity, friction rows, S^T S and D depend only on the contact
-set (which feet are stance), so they are built once per set (``_QPLayout``) and
-each call writes the state-dependent blocks in place: the stance feet's
-Jacobians straight into their equality rows, the corner Jacobians
-J_v - [r]x J_w of all stance corners in one batched product.  DART is asked
-once per call for M, h, each Jacobian and each transform (world transforms
-with ``Frame.getTransform()``, whose default frame is the world: the same
-matrix as ``getWorldTransform()``, whose dartpy binding costs ~2 us more per
-call).  Small 3- and 6-vector arithmetic is done on Python floats, in the
-same order as the vector expressions it stands for (numpy costs 1-5 us per
-call on such vectors).
+The QP's buffers are built once per contact set and written in place (``cosim.id_qp_layout``); the
+angular momentum comes from the mass matrix (``cosim.centroidal``).  DART is asked once per call
+for M, h, each Jacobian and each transform (world transforms with ``Frame.getTransform()``, whose
+default frame is the world: the same matrix as ``getWorldTransform()``, whose dartpy binding costs
+~2 us more per call).  Small 3- and 6-vector arithmetic is done on Python floats, in the same order
+as the vector expressions it stands for (numpy costs 1-5 us per call on such vectors).
 """
 
 from __future__ import annotations
@@ -134,12 +123,19 @@ import daqp
 import dartpy as dart
 import numpy as np
 
+from cosim.centroidal import (
+    angular_momentum_general,
+    angular_momentum_world_twist,
+    root_velocities_are_world_twist,
+    skew,
+    skew_stack,
+)
+from cosim.id_qp_layout import INF, QPLayout, build_layout
 from cosim.wbc import so3_log_xyz
 
 __all__ = ["IDGains", "IDSolution", "IDTargets", "InverseDynamicsController", "skew"]
 
 _G = (0.0, 0.0, -9.81)  # gravity [m/s^2]
-_INF = 1.0e30  # DAQP's "no bound"
 
 
 @dataclass(frozen=True)
@@ -259,115 +255,6 @@ class IDSolution:
     joint_limits: bool = False
 
 
-def _root_velocities_are_world_twist(root, probes: int = 3, tol: float = 1.0e-12) -> bool:
-    """True if the root joint's velocities are the base's world twist [w; v].
-
-    That is J_rel(q) = blockdiag(R(q)^T, R(q)^T), with J_rel the joint's
-    relative Jacobian (in the child body frame) and R(q) the base's world
-    rotation, checked at a few fixed, non-trivial probe positions of the joint
-    (``getRelativeJacobian(q)`` and ``convertToTransform(q)`` do not touch the
-    skeleton's state).  Then the generalised momentum of the root coordinates,
-    M_b qd, is the spatial momentum about the base origin in world coordinates
-    (module docstring).  False for any other joint or convention.
-    """
-    if not isinstance(root, dart.dynamics.FreeJoint):
-        return False
-    T_parent = root.getTransformFromParentBodyNode().matrix()
-    T_child_inv = np.linalg.inv(root.getTransformFromChildBodyNode().matrix())
-    rng = np.random.default_rng(20240611)  # fixed probes: the check is deterministic
-    for _ in range(probes):
-        q = rng.uniform(-1.0, 1.0, 6)
-        R = (T_parent @ dart.dynamics.FreeJoint.convertToTransform(q).matrix() @ T_child_inv)[:3, :3]
-        expected = np.zeros((6, 6))
-        expected[0:3, 0:3] = expected[3:6, 3:6] = R.T
-        J = np.asarray(root.getRelativeJacobian(q))
-        if J.shape != (6, 6) or not np.allclose(J, expected, rtol=0.0, atol=tol):
-            return False
-    return True
-
-
-def skew(a: np.ndarray) -> np.ndarray:
-    """Cross-product matrix [a]x with [a]x b = a x b."""
-    return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
-
-
-# skew(r).ravel() = r @ _SKEW_MAP (exact: one +-1 term per entry)
-_SKEW_MAP = np.zeros((3, 9))
-_SKEW_MAP[2, 1], _SKEW_MAP[1, 2] = -1.0, 1.0
-_SKEW_MAP[2, 3], _SKEW_MAP[0, 5] = 1.0, -1.0
-_SKEW_MAP[1, 6], _SKEW_MAP[0, 7] = -1.0, 1.0
-_SKEW_MAP.flags.writeable = False
-
-
-def _skew_stack(r: np.ndarray) -> np.ndarray:
-    """Cross-product matrices of the rows of r (k, 3) -> (k, 3, 3)."""
-    return (r @ _SKEW_MAP).reshape(-1, 3, 3)
-
-
-@dataclass
-class _QPLayout:
-    """Buffers and constant blocks of the QP for one contact set (which feet are stance).
-
-    The QP's dimensions, its sparsity and the friction rows depend only on the
-    contact set, so they are built once per set and the per-call blocks are
-    written in place: ``compute`` fills every block that changes, the others
-    (friction rows, the zero blocks) keep their values.
-    """
-
-    stance: tuple[bool, bool]
-    k: int  # contact points (4 per stance foot)
-    nf: int  # force variables (3 k)
-    n_eq: int  # equality rows: floating base (6) + 6 per stance foot
-    H: np.ndarray  # (nx, nx) Hessian; the (phi, qdd) cross blocks stay 0
-    H_diag: np.ndarray  # (nx,) view of the diagonal of H
-    grad: np.ndarray  # (nx,)
-    A: np.ndarray  # (n_eq + 5 k, nx); friction rows constant, A[6:n_eq, :nf] = 0
-    J_stance: np.ndarray  # (n_stance, 6, n) view of A[6:n_eq, nf:]: the stance feet's world Jacobians
-    Jd_stance: np.ndarray  # (6 n_stance, n) their classical time derivatives
-    T_stance: np.ndarray  # (n_stance, 4, 4) their world transforms
-    R_stance: np.ndarray  # (n_stance, 3, 3) view of T_stance: their rotations
-    p_stance: np.ndarray  # (n_stance, 3) view of T_stance: their positions
-    corners: np.ndarray  # (n_stance, 4, 3) the contact points in the sole frames
-    lo: np.ndarray  # (n_eq + 5 k,) view of lo_b[nx:]
-    hi: np.ndarray
-    sense: np.ndarray  # int32: 5 (equality) on the first n_eq rows; view of sense_b[nx:]
-    lo_b: np.ndarray  # (nx + n_eq + 5 k,): simple bounds on x (DAQP's convention: first), then lo
-    hi_b: np.ndarray
-    sense_b: np.ndarray
-    H_force: np.ndarray  # (nf, nf) constant part of the force Hessian: 2 w_com S^T S
-    diag: np.ndarray  # (nx,) regularisation and posture diagonal of H
-    A_task: np.ndarray  # (n_task, n) motion-task rows: 6 per swing foot, 3 torso, 3 base
-    b_task: np.ndarray  # (n_task,) their targets
-    w_task: np.ndarray  # (n_task,) their weights (torso / base rewritten per call)
-    Jc: np.ndarray  # (nf, n) contact-point linear Jacobians
-    views: _QPViews  # named views of the blocks above that ``compute`` writes
-
-
-@dataclass
-class _QPViews:
-    """Views into the buffers of a ``_QPLayout``, made once (each costs ~0.3-1 us per call otherwise)."""
-
-    H_phi: np.ndarray  # H[:nf, :nf]
-    H_qdd: np.ndarray  # H[nf:, nf:]
-    grad_phi: np.ndarray  # grad[:nf] as (k, 3)
-    grad_qdd: np.ndarray  # grad[nf:]
-    grad_joints: np.ndarray  # grad[nf + 6:]
-    A_base_phi: np.ndarray  # A[0:6, :nf]
-    A_base_qdd: np.ndarray  # A[0:6, nf:]
-    A_stance_qdd: np.ndarray  # A[6:n_eq, nf:] (= J_stance as (6 n_stance, n))
-    lo_base: np.ndarray  # lo[0:6]
-    lo_stance: np.ndarray  # lo[6:n_eq]
-    lo_eq: np.ndarray  # lo[:n_eq]
-    hi_eq: np.ndarray  # hi[:n_eq]
-    w_col: np.ndarray  # w_task[:, None]
-    WA: np.ndarray  # (n_task, n) buffer: the weighted task rows
-    R_stance_T: np.ndarray  # R_stance transposed per foot (n_stance, 3, 3)
-    p_col: np.ndarray  # p_stance[:, None, :]
-    J_lin: np.ndarray  # J_stance[:, None, 3:6]: the linear rows, broadcast over the 4 corners
-    J_ang: np.ndarray  # J_stance[:, 0:3]: the angular rows
-    Jc4: np.ndarray  # Jc as (n_stance, 4, 3, n)
-    Jc_base_T: np.ndarray  # Jc[:, 0:6].T
-
 
 class InverseDynamicsController:
     """Inverse-dynamics QP whole-body controller (see the module docstring).
@@ -438,10 +325,10 @@ class InverseDynamicsController:
         self._world = dart.dynamics.Frame.World()
         # posture task on the joints, folded into the gradient: -2 w_p (Kp (q_j0 - q_j) - Kd qd_j)
         self._w_posture2 = 2.0 * self._w_posture
-        self._layouts: dict[tuple[bool, bool], _QPLayout] = {}
+        self._layouts: dict[tuple[bool, bool], QPLayout] = {}
         self._layouts_gains = gains  # the gains the cached layouts were built with
         # the free joint's velocities are the base's world twist: L without the 6 x 6 solve
-        self._world_twist = _root_velocities_are_world_twist(self._root)
+        self._world_twist = root_velocities_are_world_twist(self._root)
 
     # ------------------------------------------------------------------ helpers
     def centroidal_momentum_matrix(self, M: np.ndarray | None = None) -> np.ndarray:
@@ -471,87 +358,24 @@ class InverseDynamicsController:
         general form (module docstring) maps it through J_rel^{-T}.
         """
         if not self._world_twist:
-            return self._angular_momentum_general(M, qd, c, T_base)
-        # (L_o, P) = M_b qd; L = L_o - (c - o) x P, on Python floats (3-vectors)
-        lx, ly, lz, px, py, pz = (M[0:6] @ qd).tolist()
-        cx, cy, cz = c.tolist()
-        ox, oy, oz = T_base.translation().tolist()
-        rx, ry, rz = cx - ox, cy - oy, cz - oz
-        return np.array([lx - (ry * pz - rz * py), ly - (rz * px - rx * pz), lz - (rx * py - ry * px)])
+            return angular_momentum_general(self._root, M, qd, c, T_base)
+        return angular_momentum_world_twist(M, qd, c, T_base)
 
     def _angular_momentum_general(self, M: np.ndarray, qd: np.ndarray, c: np.ndarray, T_base) -> np.ndarray:
-        """L for any free-joint velocity convention: (L_o, P) = blockdiag(R, R) J_rel^{-T} M_b qd."""
-        R = T_base.rotation()
-        hb = np.linalg.solve(self._root.getRelativeJacobian().T, M[0:6] @ qd)
-        return R @ hb[0:3] - skew(c - T_base.translation()) @ (R @ hb[3:6])
+        """L for any free-joint velocity convention (``cosim.centroidal.angular_momentum_general``)."""
+        return angular_momentum_general(self._root, M, qd, c, T_base)
 
     # ------------------------------------------------------------------ the QP
-    def _layout(self, stance: tuple[bool, bool]) -> _QPLayout:
+    def _layout(self, stance: tuple[bool, bool]) -> QPLayout:
         """The QP layout of a contact set (built on first use, then reused while ``gains`` is the same)."""
         if self.gains is not self._layouts_gains:
             self._layouts.clear()
             self._layouts_gains = self.gains
         hit = self._layouts.get(stance)
-        if hit is not None:
-            return hit
-        g, n = self.gains, self._n
-        ns = sum(stance)
-        k = 4 * ns
-        nf = 3 * k
-        nx = nf + n
-        n_eq = 6 + 6 * ns
-        n_task = 6 * (2 - ns) + 6
-        A = np.zeros((n_eq + 5 * k, nx))
-        # simple bounds on x first (only the joint accelerations' are finite: set per call), then the rows
-        lo_b, hi_b = np.full(nx + n_eq + 5 * k, -_INF), np.full(nx + n_eq + 5 * k, _INF)
-        lo, hi = lo_b[nx:], hi_b[nx:]
-        lo[:], hi[:] = 0.0, 0.0
-        mu = self._mu
-        for j in range(k):
-            r, ix, iy, iz = n_eq + 5 * j, 3 * j, 3 * j + 1, 3 * j + 2
-            # -mu phi_z <= phi_x, phi_y <= mu phi_z as one-sided rows; phi_z >= phi_min
-            A[r, [ix, iz]] = (1.0, -mu)
-            A[r + 1, [ix, iz]] = (1.0, mu)
-            A[r + 2, [iy, iz]] = (1.0, -mu)
-            A[r + 3, [iy, iz]] = (1.0, mu)
-            A[r + 4, iz] = 1.0
-            lo[r : r + 5] = (-_INF, 0.0, -_INF, 0.0, g.min_normal_force / self._mass)
-            hi[r : r + 5] = (0.0, _INF, 0.0, _INF, _INF)
-        sense_b = np.zeros(nx + n_eq + 5 * k, dtype=np.int32)
-        sense = sense_b[nx:]
-        sense[:n_eq] = 5  # equality
-        S = np.tile(np.eye(3), (1, k))  # the CoM task: sum phi = S phi
-        w_task = np.zeros(n_task)
-        w_task[: 6 * (2 - ns)] = g.w_swing
-        H = np.zeros((nx, nx))
-        A_task = np.zeros((n_task, n))  # rows: swing foot (6, if any), torso (3), base (3)
-        if self._world_twist:  # the base's angular Jacobian is constant: [I 0] (see compute)
-            A_task[n_task - 3 :, 0:3] = np.eye(3)
-        J_stance = A[6:n_eq, nf:].reshape(ns, 6, n)
-        assert ns == 0 or np.shares_memory(J_stance, A)  # a view: writes go to A
-        grad = np.zeros(nx)
-        T_stance, Jc = np.zeros((ns, 4, 4)), np.zeros((nf, n))
-        R_stance, p_stance = T_stance[:, 0:3, 0:3], T_stance[:, 0:3, 3]
-        views = _QPViews(
-            H_phi=H[:nf, :nf], H_qdd=H[nf:, nf:], grad_phi=grad[:nf].reshape(k, 3), grad_qdd=grad[nf:],
-            grad_joints=grad[nf + 6 :], A_base_phi=A[0:6, :nf], A_base_qdd=A[0:6, nf:], A_stance_qdd=A[6:n_eq, nf:],
-            lo_base=lo[0:6], lo_stance=lo[6:n_eq], lo_eq=lo[:n_eq], hi_eq=hi[:n_eq],
-            w_col=w_task[:, None], WA=np.zeros((n_task, n)), R_stance_T=R_stance.transpose(0, 2, 1),
-            p_col=p_stance[:, None, :], J_lin=J_stance[:, None, 3:6], J_ang=J_stance[:, 0:3],
-            Jc4=Jc.reshape(ns, 4, 3, n), Jc_base_T=Jc[:, 0:6].T,
-        )  # fmt: skip
-        hit = _QPLayout(
-            stance=stance, k=k, nf=nf, n_eq=n_eq,
-            H=H, H_diag=H.reshape(-1)[:: nx + 1], grad=grad, A=A,
-            J_stance=J_stance, Jd_stance=np.zeros((6 * ns, n)),
-            T_stance=T_stance, R_stance=R_stance, p_stance=p_stance,
-            corners=np.array([c for c, s in zip(self._corners, stance) if s]).reshape(ns, 4, 3),
-            lo=lo, hi=hi, sense=sense, lo_b=lo_b, hi_b=hi_b, sense_b=sense_b,
-            H_force=2.0 * g.w_com * (S.T @ S),
-            diag=2.0 * np.concatenate([np.full(nf, g.w_force), np.full(6, g.w_qdd), self._w_posture + g.w_qdd]),
-            A_task=A_task, b_task=np.zeros(n_task), w_task=w_task, Jc=Jc, views=views,
-        )  # fmt: skip
-        self._layouts[stance] = hit
+        if hit is None:
+            hit = build_layout(stance, self.gains, self._n, self._mass, self._mu, self._corners, self._w_posture,
+                               self._world_twist)
+            self._layouts[stance] = hit
         return hit
 
     def compute(self, t: IDTargets) -> IDSolution:
@@ -654,7 +478,7 @@ class InverseDynamicsController:
             # linear Jacobian of each corner: J_v - [r]x J_w
             ns = len(r)
             np.subtract(
-                V.J_lin, (_skew_stack(r.reshape(k, 3)).reshape(ns, 12, 3) @ V.J_ang).reshape(ns, 4, 3, n), out=V.Jc4
+                V.J_lin, (skew_stack(r.reshape(k, 3)).reshape(ns, 12, 3) @ V.J_ang).reshape(ns, 4, 3, n), out=V.Jc4
             )
             # CoM acceleration (Newton: cdd = sum phi + g) and angular momentum rate (Euler, / m);
             # -2 w_com (cdd* - g) with cdd* = a_ref + Kp (c_ref - c) + Kd (cd_ref - cd), on Python floats
@@ -668,7 +492,7 @@ class InverseDynamicsController:
             L = self._angular_momentum(M, qd, c, T_base)
             # cost w_com |S phi - (cdd* - g)|^2 + w_momentum |R_x phi + k_L L / m|^2, with
             # R_x = [[r_1]x ... [r_k]x], r = p - c (its transpose: [-r]x = [r]x^T stacked)
-            RxT = _skew_stack(c - points).reshape(nf, 3)
+            RxT = skew_stack(c - points).reshape(nf, 3)
             np.add(lay.H_force, (2.0 * g.w_momentum) * (RxT @ RxT.T), out=V.H_phi)
             np.add(
                 com_grad,  # -2 w_com S^T (cdd* - g): the same 3-block for every point
@@ -694,8 +518,8 @@ class InverseDynamicsController:
             # an infinite limit gives an infinite bound, clipped to DAQP's "none"
             c2, ahead = 2.0 / (hj * hj), q[6:] + hj * qd[6:]
             nb = nf + n
-            np.clip(c2 * (self._q_hi - ahead), -_INF, _INF, out=lay.hi_b[nf + 6 : nb])
-            np.clip(c2 * (self._q_lo - ahead), -_INF, _INF, out=lay.lo_b[nf + 6 : nb])
+            np.clip(c2 * (self._q_hi - ahead), -INF, INF, out=lay.hi_b[nf + 6 : nb])
+            np.clip(c2 * (self._q_lo - ahead), -INF, INF, out=lay.lo_b[nf + 6 : nb])
             x, _fval, exitflag, _info = daqp.solve(H, grad, A, lay.hi_b, lay.lo_b, lay.sense_b)
             exitflag = int(exitflag)
             if exitflag not in (1, 2):  # no solution with the limits: keep the robot controlled without them

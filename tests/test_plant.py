@@ -552,22 +552,22 @@ def test_cheaper_dart_overloads_give_the_same_numbers():
 
 def test_world_twist_check_rejects_other_conventions():
     """The fast angular momentum is used only for a free joint whose J_rel is blockdiag(R^T, R^T)."""
-    from cosim.id_wbc import _root_velocities_are_world_twist
+    from cosim.centroidal import root_velocities_are_world_twist
 
     plant = _torque_plant()
     root = plant.skeleton.getRootJoint()
-    assert _root_velocities_are_world_twist(root)
-    assert not _root_velocities_are_world_twist(plant.skeleton.getJoint(1))  # a revolute joint
+    assert root_velocities_are_world_twist(root)
+    assert not root_velocities_are_world_twist(plant.skeleton.getJoint(1))  # a revolute joint
     # a child transform that is not the identity: J_rel is then no longer blockdiag(R^T, R^T)
     T = dart.math.Isometry3()
     T.set_translation(np.array([0.1, 0.0, 0.0]))
     T0 = root.getTransformFromChildBodyNode()
     root.setTransformFromChildBodyNode(T)
     try:
-        assert not _root_velocities_are_world_twist(root)
+        assert not root_velocities_are_world_twist(root)
     finally:
         root.setTransformFromChildBodyNode(T0)
-    assert _root_velocities_are_world_twist(root)
+    assert root_velocities_are_world_twist(root)
 
 
 def test_torque_stands_still_zmp_under_com():
