@@ -30,23 +30,18 @@ side, so that a sole (``foot_length x foot_width``, centred at the footstep and
 aligned with the support foot) whose centre is outside the inflated rectangle
 keeps at least ``obstacle_margin`` from the obstacle.
 
-Performance: the geometry is done on Python floats and the resulting
-:class:`ConvexRegion` objects are built through a fast path (box normals are
-known in closed form), checked once against the regular constructor. Results
-are memoised per (params, obstacles, options) -- pure functions of immutable
-inputs -- and the cached regions' arrays are read-only. Since obstacles are
-static in the support frame during a step, an MPC calling :func:`decompose`
-every 10 ms hits the cache nearly always.
+Performance: the geometry is done on Python floats and the boxes are built in
+closed form by :meth:`ConvexRegion.box` (its arrays are read-only, so a region
+can be shared). Nothing is memoised here: these are pure functions, and the MPC
+keeps the regions of its current support foot for the whole step
+(``ISMPC._first_step_regions``), so it decomposes once per footstep.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import lru_cache
-from typing import Callable, Iterable, Literal, Sequence
-
-import numpy as np
+from typing import Iterable, Literal, Sequence
 
 from .params import ISMPCParams
 from .regions import ConvexRegion
@@ -60,7 +55,6 @@ Frame = Literal["canonical", "support", "world"]
 _TOUCH_TOL = 1e-12
 #: Order of the single-obstacle piece tags (front, back, left, right w.r.t. the obstacle).
 _TAG_ORDER = {"": 0, "f": 1, "b": 2, "l": 3, "r": 4}
-_CACHE_SIZE = 256
 
 
 # ---------------------------------------------------------------------------
@@ -143,97 +137,12 @@ def obstacles_to_canonical_frame(
     return out
 
 
-# ---------------------------------------------------------------------------
-# Fast construction of ConvexRegion objects
-# ---------------------------------------------------------------------------
-_BOX_A = np.array([[0.0, -1.0], [1.0, -0.0], [0.0, 1.0], [-1.0, -0.0]])
-_BOX_A.flags.writeable = False
-
-
-def _readonly(r: ConvexRegion) -> ConvexRegion:
-    for a in (r.vertices, r.A, r.b):
-        a.flags.writeable = False
-    return r
-
-
-def _raw_region(vertices: np.ndarray, A: np.ndarray, b: np.ndarray, kind: str, priority: int) -> ConvexRegion:
-    """A ConvexRegion from precomputed, already-canonical data (no hull / half-space recomputation)."""
-    r = object.__new__(ConvexRegion)
-    for name, value in (("vertices", vertices), ("kind", kind), ("priority", priority), ("_A", A), ("_b", b)):
-        object.__setattr__(r, name, value)
-    return r
-
-
-def _fast_box(rect: Rect, kind: str, priority: int) -> ConvexRegion:
-    x0, x1, y0, y1 = rect
-    v = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]])
-    b = np.array([-y0, x1, y1, -x0])
-    v.flags.writeable = False
-    b.flags.writeable = False
-    return _raw_region(v, _BOX_A, b, kind, priority)
-
-
-def _slow_box(rect: Rect, kind: str, priority: int) -> ConvexRegion:
-    return _readonly(ConvexRegion.box(*rect, kind=kind, priority=priority))
-
-
-def _fast_rotated_box(rect: Rect, origin: tuple[float, float], yaw: float, kind: str, priority: int) -> ConvexRegion:
-    """``ConvexRegion.box(*rect).transformed(origin, yaw)`` without re-running the hull."""
-    x0, x1, y0, y1 = rect
-    ox, oy = origin
-    c, s = math.cos(yaw), math.sin(yaw)
-    v = [(c * x - s * y + ox, s * x + c * y + oy) for x, y in ((x0, y0), (x1, y0), (x1, y1), (x0, y1))]
-    n = [(s, -c), (c, s), (-s, c), (-c, -s)]  # R(yaw) times the box normals (0,-1), (1,0), (0,1), (-1,0)
-    k = min(range(4), key=lambda i: v[i])  # the hull starts at the lexicographic minimum
-    v, n = v[k:] + v[:k], n[k:] + n[:k]
-    va, A = np.array(v), np.array(n)
-    b = np.array([nx * px + ny * py for (nx, ny), (px, py) in zip(n, v)])
-    for a in (va, A, b):
-        a.flags.writeable = False
-    return _raw_region(va, A, b, kind, priority)
-
-
-def _slow_rotated_box(rect: Rect, origin: tuple[float, float], yaw: float, kind: str, priority: int) -> ConvexRegion:
-    return _readonly(ConvexRegion.box(*rect, kind=kind, priority=priority).transformed(np.asarray(origin), yaw))
-
-
-def _same(a: ConvexRegion, b: ConvexRegion, tol: float = 1e-12) -> bool:
-    """Same kind, priority and polygon (vertices and half-spaces, up to the starting vertex)."""
-    if (a.kind, a.priority, a.vertices.shape, a.A.shape) != (b.kind, b.priority, b.vertices.shape, b.A.shape):
-        return False
-    k = int(np.argmin(np.linalg.norm(b.vertices - a.vertices[0], axis=1)))
-    return (
-        bool(np.allclose(a.vertices, np.roll(b.vertices, -k, axis=0), atol=tol))
-        and bool(np.allclose(a.A, np.roll(b.A, -k, axis=0), atol=tol))
-        and bool(np.allclose(a.b, np.roll(b.b, -k), atol=tol))
-    )
-
-
-@lru_cache(maxsize=1)
-def _builders() -> tuple[Callable[..., ConvexRegion], Callable[..., ConvexRegion]]:
-    """The fast builders if they reproduce the regular constructor (checked once), else the regular one."""
-    try:
-        rect = (-0.3, 0.2, -0.25, 0.1)
-        ok = _same(_fast_box(rect, "K2", 0), ConvexRegion.box(*rect, kind="K2", priority=0))
-        ok = ok and hasattr(_fast_box(rect, "K1", 1), "_A")
-        for yaw in (0.0, 0.4, 1.2, -2.9, math.pi / 2, math.pi, -math.pi / 4):
-            fast = _fast_rotated_box(rect, (0.7, -1.1), yaw, "K1", 1)
-            slow = ConvexRegion.box(*rect, kind="K1", priority=1).transformed(np.array([0.7, -1.1]), yaw)
-            ok = ok and _same(fast, slow)
-    except Exception:  # pragma: no cover - only if regions.py changes incompatibly
-        ok = False
-    return (_fast_box, _fast_rotated_box) if ok else (_slow_box, _slow_rotated_box)
-
-
 def _box(rect: Rect, kind: str, priority: int) -> ConvexRegion:
-    return _builders()[0](rect, kind, priority)
+    return ConvexRegion.box(*rect, kind=kind, priority=priority)
 
 
 def _bounds_of(region: ConvexRegion) -> Rect:
     """(x_min, x_max, y_min, y_max) of an axis-aligned box region [m]."""
-    if region.A is _BOX_A:  # built here: vertices (x0, y0), (x1, y0), (x1, y1), (x0, y1)
-        v = region.vertices
-        return float(v[0, 0]), float(v[2, 0]), float(v[0, 1]), float(v[2, 1])
     if not region.is_box:
         raise ValueError(f"region {region.kind}: expected an axis-aligned box in the canonical frame")
     return region.bounds
@@ -385,8 +294,7 @@ def _validate_rects(obstacles: Iterable[Sequence[float]]) -> list[Rect]:
 # ---------------------------------------------------------------------------
 # Entry points
 # ---------------------------------------------------------------------------
-@lru_cache(maxsize=_CACHE_SIZE)
-def _decompose_cached(
+def _decompose_rects(
     params: ISMPCParams, holes: tuple[Rect, ...], crossing: bool, center_y: float
 ) -> tuple[ConvexRegion, ...]:
     min_size = params.min_region_size
@@ -437,8 +345,7 @@ def decompose(
         priority (high first), then parent region (K1, K2, K3), then f/b/l/r, then
         position. Kinds: "K1", "K2", "K3"; "K1f", "K1b", "K1l", "K1r" when K1
         is cut by exactly one obstacle; "piece" for K1 cut by several. May be
-        empty if the obstacles cover all of K. The regions are read-only and
-        may be shared between calls; the list is new.
+        empty if the obstacles cover all of K. The regions are read-only.
 
     Raises:
         ValueError: an obstacle is not 4 finite numbers with x_min < x_max, y_min < y_max.
@@ -446,7 +353,7 @@ def decompose(
     holes = _validate_rects(obstacles)
     if inflate:
         holes = [inflate_rect(params, h) for h in holes]
-    return list(_decompose_cached(params, tuple(sorted(holes)), bool(crossing), float(crossing_center_y)))
+    return list(_decompose_rects(params, tuple(sorted(holes)), bool(crossing), float(crossing_center_y)))
 
 
 def canonical_to_support_frame(regions: Iterable[ConvexRegion], support_foot: FootName) -> list[ConvexRegion]:
@@ -478,18 +385,16 @@ def regions_to_world(
     yaw = float(support_yaw)
     if not math.isfinite(yaw):
         raise ValueError(f"support_yaw: must be finite [rad], got {support_yaw!r}")
-    build = _builders()[1]
     out = []
     for r in regions:
         x0, x1, y0, y1 = _bounds_of(r)
         if support_foot == "right":
             y0, y1 = -y1, -y0
-        out.append(build((x0, x1, y0, y1), origin, yaw, r.kind, r.priority))
+        out.append(_box((x0, x1, y0, y1), r.kind, r.priority).transformed(origin, yaw))
     return out
 
 
-@lru_cache(maxsize=_CACHE_SIZE)
-def _decompose_for_support_cached(
+def _decompose_for_support(
     params: ISMPCParams,
     obstacles: tuple[Obstacle, ...],
     support_pos: tuple[float, float],
@@ -542,16 +447,10 @@ def decompose_for_support(
     if not math.isfinite(yaw):
         raise ValueError(f"support_yaw: must be finite [rad], got {support_yaw!r}")
     return list(
-        _decompose_for_support_cached(
+        _decompose_for_support(
             params, obs, pos, yaw, support_foot, bool(crossing), bool(inflate), frame, float(crossing_center_y)
         )
     )
-
-
-def clear_caches() -> None:
-    """Drop the memoised decompositions (e.g. for timing cold calls)."""
-    _decompose_cached.cache_clear()
-    _decompose_for_support_cached.cache_clear()
 
 
 __all__ = [
@@ -559,7 +458,6 @@ __all__ = [
     "Rect",
     "base_regions",
     "canonical_to_support_frame",
-    "clear_caches",
     "crossing_rects",
     "crossing_regions",
     "decompose",

@@ -78,8 +78,15 @@ def signed_margin(vertices: np.ndarray, p: np.ndarray) -> float:
     return float(np.min(b - A @ np.asarray(p, dtype=float)))
 
 
-_BOX_NORMALS = np.array([[0.0, -1.0], [1.0, 0.0], [0.0, 1.0], [-1.0, 0.0]])
+# a box's unit outward normals, in the order (and with the signed zeros) ``halfspaces`` gives them for its
+# vertices (x0, y0), (x1, y0), (x1, y1), (x0, y1): the closed form of the general constructor
+_BOX_NORMALS = np.array([[0.0, -1.0], [1.0, -0.0], [0.0, 1.0], [-1.0, -0.0]])
 _BOX_NORMALS.flags.writeable = False
+
+
+def _readonly(*arrays: np.ndarray) -> None:
+    for a in arrays:
+        a.flags.writeable = False
 
 
 @dataclass(frozen=True, eq=False)
@@ -117,15 +124,28 @@ class ConvexRegion:
         return hash((self.kind, self.priority, self.vertices.tobytes()))
 
     def __getattr__(self, name: str):
-        """Lazy vertices / half-planes of a box made by :meth:`box` (only called when missing)."""
+        """Lazy vertices / half-planes of a box made by :meth:`box` (only called when missing).
+
+        Read-only, like the box itself: regions are shared (e.g. kept by the MPC for a whole step).
+        """
         d = self.__dict__
         if name in ("vertices", "_A", "_b") and "bounds" in d:
             x0, x1, y0, y1 = d["bounds"]
             d["vertices"] = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]])
             d["_A"] = _BOX_NORMALS
             d["_b"] = np.array([-y0, x1, y1, -x0])
+            _readonly(d["vertices"], d["_b"])
             return d[name]
         raise AttributeError(name)
+
+    @classmethod
+    def _from_arrays(cls, vertices: np.ndarray, A: np.ndarray, b: np.ndarray, kind: str,
+                     priority: int) -> "ConvexRegion":
+        """A region from vertices and half-planes already in the constructor's form (no hull recomputation)."""
+        r = object.__new__(cls)
+        for name, value in (("vertices", vertices), ("kind", kind), ("priority", priority), ("_A", A), ("_b", b)):
+            object.__setattr__(r, name, value)
+        return r
 
     # -- constructors ------------------------------------------------------
     @classmethod
@@ -139,8 +159,8 @@ class ConvexRegion:
             )
         if not all(math.isfinite(v) for v in (x_min, x_max, y_min, y_max)):
             raise ValueError(f"ConvexRegion.box {kind}: bounds must be finite")
-        # closed form: vertices and half-planes (same order as the general constructor) are made on
-        # first use (__getattr__), since the MPC mostly needs only the bounds
+        # the one fast path for boxes: vertices and half-planes in closed form (those of the general
+        # constructor), made on first use (__getattr__), since the MPC mostly needs only the bounds
         r = object.__new__(cls)
         r.__dict__.update(kind=kind, priority=priority, is_box=True,
                           bounds=(float(x_min), float(x_max), float(y_min), float(y_max)))
@@ -211,19 +231,31 @@ class ConvexRegion:
     def translated(self, offset: np.ndarray) -> "ConvexRegion":
         """The same region moved by ``offset`` [m] (no hull recomputation)."""
         off = np.asarray(offset, dtype=float)
-        r = object.__new__(ConvexRegion)
-        object.__setattr__(r, "vertices", self.vertices + off)
-        object.__setattr__(r, "kind", self.kind)
-        object.__setattr__(r, "priority", self.priority)
-        object.__setattr__(r, "_A", self._A)
-        object.__setattr__(r, "_b", self._b + self._A @ off)
-        return r
+        return ConvexRegion._from_arrays(self.vertices + off, self._A, self._b + self._A @ off, self.kind,
+                                         self.priority)
 
     def transformed(self, origin: np.ndarray, yaw: float) -> "ConvexRegion":
         """Vertices mapped by p -> origin + R(yaw) p (e.g. support frame -> world)."""
+        if self.is_box:
+            return self._transformed_box(origin, yaw)
         c, s = np.cos(yaw), np.sin(yaw)
         R = np.array([[c, -s], [s, c]])
         return ConvexRegion(self.vertices @ R.T + np.asarray(origin, float), self.kind, self.priority)
+
+    def _transformed_box(self, origin: np.ndarray, yaw: float) -> "ConvexRegion":
+        """``transformed`` of a box in closed form: the rotated corners and normals, started where the
+        general constructor's hull starts (the lexicographic minimum), on Python floats."""
+        x0, x1, y0, y1 = self.bounds
+        ox, oy = (float(o) for o in np.asarray(origin, dtype=float).reshape(2))
+        c, s = math.cos(yaw), math.sin(yaw)
+        v = [(c * x - s * y + ox, s * x + c * y + oy) for x, y in ((x0, y0), (x1, y0), (x1, y1), (x0, y1))]
+        n = [(s, -c), (c, s), (-s, c), (-c, -s)]  # R(yaw) times the box normals (0,-1), (1,0), (0,1), (-1,0)
+        k = min(range(4), key=lambda i: v[i])
+        v, n = v[k:] + v[:k], n[k:] + n[:k]
+        va, A = np.array(v), np.array(n)
+        b = np.array([nx * px + ny * py for (nx, ny), (px, py) in zip(n, v)])
+        _readonly(va, A, b)
+        return ConvexRegion._from_arrays(va, A, b, self.kind, self.priority)
 
     @property
     def kind_code(self) -> int:

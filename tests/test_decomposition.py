@@ -390,9 +390,10 @@ def test_world_round_trip(obstacles, pos, yaw, foot):
     R = np.array([[c, -s], [s, c]])
     sign = np.array([1.0, -1.0 if foot == "right" else 1.0])
     for rc, rw, rs in zip(can, world, sup):
-        # same as the regular ConvexRegion path
-        ref = (rc.mirrored() if foot == "right" else rc).transformed(np.array(pos), yaw)
-        assert dec._same(rw, ref, tol=1e-9)
+        # same as the general constructor (the hull of the mapped corners)
+        base = rc.mirrored() if foot == "right" else rc
+        ref = ConvexRegion(base.vertices @ R.T + np.array(pos), base.kind, base.priority)
+        assert _same_polygon(rw, ref, tol=1e-9)
         back = ((rw.vertices - np.array(pos)) @ R) * sign
         assert np.allclose(np.sort(back, axis=0), np.sort(rc.vertices, axis=0), atol=1e-9)
         assert np.allclose(np.sort(rs.vertices, axis=0), np.sort(rc.vertices * sign, axis=0))
@@ -408,18 +409,42 @@ def test_world_round_trip(obstacles, pos, yaw, foot):
         assert np.all(local[:, 1] >= rect[2] - 1e-9) and np.all(local[:, 1] <= rect[3] + 1e-9)
 
 
-def test_fast_regions_match_constructor():
-    for rect in [(-0.25, 0.25, -0.28, -0.12), (0.1, 0.3, 0.0, 0.05)]:
-        fast = dec._box(rect, "K2", 0)
-        ref = ConvexRegion.box(*rect, kind="K2", priority=0)
-        assert np.array_equal(fast.vertices, ref.vertices)
-        assert np.allclose(fast.A, ref.A) and np.allclose(fast.b, ref.b)
-        assert fast.is_box and math.isclose(fast.area, ref.area) and fast.kind_code == ref.kind_code
-    assert dec._builders() == (dec._fast_box, dec._fast_rotated_box)
-    for yaw in np.linspace(-math.pi, math.pi, 17):
-        fast = dec._fast_rotated_box((0.1, 0.3, -0.2, 0.05), (1.0, -2.0), yaw, "K1l", 1)
-        ref = ConvexRegion.box(0.1, 0.3, -0.2, 0.05, kind="K1l", priority=1).transformed(np.array([1.0, -2.0]), yaw)
-        assert dec._same(fast, ref)
+def _same_polygon(a: ConvexRegion, b: ConvexRegion, tol: float = 1e-12) -> bool:
+    """Same kind, priority and polygon (vertices and half-spaces, up to the starting vertex)."""
+    if (a.kind, a.priority, a.vertices.shape, a.A.shape) != (b.kind, b.priority, b.vertices.shape, b.A.shape):
+        return False
+    k = int(np.argmin(np.linalg.norm(b.vertices - a.vertices[0], axis=1)))
+    return (
+        bool(np.allclose(a.vertices, np.roll(b.vertices, -k, axis=0), atol=tol))
+        and bool(np.allclose(a.A, np.roll(b.A, -k, axis=0), atol=tol))
+        and bool(np.allclose(a.b, np.roll(b.b, -k), atol=tol))
+    )
+
+
+@pytest.mark.parametrize("rect", [(-0.25, 0.25, -0.28, -0.12), (0.1, 0.3, 0.0, 0.05), (-1e-3, 0.0, -2.0, 1e-9)])
+def test_box_fast_path_is_the_general_constructor(rect):
+    """ConvexRegion.box (closed form, lazy) gives the general constructor's polygon: the same vertices and
+    b values, the same normals bit for bit (signed zeros included), and decomposition builds its boxes with it."""
+    x0, x1, y0, y1 = rect
+    fast = ConvexRegion.box(*rect, kind="K2", priority=0)
+    ref = ConvexRegion(np.array([[x1, y1], [x0, y0], [x1, y0], [x0, y1]]), kind="K2", priority=0)
+    assert np.array_equal(fast.vertices, ref.vertices) and np.array_equal(fast.b, ref.b)
+    assert np.array_equal(fast.A, ref.A) and np.array_equal(np.signbit(fast.A), np.signbit(ref.A))
+    assert fast.is_box and ref.is_box and fast.bounds == ref.bounds
+    assert math.isclose(fast.area, ref.area) and fast.kind_code == ref.kind_code
+    assert not fast.vertices.flags.writeable and not fast.b.flags.writeable
+    assert decompose(PAPER)[0] == ConvexRegion.box(*dec.kbar_rect(PAPER), kind="K1", priority=1)
+
+
+def test_box_transformed_fast_path_matches_the_general_constructor():
+    """A box's transformed() in closed form = the hull of the rotated corners (vertices from the same start)."""
+    rect = (0.1, 0.3, -0.2, 0.05)
+    corners = np.array([[rect[0], rect[2]], [rect[1], rect[2]], [rect[1], rect[3]], [rect[0], rect[3]]])
+    for yaw in [*np.linspace(-math.pi, math.pi, 17), math.pi / 2, -math.pi / 2, 1e-12]:
+        fast = ConvexRegion.box(*rect, kind="K1l", priority=1).transformed(np.array([1.0, -2.0]), yaw)
+        R = np.array([[math.cos(yaw), -math.sin(yaw)], [math.sin(yaw), math.cos(yaw)]])
+        ref = ConvexRegion(corners @ R.T + np.array([1.0, -2.0]), kind="K1l", priority=1)
+        assert _same_polygon(fast, ref), yaw
         pts = np.random.default_rng(0).uniform(-1, 1, (100, 2)) * 0.3 + ref.centroid
         assert [fast.contains(q) for q in pts] == [ref.contains(q) for q in pts]
 
@@ -432,9 +457,9 @@ def test_canonical_to_support_frame():
     assert len(regions_to_world(regions, (1.0, 2.0), 0.0, "left")) == 3
 
 
-def test_results_are_cached_and_read_only():
+def test_results_are_read_only_and_repeatable():
     a, b = decompose(PAPER), decompose(PAPER)
-    assert a is not b and all(x is y for x, y in zip(a, b))
+    assert a is not b and a == b
     with pytest.raises(ValueError):
         a[0].vertices[0, 0] = 1.0
     a.clear()
@@ -503,12 +528,6 @@ def test_timing():
     four = one + [(0.2, 0.25, -0.1, 0.0), (-0.3, -0.2, -0.3, -0.25), (0.1, 0.12, -0.3, -0.29)]
     for obs, budget_us in (([], 60.0), (one, 100.0), (four, 300.0)):  # cold budgets
         n = 2000
-
-        def cold():
-            dec._decompose_cached.cache_clear()
-            decompose(PAPER, obs)
-
-        t_cold = timeit.timeit(cold, number=n) / n * 1e6
-        t_warm = timeit.timeit(lambda: decompose(PAPER, obs), number=n) / n * 1e6
-        print(f"{len(obs)} obstacles: cold {t_cold:.1f} us, cached {t_warm:.1f} us")
-        assert t_cold < budget_us and t_warm < 20.0
+        t = timeit.timeit(lambda: decompose(PAPER, obs), number=n) / n * 1e6
+        print(f"{len(obs)} obstacles: {t:.1f} us")
+        assert t < budget_us
