@@ -43,7 +43,7 @@ import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
@@ -203,11 +203,17 @@ def run_cosim(
     fall_grace_s: float = 0.5,
     zmp_feedback: str = "reference",
     com_feedback_gain: float = 1.0,
+    observers: Sequence[Any] = (),
 ) -> CosimRun:
     """Co-simulate ``scenario`` (``mode`` overrides the scenario's) and return the run.
 
     ``progress(t, duration)`` is called every sample. After a fall the run
     goes on for ``fall_grace_s`` (to show it) and stops if ``stop_on_fall``.
+    ``observers``: extra work in the loop (e.g. ``cosim.pose_log.PoseRecorder``) without touching
+    it; each has ``step_finished(t, plant, measurement, outputs)``, called once per communication
+    step after the plant stepped (``t`` the simulated time at the end of the step [s], ``plant``
+    the HRP4Plant, ``measurement`` its Measurement after the step, ``outputs`` the FMU's outputs
+    of that sample by name), and optionally ``finished(run)`` with the CosimRun at the end.
     """
     if zmp_feedback not in ("reference", "measured"):
         raise ValueError(f"zmp_feedback: must be 'reference' or 'measured', got {zmp_feedback!r}")
@@ -241,13 +247,13 @@ def run_cosim(
             fmu.watch(OUTPUTS)
             fmu.set(obstacle_inputs(obstacles))
             return _loop(sc, mode, gp, plan, obstacles, plant, fmu, m0, progress, stop_on_fall, fall_grace_s,
-                         wall0, fmu_file, zmp_feedback, com_feedback_gain)
+                         wall0, fmu_file, zmp_feedback, com_feedback_gain, observers)
         finally:
             fmu.close()
 
 
 def _loop(sc, mode, gp, plan, obstacles, plant, fmu, m, progress, stop_on_fall, fall_grace_s, wall0, fmu_file,
-          zmp_feedback, com_feedback_gain):
+          zmp_feedback, com_feedback_gain, observers=()):
     h = gp.sampling_time
     eta = gp.eta
     n = int(round(sc.duration / h))
@@ -305,6 +311,8 @@ def _loop(sc, mode, gp, plan, obstacles, plant, fmu, m, progress, stop_on_fall, 
                                       int(prev["used_region_kind"]), int(prev["fallback_qp"]),
                                       (float(meas[0]), float(meas[1])), prev["timing_adapted"] == 1))
         log.add({"t": t, **_measured_row(m), **out, **dcm_prediction_error(m_next, out, eta)})
+        for obs in observers:
+            obs.step_finished(t + h, plant, m_next, out)
         prev = out
         m = m_next
         if progress is not None:
@@ -317,11 +325,15 @@ def _loop(sc, mode, gp, plan, obstacles, plant, fmu, m, progress, stop_on_fall, 
     if fall_time is None and plant.fallen:  # the plant stopped the run (diverged) as it recorded the fall
         fall_time = next((e.time for e in plant.events if e.kind == "fall"), len(log) * h)
     fell = fall_time is not None
-    return CosimRun(sc, mode, gp, plan, obstacles, log, list(plant.events), footsteps,
+    run = CosimRun(sc, mode, gp, plan, obstacles, log, list(plant.events), footsteps,
                     completed=(not fell) and len(log) == n, fell=fell, fall_time=fall_time,
                     extra={"zmp_feedback": zmp_feedback, "controller": plant.config.controller, "mass": plant.mass,
                            "joint_limit_violation": joint_limit},
                     wall_s=wall, setup_s=setup_s, fmu_s=fmu_s, plant_s=plant_s, fmu_path=Path(fmu_file))
+    for obs in observers:
+        if hasattr(obs, "finished"):
+            obs.finished(run)
+    return run
 
 
 
