@@ -1,12 +1,16 @@
 """``ismpc-cosim``: co-simulate the gait-generator FMU against the DART HRP-4 plant.
 
     ismpc-cosim run SCENARIO [--mode nonconvex|standard] [--timing] [--out DIR] [--fmu PATH] [--no-plots]
+                             [--viewer html]
     ismpc-cosim compare SCENARIO [--variants V,V] [--timing] [--out DIR] [--fmu PATH] [--no-plots]
+                                 [--viewer html]
     ismpc-cosim list
 
 ``--timing``: the step-timing adaptation (``[params] timing_adaptation = true``, docs/timing.md).
 ``compare`` runs the variants side by side, by default all four: standard, standard+timing,
 nonconvex, nonconvex+timing (``--variants`` narrows them; ``--timing`` keeps the +timing ones).
+``--viewer html``: also write ``robot.html`` next to each ``summary.json``, a self-contained animated
+3D replay of the run (``cosim.viewer``; needs the optional extra ``[viewer]``, i.e. meshcat).
 
 SCENARIO is a built-in name (``ismpc-cosim list``) or a TOML file (format:
 README, ``cosim/scenario.py``). Exit code 0 when the run completed, even if
@@ -57,19 +61,29 @@ def parse_variants(text: str | None, timing: bool) -> list[tuple[str, bool]]:
     return [(v.split("+")[0], v.endswith("+timing")) for v in VARIANTS if v in names]
 
 
-def _run_one(scenario, mode: str | None, out: Path, fmu: str | None, plots: bool) -> dict[str, Any]:
+def _run_one(scenario, mode: str | None, out: Path, fmu: str | None, plots: bool,
+             viewer: str | None = None) -> dict[str, Any]:
     from .master import run_cosim
     from .summary import summarize, variant_label
 
+    observers = []
+    if viewer == "html":
+        from .pose_log import PoseRecorder
+
+        observers.append(PoseRecorder())
     bar, update = _progress(f"{scenario.name} ({variant_label(mode or scenario.mode, scenario.params)})",
                             scenario.duration)
     try:
-        run = run_cosim(scenario, mode=mode, fmu_path=fmu, progress=update)
+        run = run_cosim(scenario, mode=mode, fmu_path=fmu, progress=update, observers=observers)
     finally:
         bar.close()
     out.mkdir(parents=True, exist_ok=True)
     summary = summarize(run)
     run.log.write_csv(out / "log.csv")
+    if observers:
+        from .viewer import write_replay
+
+        summary["replay"] = str(write_replay(run, observers[0].poses(), out / "robot.html"))
     if plots:
         from .plots import all_plots
 
@@ -117,6 +131,9 @@ def main(argv: list[str] | None = None) -> int:
                        help="plant whole-body controller (default: the scenario's [plant] controller, else torque)")
         p.add_argument("--timing", action="store_true",
                        help="step-timing adaptation on (run); only the +timing variants (compare)")
+        p.add_argument("--viewer", choices=["html"], default=None,
+                       help="also write robot.html next to summary.json: a self-contained animated 3D replay "
+                            "(needs the [viewer] extra: pip install -e '.[viewer]')")
         p.add_argument("--push-scale", type=float, default=None, metavar="S",
                        help="multiply every push force by S (same timing), e.g. 0.78 for the band in which the "
                             "paper's push-recovery mechanism shows in DART (README: Results)")
@@ -148,6 +165,14 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as e:
         print(f"ismpc-cosim: {e}", file=sys.stderr)
         return 2
+    if args.viewer is not None:  # before the run, so a missing extra costs no simulation
+        from .viewer import ViewerUnavailable, require_meshcat
+
+        try:
+            require_meshcat()
+        except ViewerUnavailable as e:
+            print(f"ismpc-cosim: missing dependency: {e}", file=sys.stderr)
+            return 3
     try:
         from .fmu_host import FMUError, FMUParameterError
         from .master import CosimError
@@ -157,13 +182,13 @@ def main(argv: list[str] | None = None) -> int:
             if args.timing:
                 scenario = scenario.with_settings({"timing_adaptation": True})
             out = Path(args.out or f"out/{scenario.name}_{mode}" + ("_timing" if args.timing else ""))
-            res = _run_one(scenario, args.mode, out, args.fmu, not args.no_plots)
+            res = _run_one(scenario, args.mode, out, args.fmu, not args.no_plots, args.viewer)
             print(json.dumps({k: v for k, v in res["summary"].items() if k != "footsteps"}, indent=2))
             print(f"results in {out}/")
             return 0
         out = Path(args.out or f"out/{scenario.name}_compare")
         results = [_run_one(scenario.with_settings({"timing_adaptation": t}), m, out / (m + ("_timing" if t else "")),
-                            args.fmu, not args.no_plots) for m, t in variants]
+                            args.fmu, not args.no_plots, args.viewer) for m, t in variants]
         summaries = [x["summary"] for x in results]
         table = _table(summaries)
         if not args.no_plots:

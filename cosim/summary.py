@@ -169,9 +169,14 @@ def landed_vector(run: CosimRun, k: int) -> np.ndarray:
     return landed
 
 
-def mpc_view(run: CosimRun, k: int) -> Iteration:
-    """Decomposition, F^k of every sub-region and the selection at sample ``k``."""
-    mpc = ISMPC(run.params, run.plan, mode=run.mode)
+def mpc_view(run: CosimRun, k: int, mpc: ISMPC | None = None) -> Iteration:
+    """Decomposition, F^k of every sub-region and the selection at sample ``k``.
+
+    ``mpc``: an ISMPC of this run's params, plan and mode to reuse (its state is reset here); building
+    one costs about 35 ms (the QP builder), ``ISMPC.prepare`` about 2 ms, which matters per frame."""
+    if mpc is None:
+        mpc = ISMPC(run.params, run.plan, mode=run.mode)
+    mpc.state = mpc.initial_state()
     st = mpc.state
     st.k = k
     st.landed = landed_vector(run, k)
