@@ -61,9 +61,9 @@ MISSING_HINT = "the 3D replay (--viewer html) needs meshcat: pip install -e '.[v
 Z_FOOTSTEP, Z_REGION, Z_SELECTED, Z_FK, Z_POINTS = 0.001, 0.002, 0.003, 0.004, 0.01
 #: the scene's root: it moves so that the camera, orbiting the origin, follows the robot
 ROOT = "/replay"
-CAMERA_OFFSET = (1.4, -1.3, 1.0)  # camera from the followed point, world axes [m]: front-right, above
-CAMERA_HEIGHT = 0.3  # the followed point's height above the ground [m]
-CAMERA_SMOOTH_S = 1.0  # window of the moving average of the pelvis' x that the camera follows [s]
+CAMERA_OFFSET = (1.1, -1.4, 1.5)  # camera from the followed point, world axes [m]: front-right, above
+CAMERA_HEIGHT = 0.35  # the followed point's height above the ground [m]
+CAMERA_SMOOTH_S = 1.0  # window of the moving average of the pelvis' x, y that the camera follows [s]
 
 
 class ViewerUnavailable(ImportError):
@@ -116,15 +116,28 @@ class StaticScene:
 
     def set_animation(self, tracks: dict[str, list[tuple[str, str, Sequence[float], Sequence[Any]]]],
                       play: bool = True) -> None:
-        """``tracks[path]`` = [(property, three.js type, times [s], values)], one clip per path."""
-        anim_mod = self._mc.animation
-        anim = anim_mod.Animation()
+        """``tracks[path]`` = [(property, three.js type, times [s], values)], one clip per path.
+
+        Tracks go out as three.js's own clip JSON with flat ``times`` and ``values`` (the form
+        ``THREE.KeyframeTrack.parse`` takes besides meshcat's list of ``{time, value}`` keys), numbers
+        as Float32Array extensions (how meshcat sends geometry): packing 55 bodies x 400 frames key by
+        key in pure-Python msgpack took seconds, and the page decodes typed arrays without parsing."""
+        import umsgpack
+
+        def f32(x: Any) -> Any:
+            return umsgpack.Ext(0x17, np.ascontiguousarray(np.asarray(x, dtype=np.float32).ravel()).tobytes())
+
+        animations = []
         for path, props in tracks.items():
-            clip = anim_mod.AnimationClip(fps=1)  # key times in seconds
+            lowered = []
             for prop, jstype, times, values in props:
-                clip.tracks[prop] = anim_mod.AnimationTrack(prop, jstype, [float(t) for t in times], list(values))
-            anim.clips[self._path(path)] = clip
-        self._send(self._mc.commands.SetAnimation(anim, play=play, repetitions=1))
+                vals = [bool(v) for v in values] if jstype == "boolean" else f32(values)
+                lowered.append({"name": "." + prop, "type": jstype, "times": f32(times), "values": vals})
+            animations.append({"path": self._path(path).lower(),
+                               "clip": {"fps": 1, "name": "default", "tracks": lowered}})  # times in seconds
+        self._commands.append(umsgpack.packb(
+            {"type": "set_animation", "animations": animations,
+             "options": {"play": bool(play), "repetitions": 1}, "path": ""}, force_float_precision="single"))
 
     @property
     def commands(self) -> list[bytes]:
@@ -182,31 +195,46 @@ def _rgb(rgba: Sequence[float]) -> int:
     return (r << 16) | (g << 8) | b
 
 
+def _side_tint(body: str, rgba: Sequence[float]) -> int:
+    """The URDF's colour, tinted red on the left limbs and blue on the right ones (as the plots draw
+    the left and right feet), so that a crossing step reads at a glance (HRP-4 link names: L_*, R_*)."""
+    r, g, b = (float(c) for c in rgba[:3])
+    if body.startswith("L_"):
+        r, g, b = min(1.0, r + 0.2), 0.8 * g, 0.8 * b
+    elif body.startswith("R_"):
+        r, g, b = 0.8 * r, 0.85 * g, min(1.0, b + 0.2)
+    return _rgb((r, g, b))
+
+
 def _translation(x: float, y: float, z: float) -> np.ndarray:
     T = np.eye(4)
     T[:3, 3] = (x, y, z)
     return T
 
 
-def _quat_xyzw(R: np.ndarray) -> list[float]:
-    """three.js quaternion (x, y, z, w) of a rotation matrix (w >= 0, Shepperd's method)."""
-    m = R
-    tr = m[0, 0] + m[1, 1] + m[2, 2]
-    if tr > 0.0:
-        s = 2.0 * np.sqrt(tr + 1.0)
-        q = [(m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s, 0.25 * s]
-    elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
-        s = 2.0 * np.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2])
-        q = [0.25 * s, (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s, (m[2, 1] - m[1, 2]) / s]
-    elif m[1, 1] > m[2, 2]:
-        s = 2.0 * np.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2])
-        q = [(m[0, 1] + m[1, 0]) / s, 0.25 * s, (m[1, 2] + m[2, 1]) / s, (m[0, 2] - m[2, 0]) / s]
-    else:
-        s = 2.0 * np.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1])
-        q = [(m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, 0.25 * s, (m[1, 0] - m[0, 1]) / s]
-    q = np.asarray(q, dtype=float)
-    q /= np.linalg.norm(q)
-    return (q if q[3] >= 0.0 else -q).tolist()
+def _quat_xyzw(R: np.ndarray) -> np.ndarray:
+    """three.js quaternions (x, y, z, w), w >= 0, of rotation matrices (..., 3, 3) -> (..., 4).
+
+    Shepperd's method: each matrix uses the largest of 1 + trace and 1 + 2 R_ii - trace, so the
+    square root never takes a value near zero (rotations by about 180 degrees included)."""
+    R = np.asarray(R, dtype=float)
+    m = R.reshape(-1, 3, 3)
+    d = np.stack([m[:, 0, 0], m[:, 1, 1], m[:, 2, 2]], axis=1)
+    tr = d.sum(axis=1)
+    cand = np.column_stack([1.0 + 2.0 * d - tr[:, None], 1.0 + tr])  # 4 |q_x|^2, 4 |q_y|^2, 4 |q_z|^2, 4 |q_w|^2
+    i = np.argmax(cand, axis=1)
+    s = 2.0 * np.sqrt(cand[np.arange(len(m)), i])  # 4 |q_i|
+    q = np.empty((len(m), 4))
+    w = (m[:, 2, 1] - m[:, 1, 2], m[:, 0, 2] - m[:, 2, 0], m[:, 1, 0] - m[:, 0, 1])  # 4 w q_x, 4 w q_y, 4 w q_z
+    xy, xz, yz = m[:, 0, 1] + m[:, 1, 0], m[:, 0, 2] + m[:, 2, 0], m[:, 1, 2] + m[:, 2, 1]  # 4 q_x q_y, ...
+    rows = {0: (None, xy, xz, w[0]), 1: (xy, None, yz, w[1]), 2: (xz, yz, None, w[2]), 3: (w[0], w[1], w[2], None)}
+    for k, terms in rows.items():
+        sel = i == k
+        for j, t in enumerate(terms):
+            q[sel, j] = 0.25 * s[sel] if t is None else t[sel] / s[sel]
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    q *= np.where(q[:, 3:] < 0.0, -1.0, 1.0)
+    return q.reshape(R.shape[:-2] + (4,))
 
 
 def _polygon(mc: Any, vertices: np.ndarray, z: float) -> Any:
@@ -293,8 +321,8 @@ def build_scene(run: Any, poses: RecordedPoses) -> StaticScene:
     for b, name in enumerate(poses.body_names):
         T = poses.transforms[:, b]
         tracks[f"{ROOT}/robot/{name}"] = [
-            ("position", "vector3", times, T[:, :3, 3].tolist()),
-            ("quaternion", "quaternion", times, [_quat_xyzw(R) for R in T[:, :3, :3]]),
+            ("position", "vector3", times, T[:, :3, 3]),
+            ("quaternion", "quaternion", times, _quat_xyzw(T[:, :3, :3])),
         ]
     for j, s in enumerate(poses.shapes):
         geom = {"box": lambda: G.Box(list(s.size)), "sphere": lambda: G.Sphere(s.size[0])}.get(s.kind)
@@ -303,7 +331,7 @@ def build_scene(run: Any, poses: RecordedPoses) -> StaticScene:
             geom = lambda: G.Cylinder(s.size[1], s.size[0])  # noqa: E731
             offset = offset @ np.array([[1, 0, 0, 0], [0, 0, -1, 0], [0, 1, 0, 0], [0, 0, 0, 1]], dtype=float)
         path = f"{ROOT}/robot/{s.body}/shape{j}"
-        sc.set_object(path, geom(), Mat(color=_rgb(s.rgba), opacity=float(s.rgba[3])))
+        sc.set_object(path, geom(), Mat(color=_side_tint(s.body, s.rgba), opacity=float(s.rgba[3])))
         sc.set_transform(path, offset)
 
     # footsteps as they land, coloured by the kind of the sub-region the QP placed them in
@@ -342,8 +370,8 @@ def build_scene(run: Any, poses: RecordedPoses) -> StaticScene:
     centre = 0.5 * (lo + hi)
     size = np.maximum(hi - lo, 1e-4)
     tracks[ROOT + "/fk"] = [
-        ("position", "vector3", times, np.column_stack([centre, np.full(len(times), Z_FK)]).tolist()),
-        ("scale", "vector3", times, np.column_stack([size, np.ones(len(times))]).tolist()),
+        ("position", "vector3", times, np.column_stack([centre, np.full(len(times), Z_FK)])),
+        ("scale", "vector3", times, np.column_stack([size, np.ones(len(times))])),
     ]
     feasible = selected > 0
     sc.set_object(ROOT + "/fk/feasible", G.Box([1.0, 1.0, 0.001]), Mat(color=0xE377C2, opacity=0.6))
@@ -358,7 +386,7 @@ def build_scene(run: Any, poses: RecordedPoses) -> StaticScene:
         (ROOT + "/zmp_ref", np.column_stack([o["zmp_ref_x"], o["zmp_ref_y"]]), 0x00BFFF, 0.008),
     ):
         sc.set_object(path + "/point", G.Sphere(radius), Mat(color=colour))
-        tracks[path] = [("position", "vector3", times, np.column_stack([xy, np.full(len(times), Z_POINTS)]).tolist())]
+        tracks[path] = [("position", "vector3", times, np.column_stack([xy, np.full(len(times), Z_POINTS)]))]
 
     # pushes: an arrow from the pushed body's CoM along the force, while the push acts on the step of the frame
     h = p.sampling_time
@@ -372,7 +400,7 @@ def build_scene(run: Any, poses: RecordedPoses) -> StaticScene:
         head = 0.06
         acting = (times > pu.time + 1e-9) & (times - h < pu.time + pu.duration - 1e-9)
         base = poses.com_of(pu.body)
-        tracks[f"{ROOT}/pushes/{i}"] = [("position", "vector3", times, base.tolist()), _visibility(times, acting)]
+        tracks[f"{ROOT}/pushes/{i}"] = [("position", "vector3", times, base), _visibility(times, acting)]
         R = _rotation_y_to(u)
         sc.set_transform(f"{ROOT}/pushes/{i}/arrow", np.block([[R, np.zeros((3, 1))], [np.zeros((1, 3)), np.ones((1, 1))]]))
         sc.set_object(f"{ROOT}/pushes/{i}/arrow/shaft", G.Cylinder(length, 0.012), Mat(color=0xE00000))
@@ -381,12 +409,13 @@ def build_scene(run: Any, poses: RecordedPoses) -> StaticScene:
                       Mat(color=0xE00000))
         sc.set_transform(f"{ROOT}/pushes/{i}/arrow/head", _translation(0.0, length + 0.5 * head, 0.0))
 
-    # the camera follows the robot: the scene (ROOT) moves back by the pelvis' x (averaged over
+    # the camera follows the robot: the scene (ROOT) moves back by the pelvis' x, y (averaged over
     # CAMERA_SMOOTH_S) and down by CAMERA_HEIGHT, and the camera orbits the origin (meshcat's orbit
     # controls look at a fixed world point, so moving the camera itself would keep it aimed at x = 0)
-    follow = _moving_average(times, base_x, CAMERA_SMOOTH_S)
+    follow_x = _moving_average(times, base_x, CAMERA_SMOOTH_S)
+    follow_y = _moving_average(times, poses.transforms[:, 0, 1, 3], CAMERA_SMOOTH_S)
     tracks[ROOT] = [("position", "vector3", times,
-                     np.column_stack([-follow, np.zeros(len(times)), np.full(len(times), -CAMERA_HEIGHT)]).tolist())]
+                     np.column_stack([-follow_x, -follow_y, np.full(len(times), -CAMERA_HEIGHT)]))]
     sc.set_property("/Grid", "visible", False)
     sc.set_property("/Axes", "visible", False)
     x, y, z = CAMERA_OFFSET  # meshcat's camera sits in a y-up frame: (x, z, -y)
@@ -436,6 +465,7 @@ def legend_html(run: Any) -> str:
             f"sub-regions / footsteps by kind:{kinds}<br>"
             f"{sw(0xE377C2, 'F^k of the selected sub-region')}{sw(0xFF0000, 'F^k, none feasible')}"
             f"{sw(0x00A000, 'DCM')}{sw(0x0000FF, 'ZMP')}{sw(0x00BFFF, 'ZMP ref')}{sw(0xE00000, 'push')}<br>"
+            "robot: left limbs reddish, right limbs bluish; "
             "play / pause / scrub: Animations &gt; default (top right); time in simulated s")
 
 

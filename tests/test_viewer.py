@@ -90,10 +90,27 @@ def objects(cmds: list[dict]) -> dict[str, dict]:
     return {c["path"]: c["object"] for c in cmds if c["type"] == "set_object"}
 
 
+def _array(x) -> np.ndarray:
+    if isinstance(x, umsgpack.Ext):  # a typed array, as the page's decoder makes it
+        assert x.type == 0x17, "Float32Array"
+        return np.frombuffer(x.data, dtype=np.float32).astype(float)
+    return np.asarray(x)
+
+
 def clips(cmds: list[dict]) -> dict[str, dict]:
+    """clips[path][track name] = keys [{"time", "value"}], from the three.js clip JSON of the animation."""
     anims = [c for c in cmds if c["type"] == "set_animation"]
     assert len(anims) == 1, "one animation"
-    return {a["path"]: {t["name"]: t["keys"] for t in a["clip"]["tracks"]} for a in anims[0]["animations"]}
+    out: dict[str, dict] = {}
+    for a in anims[0]["animations"]:
+        assert a["clip"]["fps"] == 1  # key times are simulated seconds
+        out[a["path"]] = {}
+        for t in a["clip"]["tracks"]:
+            times, values = _array(t["times"]), _array(t["values"])
+            values = values.reshape(len(times), -1) if t["type"] != "boolean" else values
+            out[a["path"]][t["name"]] = [{"time": float(tt), "value": v.tolist() if hasattr(v, "tolist") else v}
+                                         for tt, v in zip(times, values)]
+    return out
 
 
 def material_colour(obj: dict) -> int:
@@ -267,7 +284,10 @@ def test_quaternion_gives_back_the_rotation(axis, angle):
     a = np.asarray(axis) / np.linalg.norm(axis)
     K = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
     R = np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * K @ K
-    np.testing.assert_allclose(_matrix(_quat_xyzw(R)), R, atol=1e-9)
+    q = _quat_xyzw(R)
+    assert q[3] >= 0.0
+    np.testing.assert_allclose(_matrix(q), R, atol=1e-9)
+    np.testing.assert_allclose(_quat_xyzw(np.stack([R, R.T])), [q, _quat_xyzw(R.T)])  # batched = one by one
 
 
 # -------------------------------------------------------------------------------- the CLI

@@ -54,7 +54,7 @@ class HeadlessChromium:
     def __enter__(self) -> "HeadlessChromium":
         import websocket  # websocket-client
 
-        self._tmp = tempfile.TemporaryDirectory(prefix="replay_chromium_")
+        self._tmp = tempfile.TemporaryDirectory(prefix="replay_chromium_", ignore_cleanup_errors=True)
         profile = Path(self._tmp.name)
         self._proc = subprocess.Popen(
             [self.browser, "--headless=new", "--no-sandbox", "--use-angle=swiftshader",
@@ -87,6 +87,10 @@ class HeadlessChromium:
 
     def close(self) -> None:
         if self._ws is not None:
+            try:  # a graceful exit, so its helper processes are gone before the profile is removed
+                self._ws.send(json.dumps({"id": self._id + 1, "method": "Browser.close", "params": {}}))
+            except Exception:  # noqa: BLE001 (already gone: terminate below)
+                pass
             self._ws.close()
             self._ws = None
         if self._proc is not None and self._proc.poll() is None:
