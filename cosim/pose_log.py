@@ -20,7 +20,7 @@ colour) is read once from the skeleton, i.e. from the project's URDF
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -116,28 +116,27 @@ def visual_shapes(skeleton: Any) -> list[VisualShape]:
     return out
 
 
-@dataclass
 class PoseRecorder:
     """Observer of ``run_cosim`` that records a frame every ``frame_dt`` seconds of simulated time.
 
     A frame is taken at the first step and then at the first step that ends at least
     ``frame_dt`` after the last frame (0.03 s = every 3rd sample at the default 10 ms).
+    ``run``: the CosimRun, once the run has finished.
     """
 
-    frame_dt: float = 0.03
-    _times: list[float] = field(default_factory=list)
-    _samples: list[int] = field(default_factory=list)
-    _q: list[np.ndarray] = field(default_factory=list)
-    _outputs: list[tuple[float, ...]] = field(default_factory=list)
-    _zmp: list[tuple[float, float]] = field(default_factory=list)
-    _calls: int = 0
-    _clone: Any = None
-    _shapes: list[VisualShape] | None = None
-    run: Any = None
-
-    def __post_init__(self) -> None:
-        if not (self.frame_dt > 0.0 and np.isfinite(self.frame_dt)):
-            raise ValueError(f"PoseRecorder frame_dt: must be a finite time > 0 [s], got {self.frame_dt!r}")
+    def __init__(self, frame_dt: float = 0.03) -> None:
+        if not (frame_dt > 0.0 and np.isfinite(frame_dt)):
+            raise ValueError(f"PoseRecorder frame_dt: must be a finite time > 0 [s], got {frame_dt!r}")
+        self.frame_dt = float(frame_dt)
+        self._times: list[float] = []
+        self._samples: list[int] = []
+        self._q: list[np.ndarray] = []
+        self._outputs: list[tuple[float, ...]] = []
+        self._zmp: list[tuple[float, float]] = []
+        self._calls = 0
+        self._clone: Any = None
+        self._shapes: list[VisualShape] = []
+        self.run: Any = None
 
     def step_finished(self, t: float, plant: Any, measurement: Any, outputs: dict[str, float]) -> None:
         sample = self._calls
@@ -180,7 +179,7 @@ class PoseRecorder:
             times=np.array(self._times), samples=np.array(self._samples, dtype=int),
             body_names=[bn.getName() for bn in bodies], transforms=T,
             local_com=np.array([bn.getLocalCOM() for bn in bodies], dtype=float),
-            shapes=list(self._shapes or []),
+            shapes=list(self._shapes),
             outputs={k: outs[:, i] for i, k in enumerate(FRAME_OUTPUTS)},
             zmp=np.array(self._zmp, dtype=float),
         )  # fmt: skip

@@ -303,6 +303,17 @@ def test_cli_run_writes_robot_html_next_to_summary(tmp_path):
     assert len(clips(commands((out / "robot.html").read_text()))) > 55
 
 
+def test_cli_compare_writes_one_robot_html_per_variant(tmp_path):
+    sc = tmp_path / "tiny.toml"
+    sc.write_text(SCENARIO.replace("duration = 3.0", "duration = 0.3"))
+    out = tmp_path / "cmp"
+    assert cli_main(["compare", str(sc), "--variants", "standard,nonconvex", "--no-plots", "--viewer", "html",
+                     "--out", str(out)]) == 0
+    for variant in ("standard", "nonconvex"):
+        assert (out / variant / "summary.json").is_file() and (out / variant / "robot.html").is_file()
+        assert json.loads((out / variant / "summary.json").read_text())["variant"] == variant
+
+
 def test_cli_viewer_without_meshcat_exits_3_and_names_the_extra(tmp_path, monkeypatch, capsys):
     for name in [m for m in sys.modules if m == "meshcat" or m.startswith("meshcat.")]:
         monkeypatch.delitem(sys.modules, name)

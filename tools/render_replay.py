@@ -156,6 +156,13 @@ class HeadlessChromium:
                       f"viewer.animator.display_progress({float(t)!r}); true")
         self.frames(2)
 
+    def camera(self, offset: tuple[float, float, float]) -> None:
+        """Put the camera at ``offset`` [m] (world axes) from the point it orbits (the followed robot)."""
+        x, y, z = (float(v) for v in offset)  # meshcat's camera sits in a y-up frame: (x, z, -y)
+        self.evaluate(f'viewer.set_property(["Cameras", "default", "rotated", "<object>"], "position", '
+                      f'[{x!r}, {z!r}, {-y!r}]); viewer.controls.update(); true')
+        self.frames(2)
+
     def duration(self) -> float:
         return float(self.evaluate("viewer.animator.duration"))
 
@@ -179,6 +186,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--png", required=True, help="where to write the screenshot")
     ap.add_argument("--size", default="1280x760", help="window size WxH [px]")
     ap.add_argument("--canvas-only", action="store_true", help="only the 3D canvas (no legend, no controls)")
+    ap.add_argument("--camera", default=None, metavar="X,Y,Z",
+                    help="camera offset from the followed robot, world axes [m] (default: the page's)")
     args = ap.parse_args(argv)
     w, h = (int(v) for v in args.size.lower().split("x"))
     try:
@@ -186,6 +195,8 @@ def main(argv: list[str] | None = None) -> int:
             chrome.open(args.page)
             t = args.time if args.time is not None else 0.5 * chrome.duration()
             chrome.seek(t)
+            if args.camera:
+                chrome.camera(tuple(float(v) for v in args.camera.split(",")))
             Path(args.png).write_bytes(chrome.canvas_png() if args.canvas_only else chrome.screenshot_png())
             outside = [u for u in chrome.requests if not u.startswith(("file:", "data:", "about:", "blob:"))]
     except (FileNotFoundError, RuntimeError) as e:
