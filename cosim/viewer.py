@@ -11,7 +11,8 @@ whose order the page does not guarantee).
 
 What it shows, one animation frame per recorded frame (``cosim.pose_log``):
 
-- the HRP-4's bodies at their recorded poses (the URDF's visual boxes);
+- the HRP-4's bodies at their recorded poses (the URDF's visual boxes, left
+  limbs tinted red and right ones blue);
 - the ground, the obstacle boxes, and the footsteps as they land (where the
   plant's sole is at touch-down, ``Footstep.measured``), coloured by the kind of
   the sub-region the QP placed them in (``Footstep.region_kind``);
@@ -24,14 +25,16 @@ What it shows, one animation frame per recorded frame (``cosim.pose_log``):
 - F^k of the sub-region in the QP, from the FMU outputs ``feas_*``: a magenta
   rectangle on the ground (red while no sub-region is feasible,
   ``selected_region`` = 0);
-- the DCM (``dcm_x/y``, the generator's, from the measured state: the point F^k
-  is checked against), the measured ZMP and the reference ZMP as points;
+- the DCM (``dcm_x/y``, the generator's, from the state measured at the start of
+  the frame's step, 10 ms before the pose: the point F^k is checked against),
+  the measured ZMP (after the step) and the reference ZMP as points;
 - each push as a red arrow at the pushed body's CoM while it acts;
 - meshcat's animation controls (Animations > default: play, pause, reset,
   time scrubber in simulated seconds, time scale).
 
 Times in the animation are simulated seconds (clips at 1 "fps" with keys in
-seconds). Floats are sent in single precision (0.1 um at 1 m).
+seconds). Floats are sent in single precision (about 0.1 um at 1 m). The camera
+follows the robot (the whole scene moves under it, see ``build_scene``).
 """
 
 from __future__ import annotations
