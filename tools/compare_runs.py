@@ -1,6 +1,6 @@
 """Behaviour identity across a refactor: record the built-in runs, then compare two recordings.
 
-``python tools/compare_runs.py record DIR`` runs, with the checkout it is started from,
+``python tools/compare_runs.py record DIR`` runs, with the checkout this script is in (``python -m`` from its root),
 ``ismpc-cosim run`` for ``push_recovery``, ``obstacle`` and ``mixed`` in both modes (DART plant,
 no plots) and the LIP demo (``ismpc-lip-demo``), and keeps each run's ``log.csv`` and
 ``summary.json`` (the demo: its ``summary.json``) under ``DIR``, with the commit it ran.
@@ -33,22 +33,29 @@ SUMMARY_TIMING_FIELDS = {"mpc_ms", "fmu_step_ms", "plant_step_ms", "real_time_fa
                          "plot"}
 
 
-def _bin(name: str) -> str:
-    return str(Path(sys.executable).with_name(name))
+#: the checkout this script belongs to: its code is what ``record`` runs
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _run(module: str, *args: str) -> None:
+    """``python -m module args`` from the checkout's root, so that the checkout's packages are
+    imported (the console scripts put their own folder first on sys.path and would import the
+    editable install's checkout instead, whichever checkout this is)."""
+    subprocess.run([sys.executable, "-m", module, *args], check=True, stdout=subprocess.DEVNULL, cwd=ROOT)
 
 
 def record(out: Path) -> None:
     out.mkdir(parents=True, exist_ok=True)
-    commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True).stdout.strip()
+    out = out.resolve()
+    commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, cwd=ROOT).stdout.strip()
     (out / "commit.txt").write_text(commit + "\n")
     for sc, mode in RUNS:
         d = out / f"{sc}_{mode}"
-        subprocess.run([_bin("ismpc-cosim"), "run", sc, "--mode", mode, "--no-plots", "--out", str(d)],
-                       check=True, stdout=subprocess.DEVNULL)
+        _run("cosim.cli", "run", sc, "--mode", mode, "--no-plots", "--out", str(d))
         print(f"recorded {d}")
     demo = out / "lip_demo"
     demo.mkdir(exist_ok=True)
-    subprocess.run([_bin("ismpc-lip-demo"), "--out", str(demo)], check=True, stdout=subprocess.DEVNULL)
+    _run("ismpc_core.demo", "--out", str(demo))
     print(f"recorded {demo}")
 
 
