@@ -2,14 +2,16 @@
 
 Usage::
 
-    python build_fmu.py [--out DIR] [--no-validate] [--doc-table]
+    python build_fmu.py [--out DIR] [--no-validate]
+    python build_fmu.py --doc-table
 
 writes ``DIR/NonConvexISMPC.fmu`` (default ``dist/``). The FMU's resources hold
 the slave module ``nonconvex_ismpc_fmu_slave.py``, its modules (``SLAVE_MODULES``) and a copy of ``ismpc_core/``
 renamed ``nonconvex_ismpc_core`` (the library uses relative imports only, which
 is checked here), so a host needs only the third-party packages listed in
-docs/fmu.md. ``--doc-table`` prints the variable tables of docs/fmu.md from
-the built model description.
+docs/fmu.md. Its ``documentation/index.html`` is generated from the ports
+(``fmu_src/fmu_docs.py``). ``--doc-table`` rewrites the generated tables of
+docs/fmu.md from the ports and prints them (no build).
 """
 
 from __future__ import annotations
@@ -23,13 +25,13 @@ import sys
 import tempfile
 import zipfile
 from pathlib import Path
-from xml.etree import ElementTree
 
 ROOT = Path(__file__).resolve().parent
 SLAVE = ROOT / "fmu_src" / "nonconvex_ismpc_fmu_slave.py"
 #: Modules the slave imports, shipped next to it in resources/ (product-unique names)
-SLAVE_MODULES = [ROOT / "fmu_src" / "nonconvex_ismpc_fmu_state.py", ROOT / "fmu_src" / "nonconvex_ismpc_fmu_inputs.py",
-                 ROOT / "fmu_src" / "nonconvex_ismpc_fmu_outputs.py"]
+SLAVE_MODULES = [ROOT / "fmu_src" / f"nonconvex_ismpc_fmu_{m}.py" for m in ("state", "ports", "inputs", "outputs")]
+#: Renders the documentation (build time only)
+DOC_GENERATOR = ROOT / "fmu_src" / "fmu_docs.py"
 LIBRARY = ROOT / "ismpc_core"
 PACKAGE = "nonconvex_ismpc_core"  # product-unique name of the library inside the FMU
 MODEL = "NonConvexISMPC"
@@ -39,8 +41,8 @@ _ABSOLUTE_IMPORT = re.compile(r"^\s*(from|import)\s+ismpc_core\b", re.MULTILINE)
 
 
 def source_files() -> list[Path]:
-    """Everything the FMU is built from (the slave, the library, the embedded docs)."""
-    return [SLAVE, *SLAVE_MODULES, *sorted(LIBRARY.rglob("*.py")), *([DOCS] if DOCS.exists() else [])]
+    """Everything the FMU is built from (the slave, the library, the documentation and its sources)."""
+    return [SLAVE, *SLAVE_MODULES, *sorted(LIBRARY.rglob("*.py")), DOC_GENERATOR, *([DOCS] if DOCS.exists() else [])]
 
 
 def source_digest() -> str:
@@ -105,8 +107,7 @@ def build_here(out_dir: Path) -> Path:
         slave = stage(staging)
         docs = Path(tmp) / "documentation"
         docs.mkdir()
-        if DOCS.exists():
-            shutil.copy2(DOCS, docs / DOCS.name)
+        (docs / "index.html").write_text(documentation_html(), encoding="utf-8")
         fmu = FmuBuilder.build_FMU(
             slave,
             dest=out_dir,
@@ -128,7 +129,8 @@ def check_contents(fmu: Path) -> None:
     names = zipfile.ZipFile(fmu).namelist()
     needed = [f"resources/{SLAVE.name}", *(f"resources/{m.name}" for m in SLAVE_MODULES),
               f"resources/{PACKAGE}/__init__.py", f"resources/{PACKAGE}/controller.py",
-              "resources/slavemodule.txt", f"binaries/linux64/{MODEL}.so", "modelDescription.xml"]
+              "resources/slavemodule.txt", f"binaries/linux64/{MODEL}.so", "modelDescription.xml",
+              "documentation/index.html"]
     missing = [n for n in needed if n not in names]
     if missing:
         raise SystemExit(f"build_fmu: {fmu} lacks {missing}")
@@ -143,21 +145,22 @@ def validate(fmu: Path) -> list[str]:
     return list(validate_fmu(str(fmu)))
 
 
-def doc_table(fmu: Path) -> str:
-    """Markdown tables (parameters, inputs, outputs) from the model description."""
-    root = ElementTree.fromstring(zipfile.ZipFile(fmu).read("modelDescription.xml"))
-    rows: dict[str, list[str]] = {"parameter": [], "input": [], "output": []}
-    for sv in root.iter("ScalarVariable"):
-        typ = next(iter(sv))
-        unit = typ.get("unit", "-")
-        start = typ.get("start", "")
-        if typ.tag == "String":
-            start = f'"{start}"'
-        rows[sv.get("causality")].append(
-            f"| `{sv.get('name')}` | {typ.tag} | {unit} | {start} | {sv.get('description')} |")
-    head = "| name | type | unit | start | meaning |\n|---|---|---|---|---|"
-    titles = {"parameter": "Parameters", "input": "Inputs", "output": "Outputs"}
-    return "\n\n".join(f"### {titles[c]}\n\n{head}\n" + "\n".join(r) for c, r in rows.items())
+def documentation_html() -> str:
+    """The FMU's documentation/index.html, from the ports and docs/fmu.md's prose sections."""
+    from fmu_src import fmu_docs
+
+    return fmu_docs.index_html(DOCS.read_text(encoding="utf-8"))
+
+
+def update_doc_tables() -> str:
+    """Rewrite docs/fmu.md's generated tables from the ports; returns them."""
+    from fmu_src import fmu_docs
+
+    text = DOCS.read_text(encoding="utf-8")
+    new = fmu_docs.update_markdown(text)
+    if new != text:
+        DOCS.write_text(new, encoding="utf-8")
+    return "\n\n".join(f"<!-- ports:{k} -->\n{v}" for k, v in fmu_docs.blocks().items())
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -165,8 +168,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("out", nargs="?", default=None, help="output folder (default dist/)")
     ap.add_argument("--out", "-o", dest="out_opt", default=None, help="output folder (default dist/)")
     ap.add_argument("--no-validate", action="store_true", help="skip `fmpy validate`")
-    ap.add_argument("--doc-table", action="store_true", help="print the docs/fmu.md variable tables")
+    ap.add_argument("--doc-table", action="store_true",
+                    help="rewrite docs/fmu.md's generated tables from the ports, print them, and do not build")
     args = ap.parse_args(argv)
+    if args.doc_table:
+        print(update_doc_tables())
+        return 0
     out = Path(args.out_opt or args.out or ROOT / "dist")
     fmu = build_here(out)
     print(f"built {fmu}")
@@ -176,8 +183,6 @@ def main(argv: list[str] | None = None) -> int:
             print("fmpy validate found problems:\n" + "\n".join(problems), file=sys.stderr)
             return 1
         print("fmpy validate: no problems found")
-    if args.doc_table:
-        print(doc_table(fmu))
     return 0
 
 

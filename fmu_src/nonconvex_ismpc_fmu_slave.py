@@ -35,27 +35,16 @@ from pythonfmu import Boolean, DefaultExperiment, Fmi2Causality, Fmi2Initial, Fm
 from pythonfmu.enums import Fmi2Status
 
 import nonconvex_ismpc_fmu_state as state_format
-from nonconvex_ismpc_fmu_outputs import (OUTPUT_GROUPS, OUTPUT_INDEX, OUTPUT_KINDS, OUTPUT_NAMES, Port, StepResult,
-                                         first_non_finite, outputs_of, rest_outputs)
+from nonconvex_ismpc_fmu_outputs import OUTPUT_INDEX, OUTPUT_KINDS, OUTPUT_NAMES, StepResult, first_non_finite, outputs_of, rest_outputs
 from nonconvex_ismpc_core import ISMPC, FootstepPlan, ISMPCParams, Obstacle
 from nonconvex_ismpc_core.controller import ControllerState
 from nonconvex_ismpc_fmu_inputs import InputError, check_inputs, check_obstacle, check_parameters, read_plan_file
+import nonconvex_ismpc_fmu_ports as ports
+from nonconvex_ismpc_fmu_ports import (INPUTS, OBSTACLE_INPUTS, OUTPUTS, PARAMETERS, STATE_INPUTS, UNITS, Port,
+                                       QPStatus)
 
-N_OBSTACLES = 4
 #: Longest communication step, in MPC samples (a huge step size would block the host for hours).
 MAX_SUBSTEPS = 10_000
-
-#: Units used by the interface (FMI 2.0 ``UnitDefinitions``): name -> SI base-unit exponents.
-UNITS: dict[str, dict[str, str]] = {
-    "m": {"m": "1"},
-    "m/s": {"m": "1", "s": "-1"},
-    "m/s2": {"m": "1", "s": "-2"},
-    "s": {"s": "1"},
-    "rad": {"rad": "1"},
-    "1": {},
-}
-
-
 
 # ---------------------------------------------------------------------------
 # Interface declarations
@@ -96,21 +85,13 @@ class Context:
 # ---------------------------------------------------------------------------
 # Pure functions: parameters -> library objects, inputs -> MPC arguments, MPC output -> outputs
 # ---------------------------------------------------------------------------
-PARAM_FIELDS = (
-    "com_height gravity footprint_x footprint_y sampling_time control_horizon preview_horizon "
-    "step_duration double_support_duration initial_double_support_duration kar_x kar_y "
-    "lateral_displacement crossing_x crossing_y foot_length foot_width obstacle_margin "
-    "min_region_size footstep_weight step_height fallback_slack_weight crossing_offset_y "
-    "zmp_centering_weight swing_max_speed min_single_support timing_margin"
-).split()
+#: the parameters that are ISMPCParams fields, with their types
+_ISMPC_FIELDS = tuple((port.name, port.type) for port in PARAMETERS if port.ismpc)
 
 
 def ismpc_params(p: dict[str, Any]) -> ISMPCParams:
     """ISMPCParams from the FMU parameters (its ValueError names the field = the FMU parameter)."""
-    values = {name: float(p[name]) for name in PARAM_FIELDS}
-    return ISMPCParams(tail=str(p["tail"]), crossing_swing=str(p["crossing_swing"]),
-                       fallback_use_sole=bool(p["fallback_use_sole"]),
-                       timing_adaptation=bool(p["timing_adaptation"]), **values)
+    return ISMPCParams(**{name: kind(p[name]) for name, kind in _ISMPC_FIELDS})
 
 
 def initial_feet(p: dict[str, Any]) -> tuple[tuple[float, float], tuple[float, float]]:
@@ -175,12 +156,12 @@ def substeps(h: float, delta: float) -> int | None:
     return m if m >= 1 and abs(n - m) <= 1e-6 * n else None
 
 
-def obstacles(inputs: dict[str, Any], names: tuple[tuple[str, str, str, str, str], ...]) -> list[Obstacle]:
+def obstacles(inputs: dict[str, Any]) -> list[Obstacle]:
     """The active obstacles (inactive ones are ignored whatever their values)."""
     out = []
-    for active, *geometry in names:
-        if inputs[active]:
-            x, y, sx, sy = check_obstacle(inputs, active, tuple(geometry))
+    for active, *geometry in OBSTACLE_INPUTS:
+        if inputs[active.name]:
+            x, y, sx, sy = check_obstacle(inputs, active.name, geometry)
             out.append(Obstacle(center=(x, y), size=(sx, sy)))
     return out
 
@@ -191,24 +172,10 @@ def obstacles(inputs: dict[str, Any], names: tuple[tuple[str, str, str, str, str
 class NonConvexISMPC(Fmi2Slave):
     """Non-convex IS-MPC humanoid gait generator (one MPC iteration per sampling_time).
 
-    @system
-    name: NonConvexISMPC
-    parameters:
-    - IS-MPC settings (ISMPCParams field names, paper defaults), mode (nonconvex,
-      crossing_regions, qp_solver), plan (stride_x, stride_y, n_steps,
-      first_swing_right, plan_file), initial feet (initial_{left,right}_foot_{x,y})
-    input_ports:
-    - com_x, com_y, com_z [m], com_vx, com_vy, com_vz [m/s] (measured CoM)
-    - zmp_x, zmp_y [m] (measured ZMP)
-    - obstacleN_active, obstacleN_x, obstacleN_y, obstacleN_size_x, obstacleN_size_y, N = 1..4
-    output_ports:
-    - com_ref_{x,y,z,vx,vy,vz,ax,ay,az}, zmp_ref_{x,y,vx,vy}
-    - lfoot_ref_{x,y,z,yaw,vx,vy,vz}, rfoot_ref_{x,y,z,yaw,vx,vy,vz}
-    - support_foot, phase, step_index, next_footstep_{x,y}, dcm_{x,y}
-    - region_count, feasible_count, selected_region, selected_region_kind
-    - feas_{xu_min,xu_max,yu_min,yu_max}, feas_margin, qp_status
-    - fallback_qp, zmp_box_growth_{x,y}, used_region_kind, touchdown_time, timing_adapted, solve_time
-    @endsystem
+    The variables are declared from :mod:`nonconvex_ismpc_fmu_ports` (``PARAMETERS``:
+    the ISMPCParams fields, the mode, the plan, the initial feet; ``INPUTS``: the measured
+    CoM and ZMP, four obstacles; ``OUTPUTS``: the references for t + h and the diagnostics of
+    the last iteration); the tables are docs/fmu.md and the FMU's documentation/index.html.
 
     A ``doStep(t, h)`` with ``h = m * sampling_time`` runs ``m`` MPC iterations:
     the first from the inputs present at ``t``, the next ones from the previous
@@ -217,8 +184,8 @@ class NonConvexISMPC(Fmi2Slave):
     """
 
     author = "nonconvex-ismpc project"
-    description = "Non-convex IS-MPC humanoid gait generation (feasibility-driven sub-region selection)"
-    version = "0.1.0"
+    description = ports.DESCRIPTION
+    version = ports.VERSION
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=14.0, step_size=0.01)
 
     def __init__(self, **kwargs: Any) -> None:
@@ -230,109 +197,33 @@ class NonConvexISMPC(Fmi2Slave):
         self._getters: dict[type, dict[int, Callable[[], Any]]] = {}
         self._setters: dict[type, dict[int, Callable[[Any], Any]]] = {}
 
-        # -- parameters (fixed: read once, at fmi2ExitInitializationMode) --
-        P = self._declare_parameter
-        P(Port("com_height", float, "m", "constant CoM height z_c"), d.com_height)
-        P(Port("gravity", float, "m/s2", "gravity g"), d.gravity)
-        P(Port("footprint_x", float, "m", "ZMP box size d_z along x (moving constraint)"), d.footprint_x)
-        P(Port("footprint_y", float, "m", "ZMP box size d_z along y"), d.footprint_y)
-        P(Port("sampling_time", float, "s", "MPC sampling time delta = the communication step"), d.sampling_time)
-        P(Port("control_horizon", float, "s", "control horizon T_c (multiple of sampling_time)"), d.control_horizon)
-        P(Port("preview_horizon", float, "s", "preview horizon T_p (>= control_horizon)"), d.preview_horizon)
-        P(Port("step_duration", float, "s", "step duration T_s"), d.step_duration)
-        P(Port("double_support_duration", float, "s", "double-support duration T_ds (< step_duration)"), d.double_support_duration)
-        P(Port("initial_double_support_duration", float, "s", "duration of the first double support (ZMP from the feet midpoint)"),
-          d.initial_double_support_duration)
-        P(Port("kar_x", float, "m", "kinematic box K-bar size d_a along x"), d.kar_x)
-        P(Port("kar_y", float, "m", "kinematic box K-bar size d_a along y"), d.kar_y)
-        P(Port("lateral_displacement", float, "m", "lateral displacement ell of K-bar"), d.lateral_displacement)
-        P(Port("crossing_x", float, "m", "size along x of the crossing regions K2 (front) / K3 (back)"), d.crossing_x)
-        P(Port("crossing_y", float, "m", "size along y of the crossing regions K2 / K3"), d.crossing_y)
-        P(Port("foot_length", float, "m", "sole length (obstacle inflation, crossing swing)"), d.foot_length)
-        P(Port("foot_width", float, "m", "sole width"), d.foot_width)
-        P(Port("obstacle_margin", float, "m", "clearance added around an inflated obstacle"), d.obstacle_margin)
-        P(Port("min_region_size", float, "m", "sub-regions thinner than this are dropped"), d.min_region_size)
-        P(Port("footstep_weight", float, "1", "footstep tracking weight beta"), d.footstep_weight)
-        P(Port("fallback_slack_weight", float, "1", "weight of the stability-constraint slack in the fallback QP"),
-          d.fallback_slack_weight)
-        P(Port("step_height", float, "m", "swing-foot apex height"), d.step_height)
-        P(Port("crossing_offset_y", float, "m", "lateral offset of K2/K3 from the support foot, towards the crossing side"),
-          d.crossing_offset_y)
-        P(Port("zmp_centering_weight", float, "1", "weight of the optional ZMP-centring cost (0: the paper's cost)"),
-          d.zmp_centering_weight)
-        P(Port("swing_max_speed", float, "m/s", "swing-foot reach: first footstep within this speed x time to touch-down"),
-          d.swing_max_speed)
-        P(Port("tail", str, "", "stability-constraint tail: anticipative, truncated or periodic"), d.tail)
-        P(Port("crossing_swing", str, "", "swing path of a crossing step: around (the stance sole), tangent "
-               "(the shortest route around it) or direct"), d.crossing_swing)
-        P(Port("fallback_use_sole", bool, "", "outside every F^k, first let the ZMP use the whole sole (stability kept hard)"),
-          d.fallback_use_sole)
-        P(Port("timing_adaptation", bool, "", "when no sub-region is feasible, shorten the running step's single "
-               "support jointly with the sub-region (the paper's future work; false: the paper's method)"),
-          d.timing_adaptation)
-        P(Port("min_single_support", float, "s", "shortest single support of a step shortened by timing_adaptation"),
-          d.min_single_support)
-        P(Port("timing_margin", float, "m", "how far inside F^k timing_adaptation puts the DCM, where it can"),
-          d.timing_margin)
-        P(Port("nonconvex", bool, "", "true: non-convex IS-MPC (KAR decomposition); false: standard IS-MPC (K-bar only)"), True)
-        P(Port("crossing_regions", bool, "", "in non-convex mode, include the crossing regions K2, K3"), True)
-        P(Port("qp_solver", str, "", "QP solver: daqp (default, direct) or a qpsolvers backend name"), "daqp")
-        P(Port("stride_x", float, "m", "straight walk: forward stride per step"), 0.2)
-        P(Port("stride_y", float, "m", "straight walk: lateral stride per step (added to +-ell)"), 0.0)
-        P(Port("n_steps", int, "", "straight walk: number of steps (>= 0)"), 12)
-        P(Port("first_swing_right", bool, "", "straight walk: the right foot swings first"), True)
-        P(Port("plan_file", str, "", "optional JSON footstep plan (path or file: URI); empty: straight walk"), "")
-        for foot in ("left", "right"):
-            for axis, v in (("x", 0.0), ("y", (1.0 if foot == "left" else -1.0) * d.lateral_displacement / 2)):
-                P(Port(f"initial_{foot}_foot_{axis}", float, "m", f"initial {foot} sole position {axis}"), v)
-
-        # -- inputs (the measured state at the communication point) --
-        U = self._declare_input
-        self._state_inputs = ("com_x", "com_y", "com_z", "com_vx", "com_vy", "com_vz", "zmp_x", "zmp_y")
-        U(Port("com_x", float, "m", "measured CoM position x"), 0.0)
-        U(Port("com_y", float, "m", "measured CoM position y"), 0.0)
-        U(Port("com_z", float, "m", "measured CoM height (checked finite; the LIP uses com_height)"), d.com_height)
-        U(Port("com_vx", float, "m/s", "measured CoM velocity x"), 0.0)
-        U(Port("com_vy", float, "m/s", "measured CoM velocity y"), 0.0)
-        U(Port("com_vz", float, "m/s", "measured CoM velocity z (checked finite, unused)"), 0.0)
-        U(Port("zmp_x", float, "m", "measured ZMP x"), 0.0)
-        U(Port("zmp_y", float, "m", "measured ZMP y"), 0.0)
-        names = []
-        for n in range(1, N_OBSTACLES + 1):
-            o = f"obstacle{n}_"
-            U(Port(o + "active", bool, "", f"obstacle {n} detected (its other inputs are ignored when false)"), False)
-            U(Port(o + "x", float, "m", f"obstacle {n} centre x (world frame)"), 0.0)
-            U(Port(o + "y", float, "m", f"obstacle {n} centre y (world frame)"), 0.0)
-            U(Port(o + "size_x", float, "m", f"obstacle {n} size along x (> 0 when active)"), 0.04)
-            U(Port(o + "size_y", float, "m", f"obstacle {n} size along y (> 0 when active)"), 0.07)
-            names.append(tuple(o + s for s in ("active", "x", "y", "size_x", "size_y")))
-        self._obstacle_inputs: tuple[tuple[str, str, str, str, str], ...] = tuple(names)
-
-        # -- outputs (references for t + h and diagnostics of the last iteration) --
-        for group in OUTPUT_GROUPS:
-            for port in group.ports:
-                self._declare_output(port)
+        for port in PARAMETERS:  # fixed: read once, at fmi2ExitInitializationMode
+            self._declare_parameter(port)
+        for port in INPUTS:  # the measured state at the communication point, the obstacles
+            self._declare_input(port)
+        for port in OUTPUTS:  # references for t + h and diagnostics of the last iteration
+            self._declare_output(port)
         p = self._ctx.parameters
         self._ctx.outputs = rest_outputs(d, footstep_plan(d, p, None, initial_feet(p)))
 
     # -- declarations --------------------------------------------------------
     def _variable(self, port: Port, **kwargs: Any) -> Any:
         cls = {bool: Boolean, int: Integer, str: String}
-        if port.kind is float:
+        if port.type is float:
             return RealWithUnit(port.name, port.unit, description=port.description, **kwargs)
-        return cls[port.kind](port.name, description=port.description, **kwargs)
+        return cls[port.type](port.name, description=port.description, **kwargs)
 
-    def _declare_parameter(self, port: Port, default: Any) -> None:
-        self._ctx.parameters[port.name] = port.kind(default)
+    def _declare_parameter(self, port: Port) -> None:
+        self._ctx.parameters[port.name] = port.type(port.start)
         self.register_variable(self._variable(
             port, causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
             getter=lambda n=port.name: self._ctx.parameters[n],
             setter=lambda v, n=port.name: self._set_parameter(n, v),
         ), nested=False)
 
-    def _declare_input(self, port: Port, default: Any) -> None:
-        self._ctx.inputs[port.name] = port.kind(default)
-        variability = Fmi2Variability.continuous if port.kind is float else Fmi2Variability.discrete
+    def _declare_input(self, port: Port) -> None:
+        self._ctx.inputs[port.name] = port.type(port.start)
+        variability = Fmi2Variability.continuous if port.type is float else Fmi2Variability.discrete
         self.register_variable(self._variable(
             port, causality=Fmi2Causality.input, variability=variability,
             getter=lambda n=port.name: self._ctx.inputs[n],
@@ -340,7 +231,7 @@ class NonConvexISMPC(Fmi2Slave):
         ), nested=False)
 
     def _declare_output(self, port: Port) -> None:
-        variability = Fmi2Variability.continuous if port.kind is float else Fmi2Variability.discrete
+        variability = Fmi2Variability.continuous if port.type is float else Fmi2Variability.discrete
         self.register_variable(self._variable(
             port, causality=Fmi2Causality.output, variability=variability, initial=Fmi2Initial.exact,
             getter=lambda i=OUTPUT_INDEX[port.name]: self._ctx.outputs[i],
@@ -447,8 +338,8 @@ class NonConvexISMPC(Fmi2Slave):
                 f"doStep: currentCommunicationPoint={current_time!r} s does not match the FMU time "
                 f"{expected!r} s (step rejected, state unchanged)")
         try:
-            s = check_inputs(ctx.inputs, self._state_inputs)
-            obs = obstacles(ctx.inputs, self._obstacle_inputs)
+            s = check_inputs(ctx.inputs, STATE_INPUTS)
+            obs = obstacles(ctx.inputs)
         except InputError as exc:
             return self._reject(str(exc), Fmi2Status.discard)
         com, vel, zmp = s[0:3], s[3:6], s[6:8]
@@ -466,9 +357,10 @@ class NonConvexISMPC(Fmi2Slave):
         status = outputs[OUTPUT_INDEX["qp_status"]]
         if status != ctx.qp_status:
             ctx.qp_status = status
-            word = {0: "optimal again", 1: "infeasible: a fallback QP is in use (fallback_qp)", 2: "solver failure"}[status]
+            word = {QPStatus.optimal: "optimal again", QPStatus.infeasible: "infeasible: a fallback QP is in use "
+                    "(fallback_qp)", QPStatus.failed: "solver failure"}[QPStatus(status)]
             self.log(f"qp_status: {status} ({word}) at t={current_time + step_size:.6g} s",
-                     Fmi2Status.ok if status == 0 else Fmi2Status.warning)
+                     Fmi2Status.ok if status == QPStatus.optimal else Fmi2Status.warning)
         return True
 
     def log(self, msg: str, status: Fmi2Status = Fmi2Status.ok, category: str | None = None, debug: Any = None) -> None:

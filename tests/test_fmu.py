@@ -35,6 +35,7 @@ from fmpy.fmi2 import (  # noqa: E402
 from ismpc_core import ISMPC, FootstepPlan, ISMPCParams  # noqa: E402
 from ismpc_core.lip import discrete_lip  # noqa: E402
 from ismpc_core.lip_sim import simulate_lip  # noqa: E402
+from fmu_src import nonconvex_ismpc_fmu_ports as ports  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 P = ISMPCParams()
@@ -42,7 +43,7 @@ DELTA = P.sampling_time
 N_STEPS = 12
 PLAN = FootstepPlan.from_walk(P, 0.2, 0.0, N_STEPS, "right", (0.0, 0.1), (0.0, -0.1))
 N_SAMPLES = int(round((PLAN.end_time + 1.0) / DELTA))
-STATE_INPUTS = ("com_x", "com_y", "com_z", "com_vx", "com_vy", "com_vz", "zmp_x", "zmp_y")
+STATE_INPUTS = tuple(p.name for p in ports.STATE_INPUTS)
 FMI_DISCARD = 2
 FMI_FATAL = 4  # pythonfmu 0.7: what an exception in a callback becomes (there is no fmi2Error from Python)
 #: outputs that are not a function of the inputs (wall-clock time)
@@ -203,36 +204,67 @@ def test_fmpy_validate_reports_no_problems(fmu_path):
     assert validate_fmu(str(fmu_path)) == []
 
 
-def test_model_description_contract(md):
-    assert md.fmiVersion == "2.0" and md.coSimulation.modelIdentifier == "NonConvexISMPC"
+def test_the_model_description_declares_exactly_the_ports(md):
+    """The slave declares its variables from the ports module: same names in the same order, types,
+    causalities, units and start values; every Real has a declared unit and a description."""
+    assert md.fmiVersion == "2.0" and md.coSimulation.modelIdentifier == ports.MODEL
+    assert md.description == ports.DESCRIPTION and md.version == ports.VERSION
     assert md.defaultExperiment.stepSize == "0.01" or float(md.defaultExperiment.stepSize) == 0.01
     assert md.coSimulation.canGetAndSetFMUstate and md.coSimulation.canSerializeFMUstate
+    assert [v.name for v in md.modelVariables] == [p.name for p in ports.VARIABLES]
     units = {u.name for u in md.unitDefinitions}
-    for v in md.modelVariables:
+    assert units == set(ports.UNITS)
+    fmi_type = {float: "Real", int: "Integer", bool: "Boolean", str: "String"}
+    for v, port in zip(md.modelVariables, ports.VARIABLES):
+        assert (v.type, v.causality, v.description) == (fmi_type[port.type], port.causality, port.description), v.name
         assert v.description, v.name
         if v.type == "Real":
-            assert v.unit in units, v.name
+            assert v.unit == port.unit and v.unit in units, v.name
         if v.causality == "output":
             assert v.initial == "exact" and v.start is not None, v.name
             if v.type != "Real":
                 assert v.variability == "discrete", v.name
-    names = {v.name for v in md.modelVariables}
-    contract = ["com_height", "gravity", "footprint_x", "footprint_y", "sampling_time", "control_horizon",
-                "preview_horizon", "step_duration", "double_support_duration", "kar_x", "kar_y",
-                "lateral_displacement", "crossing_x", "crossing_y", "foot_length", "foot_width", "obstacle_margin",
-                "footstep_weight", "step_height", "nonconvex", "stride_x", "stride_y", "n_steps",
-                "first_swing_right", "plan_file", "initial_left_foot_x", "initial_left_foot_y",
-                "initial_right_foot_x", "initial_right_foot_y", *STATE_INPUTS,
-                *[f"obstacle{n}_{s}" for n in range(1, 5) for s in ("active", "x", "y", "size_x", "size_y")],
-                *[f"com_ref_{a}" for a in ("x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az")],
-                "zmp_ref_x", "zmp_ref_y",
-                *[f"{f}foot_ref_{a}" for f in "lr" for a in ("x", "y", "z", "yaw", "vx", "vy", "vz")],
-                "support_foot", "phase", "step_index", "next_footstep_x", "next_footstep_y", "dcm_x", "dcm_y",
-                "region_count", "feasible_count", "selected_region", "selected_region_kind", "feas_xu_min",
-                "feas_xu_max", "feas_yu_min", "feas_yu_max", "feas_margin", "qp_status", "solve_time"]
-    assert not set(contract) - names
-    defaults = {v.name: v.start for v in md.modelVariables if v.causality == "parameter"}
-    assert float(defaults["com_height"]) == P.com_height and defaults["nonconvex"] == "true"
+        else:
+            start = {"Real": float, "Integer": int, "Boolean": lambda s: s == "true", "String": str}[v.type](v.start)
+            assert start == port.start and type(start) is port.type, v.name
+
+
+def test_every_ismpc_setting_is_an_fmu_parameter_with_the_librarys_default():
+    import dataclasses
+
+    fields = {f.name: getattr(P, f.name) for f in dataclasses.fields(ISMPCParams)}
+    ismpc = {p.name: p.start for p in ports.PARAMETERS if p.ismpc}
+    assert ismpc == fields
+
+
+def test_the_docs_tables_are_generated_from_the_ports():
+    """docs/fmu.md's variable, code and limit tables are the ports' (build_fmu.py --doc-table)."""
+    from fmu_src import fmu_docs
+
+    text = (ROOT / "docs" / "fmu.md").read_text(encoding="utf-8")
+    assert fmu_docs.update_markdown(text) == text, "docs/fmu.md is stale: run python build_fmu.py --doc-table"
+    for port in ports.VARIABLES:
+        unit = port.unit or "-"
+        assert f"| `{port.name}` | {fmu_docs.FMI_TYPE[port.type]} | {unit} |" in text, port.name
+    assert f"{len(ports.OUTPUTS)} outputs." in text
+
+
+def test_the_fmu_carries_its_documentation_listing_every_port(fmu_path):
+    """FMI 2.0: documentation/index.html, self-contained, with every variable, its unit and the codes."""
+    import re
+    import zipfile
+
+    page = zipfile.ZipFile(fmu_path).read("documentation/index.html").decode("utf-8")
+    assert page.startswith("<!DOCTYPE html>") and not re.search(r"<script|src=\"https?:", page)
+    cell = "</td><td>"
+    rows = re.findall(rf"<tr><td><code>(\w+)</code>{cell}(Real|Integer|Boolean|String){cell}([^<]*)</td>", page)
+    fmi_type = {float: "Real", int: "Integer", bool: "Boolean", str: "String"}
+    assert rows == [(p.name, fmi_type[p.type], p.unit or "-") for p in ports.VARIABLES]
+    for enum in set(ports.CODES.values()):
+        assert ports.code_list(enum) in page, enum.__name__
+    for section in ("Errors and status codes", "Using it"):
+        assert f"<h2>{section}</h2>" in page
+    assert "fmu.doStep(" in page and "fmi2Discard" in page
 
 
 def test_fmu_carries_the_library_under_a_unique_name(fmu_path):
@@ -265,13 +297,6 @@ def test_the_default_fmu_is_rebuilt_when_its_sources_changed(fmu_path, tmp_path)
     side.unlink()  # an FMU of unknown origin (no digest) is rebuilt too
     ensure_fmu(build_dir=out)
     assert side.is_file()
-
-
-def test_docs_table_lists_every_variable_with_its_unit(md):
-    text = (ROOT / "docs" / "fmu.md").read_text()
-    for v in md.modelVariables:
-        unit = v.unit if v.type == "Real" else "-"
-        assert f"| `{v.name}` | {v.type} | {unit} |" in text, v.name
 
 
 # ---------------------------------------------------------------------------

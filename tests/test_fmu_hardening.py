@@ -42,8 +42,7 @@ from test_fmu import (  # noqa: F401  (fixtures)
     unzipped,
 )
 
-sys.path.insert(0, str(ROOT / "fmu_src"))
-import nonconvex_ismpc_fmu_inputs as fmu_inputs  # noqa: E402  (pure module, no library import)
+from fmu_src import nonconvex_ismpc_fmu_ports as ports  # noqa: E402  (the FMU's interface: names, ranges, codes)
 
 K0 = 120  # samples run before the checks (in the first single support)
 HEADER = struct.Struct("<16sIQ32s")  # the state envelope (docs/fmu.md, FMU state)
@@ -340,7 +339,7 @@ def test_huge_inputs_are_discarded_naming_the_input_and_the_run_goes_on_unchange
 def test_inputs_at_the_limits_give_finite_outputs(md, unzipped):
     host = Host(md, unzipped, "edge")
     host.initialize()
-    w = fmu_inputs.WORLD
+    w = ports.WORLD
     host.set(com_x=w, com_y=-w, com_z=w, com_vx=100.0, com_vy=-100.0, com_vz=100.0, zmp_x=-w, zmp_y=w,
              obstacle1_active=True, obstacle1_x=w, obstacle1_y=-w, obstacle1_size_x=100.0, obstacle1_size_y=100.0)
     host.fmu.doStep(0.0, DELTA)
@@ -386,17 +385,13 @@ def test_parameters_at_the_limits_initialize_and_step_with_finite_outputs(md, un
     host.free()
 
 
-def test_the_limits_table_of_the_docs_is_the_fmus():
-    assert fmu_inputs.limits_table() in (ROOT / "docs" / "fmu.md").read_text(encoding="utf-8")
-
-
 # ---------------------------------------------------------------------------
 # item 3: bounded problem sizes, plan_file only a regular file of a sane size
 # ---------------------------------------------------------------------------
 @pytest.mark.parametrize("parameters, words", [
     ({"sampling_time": 1e-4}, ("preview_horizon", "sampling_time", "1000")),
     ({"sampling_time": 1e-3, "preview_horizon": 1.5, "control_horizon": 1.2}, ("preview_horizon", "1500")),
-    ({"n_steps": 2**31 - 1}, ("n_steps", str(fmu_inputs.MAX_PLAN_STEPS))),
+    ({"n_steps": 2**31 - 1}, ("n_steps", str(ports.MAX_PLAN_STEPS))),
 ])
 def test_unbounded_sizes_fail_initialization_at_once_naming_the_parameter_and_the_limit(
         md, unzipped, parameters, words):
@@ -409,7 +404,7 @@ def test_unbounded_sizes_fail_initialization_at_once_naming_the_parameter_and_th
 
 def test_the_longest_accepted_plan_initializes_and_steps(md, unzipped):
     host = Host(md, unzipped, "long")
-    host.initialize(n_steps=fmu_inputs.MAX_PLAN_STEPS)
+    host.initialize(n_steps=ports.MAX_PLAN_STEPS)
     for k in range(3):
         host.fmu.doStep(k * DELTA, DELTA)
     assert host.read()["qp_status"] == 0
@@ -436,12 +431,12 @@ def test_a_plan_file_that_is_a_fifo_is_refused_without_blocking(md, unzipped, tm
 def test_plan_files_beyond_the_size_limits_are_refused(md, unzipped, tmp_path):
     big = tmp_path / "big.json"
     with open(big, "wb") as f:
-        f.truncate(fmu_inputs.MAX_PLAN_FILE_BYTES + 1)  # sparse: nothing is written
+        f.truncate(ports.MAX_PLAN_FILE_BYTES + 1)  # sparse: nothing is written
     host = Host(md, unzipped, "big")
     _expect_failed_initialization(host, "plan_file", "bytes", plan_file=str(big))
     host.free()
     many = tmp_path / "many.json"
-    n = fmu_inputs.MAX_PLAN_STEPS + 1
+    n = ports.MAX_PLAN_STEPS + 1
     many.write_text(json.dumps([{"x": 0.1 * i, "y": 0.1 if i % 2 else -0.1, "foot": "left" if i % 2 else "right"}
                                 for i in range(n)]))
     host = Host(md, unzipped, "many")
