@@ -209,6 +209,16 @@ class FMUComponent:
         return self.messages[-1][1] if self.messages else "the FMU logged no message"
 
     # -- variables ---------------------------------------------------------------------
+    def names(self, causality: str) -> tuple[str, ...]:
+        """The variables of a causality ("parameter", "input", "output") in the model description's
+        order: the interface as this FMU declares it."""
+        return tuple(v.name for v in self.md.modelVariables if v.causality == causality)
+
+    @property
+    def obstacle_inputs(self) -> int:
+        """How many obstacles the FMU takes (its ``obstacleN_active`` inputs)."""
+        return sum(1 for n in self.names("input") if re.fullmatch(r"obstacle\d+_active", n))
+
     def _var(self, name: str):
         try:
             return self.variables[name]

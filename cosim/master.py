@@ -8,7 +8,8 @@ Every ``sampling_time`` (the FMU's communication step, 0.01 s):
 3. ``doStep(t_k, h)``: the FMU returns the references for ``t_k + h``;
 4. the plant advances one period tracking them (whole-body control + DART).
 
-Signals are exchanged by the FMU's variable names (docs/fmu.md).
+Signals are exchanged by the FMU's variable names, read from its model description
+(docs/fmu.md).
 
 ZMP feedback (``zmp_feedback``): the measured CoM position and velocity always
 close the loop (the DCM, hence every feasibility check, comes from the
@@ -29,81 +30,37 @@ position and velocity): with ``g < 1`` the generator gets
 fraction of the tracking error), so the stiff whole-body controller keeps
 resisting a push instead of following it. Measured with the velocity plant on
 push_recovery with the paper's push scaled by s: g = 1 survives s = 0.5 and
-falls from 0.6; g = 0.2 survives s = 0.8 and falls from 0.85, in both modes. Three
-separate pieces, as in fmpy's own master: the scenario's inputs
-(:mod:`cosim.scenario`), the :class:`Recorder`, and the stepping loop
-:func:`run_cosim`.
+falls from 0.6; g = 0.2 survives s = 0.8 and falls from 0.85, in both modes.
+
+Separate pieces, as in fmpy's own master: the scenario resolved once for the robot
+(:func:`cosim.resolve.resolve`), the loop's :class:`LoopSettings`, the stepping loop
+(:func:`run_cosim`, which only exchanges signals) and the observers that record the run
+(:mod:`cosim.observers`: the log, the touch-downs, the joint limits, and any the caller adds).
 """
 
 from __future__ import annotations
 
-import json
-import math
 import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable
-
-import numpy as np
+from typing import Any, Callable, Sequence
 
 from ismpc_core import FootstepPlan, ISMPCParams
 
 from .fmu_host import FMUComponent, ensure_fmu
 from .id_wbc import IDGains
+from .observers import Footstep, FootstepLog, JointLimitMonitor, Observer, Recorder
 from .plant import HRP4Plant, Measurement, PlantConfig, PlantEvent, TaskReferences
+from .resolve import ObstacleSpec, ResolvedScenario, resolve
 from .scenario import Scenario
 
-#: FMU outputs the master reads every step.
-OUTPUTS: tuple[str, ...] = tuple(
-    [f"com_ref_{a}" for a in ("x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az")]
-    + ["zmp_ref_x", "zmp_ref_y"]
-    + [f"{f}foot_ref_{a}" for f in "lr" for a in ("x", "y", "z", "yaw", "vx", "vy", "vz")]
-    + ["support_foot", "phase", "step_index", "next_footstep_x", "next_footstep_y", "dcm_x", "dcm_y",
-       "region_count", "feasible_count", "selected_region", "selected_region_kind",
-       "feas_xu_min", "feas_xu_max", "feas_yu_min", "feas_yu_max", "feas_margin", "qp_status", "solve_time",
-       "fallback_qp", "zmp_box_growth_x", "zmp_box_growth_y", "used_region_kind", "touchdown_time",
-       "timing_adapted"]
-)
-N_OBSTACLE_INPUTS = 4
+#: builds the plant of a run: ``(config, obstacles) -> plant`` with HRP4Plant's public API
+PlantFactory = Callable[[PlantConfig, Sequence[ObstacleSpec]], Any]
 
 
 class CosimError(RuntimeError):
     """The run could not go on for a reason the user can fix; the message says which."""
-
-
-class Recorder:
-    """Column store of the run: one row per sample, written as ``log.csv``."""
-
-    def __init__(self) -> None:
-        self.columns: dict[str, list[float]] = {}
-
-    def add(self, row: dict[str, float]) -> None:
-        for k, v in row.items():
-            self.columns.setdefault(k, []).append(float(v))
-
-    def array(self, name: str) -> np.ndarray:
-        return np.asarray(self.columns.get(name, []), dtype=float)
-
-    def __len__(self) -> int:
-        return len(next(iter(self.columns.values()), []))
-
-    def write_csv(self, path: Path) -> None:
-        names = list(self.columns)
-        data = np.column_stack([self.columns[n] for n in names]) if names else np.zeros((0, 0))
-        np.savetxt(path, data, delimiter=",", header=",".join(names), comments="", fmt="%.9g")
-
-
-@dataclass
-class Footstep:
-    t: float  # touch-down time [s]
-    x: float  # commanded footstep [m]
-    y: float
-    foot: str
-    region_kind: int  # code of the sub-region in the QP at touch-down (KIND_CODES; selected or fallback's)
-    fallback_qp: int  # 0 the paper's QP gave it, 1 / 2 a fallback QP (sole / relaxed, docs/fmu.md)
-    measured: tuple[float, float]  # where the plant's sole actually is [m]
-    adapted: bool = False  # its single support was shortened by the step-timing adaptation
 
 
 @dataclass
@@ -114,7 +71,7 @@ class CosimRun:
     mode: str
     params: ISMPCParams
     plan: FootstepPlan
-    obstacles: list[tuple[tuple[float, float], tuple[float, float, float]]]
+    obstacles: list[ObstacleSpec]
     log: Recorder
     events: list[PlantEvent]
     footsteps: list[Footstep]
@@ -127,6 +84,27 @@ class CosimRun:
     plant_s: float  # wall time inside the plant [s]
     fmu_path: Path
     extra: dict[str, Any] = field(default_factory=dict)
+    resolved: ResolvedScenario | None = None
+
+
+@dataclass(frozen=True)
+class LoopSettings:
+    """How the loop runs: its length and step, the feedback it gives the FMU, when it stops."""
+
+    duration_s: float  # simulated time [s]
+    sampling_time_s: float  # the FMU's communication step = one MPC sample [s]
+    zmp_feedback: str = "reference"  # "reference" (the previous ZMP reference) or "measured"
+    com_feedback_gain: float = 1.0  # g in ref + g (measured - ref) for the CoM position and velocity
+    stop_on_fall: bool = True
+    fall_grace_s: float = 0.5  # simulated time after a fall before stopping [s]
+
+    def __post_init__(self) -> None:
+        if self.zmp_feedback not in ("reference", "measured"):
+            raise ValueError(f"zmp_feedback: must be 'reference' or 'measured', got {self.zmp_feedback!r}")
+
+    @property
+    def samples(self) -> int:
+        return int(round(self.duration_s / self.sampling_time_s))
 
 
 def plant_config_of(settings: dict[str, Any]) -> PlantConfig:
@@ -145,11 +123,27 @@ def measurement_inputs(m: Measurement) -> dict[str, float]:
     }  # fmt: skip
 
 
-def obstacle_inputs(obstacles) -> dict[str, Any]:
-    if len(obstacles) > N_OBSTACLE_INPUTS:
-        raise ValueError(f"at most {N_OBSTACLE_INPUTS} obstacles (the FMU's inputs), got {len(obstacles)}")
+def feedback(m: Measurement, prev: dict[str, float] | None, settings: LoopSettings) -> dict[str, float]:
+    """The FMU's measured-state inputs of a sample: the plant's measurement, with the ZMP and the
+    CoM shaped as ``settings`` say (see the module docstring) once there is a previous sample."""
+    inputs = measurement_inputs(m)
+    if prev is None:
+        return inputs
+    if settings.zmp_feedback == "reference":
+        inputs["zmp_x"], inputs["zmp_y"] = prev["zmp_ref_x"], prev["zmp_ref_y"]
+    g = settings.com_feedback_gain
+    if g != 1.0:
+        for a in ("x", "y", "vx", "vy"):
+            inputs[f"com_{a}"] = prev[f"com_ref_{a}"] + g * (inputs[f"com_{a}"] - prev[f"com_ref_{a}"])
+    return inputs
+
+
+def obstacle_inputs(obstacles: Sequence[ObstacleSpec], n_inputs: int) -> dict[str, Any]:
+    """The FMU's ``obstacleN_*`` inputs for the boxes (N = 1 .. ``n_inputs``; the rest inactive)."""
+    if len(obstacles) > n_inputs:
+        raise ValueError(f"at most {n_inputs} obstacles (the FMU's inputs), got {len(obstacles)}")
     vals: dict[str, Any] = {}
-    for i in range(N_OBSTACLE_INPUTS):
+    for i in range(n_inputs):
         n = i + 1
         if i < len(obstacles):
             (cx, cy), (sx, sy, _) = obstacles[i]
@@ -173,26 +167,6 @@ def references(out: dict[str, float]) -> TaskReferences:
     )  # fmt: skip
 
 
-def fmu_parameters(scenario: Scenario, mode: str, m0: Measurement, plan_file: str) -> dict[str, Any]:
-    """FMU parameters: the scenario's walk and [params]; the initial feet and, unless the scenario
-    sets it, the CoM height from the plant's initial measurement."""
-    p: dict[str, Any] = {
-        "nonconvex": mode == "nonconvex",
-        "com_height": float(m0.com_pos[2]),
-        "initial_left_foot_x": float(m0.lfoot_pos[0]), "initial_left_foot_y": float(m0.lfoot_pos[1]),
-        "initial_right_foot_x": float(m0.rfoot_pos[0]), "initial_right_foot_y": float(m0.rfoot_pos[1]),
-        "stride_x": scenario.stride_x, "stride_y": scenario.stride_y, "n_steps": scenario.n_steps,
-        "first_swing_right": scenario.first_swing == "right", "plan_file": plan_file,
-    }  # fmt: skip
-    p.update(scenario.params)
-    return p
-
-
-def _ismpc_params(fmu_params: dict[str, Any]) -> ISMPCParams:
-    names = set(ISMPCParams.__dataclass_fields__)
-    return ISMPCParams(**{k: v for k, v in fmu_params.items() if k in names})
-
-
 def run_cosim(
     scenario: Scenario,
     mode: str | None = None,
@@ -203,86 +177,73 @@ def run_cosim(
     fall_grace_s: float = 0.5,
     zmp_feedback: str = "reference",
     com_feedback_gain: float = 1.0,
+    plant_factory: PlantFactory | None = None,
+    observers: Sequence[Observer] = (),
 ) -> CosimRun:
     """Co-simulate ``scenario`` (``mode`` overrides the scenario's) and return the run.
 
-    ``progress(t, duration)`` is called every sample. After a fall the run
-    goes on for ``fall_grace_s`` (to show it) and stops if ``stop_on_fall``.
+    ``progress(t, duration)`` is called every sample. After a fall the run goes on for
+    ``fall_grace_s`` (to show it) and stops if ``stop_on_fall``. ``plant_factory(config,
+    obstacles)`` builds the plant (default: :class:`HRP4Plant`); ``observers`` get
+    ``step_finished(t, plant, measurement, outputs)`` every sample after the built-in ones, and
+    ``finished(run)`` at the end if they have it (:mod:`cosim.observers`).
     """
     if zmp_feedback not in ("reference", "measured"):
         raise ValueError(f"zmp_feedback: must be 'reference' or 'measured', got {zmp_feedback!r}")
     sc = scenario.with_mode(mode)
-    mode = sc.mode
+    make_plant = plant_factory if plant_factory is not None else HRP4Plant
     fmu_file = ensure_fmu(fmu_path)
     wall0 = time.perf_counter()
     if plant_config is None:
         plant_config = plant_config_of(sc.plant)
-    plant = HRP4Plant(plant_config, obstacles=())  # obstacles placed below, once resolved
+    plant = make_plant(plant_config, ())
     m0 = plant.measure()
+    rs = resolve(sc, (tuple(m0.lfoot_pos[:2]), tuple(m0.rfoot_pos[:2])), com_height=float(m0.com_pos[2]))
+    if rs.obstacles:  # the boxes' places follow the plan, which starts from the plant's feet
+        plant = make_plant(plant_config, rs.obstacles)
+        m0 = plant.measure()
+    settings = LoopSettings(sc.duration, rs.params.sampling_time, zmp_feedback, com_feedback_gain, stop_on_fall,
+                            fall_grace_s)
     with tempfile.TemporaryDirectory(prefix="ismpc_cosim_") as tmp:
-        plan_file = ""
-        if sc.footsteps is not None:
-            plan_file = str(Path(tmp) / "plan.json")
-            Path(plan_file).write_text(json.dumps(
-                {"footsteps": [{"x": x, "y": y, "foot": f} for x, y, f in sc.footsteps],
-                 "left_foot": [float(m0.lfoot_pos[0]), float(m0.lfoot_pos[1])],
-                 "right_foot": [float(m0.rfoot_pos[0]), float(m0.rfoot_pos[1])]}))
-        params_fmu = fmu_parameters(sc, mode, m0, plan_file)
-        gp = _ismpc_params(params_fmu)
-        plan = sc.plan(gp, tuple(m0.lfoot_pos[:2]), tuple(m0.rfoot_pos[:2]))
-        obstacles = [(ob.resolved_center(plan), ob.size) for ob in sc.obstacles]
-        if obstacles:
-            plant = HRP4Plant(plant_config, obstacles=obstacles)
-            m0 = plant.measure()
-        fmu = FMUComponent(fmu_file, instance_name=f"ismpc_{sc.name}_{mode}")
+        fmu = FMUComponent(fmu_file, instance_name=f"ismpc_{sc.name}_{rs.mode}")
         try:
-            fmu.set(params_fmu)
+            fmu.set({**rs.fmu_parameters, "plan_file": rs.plan_file(Path(tmp))})
             fmu.initialize(0.0)
-            fmu.watch(OUTPUTS)
-            fmu.set(obstacle_inputs(obstacles))
-            return _loop(sc, mode, gp, plan, obstacles, plant, fmu, m0, progress, stop_on_fall, fall_grace_s,
-                         wall0, fmu_file, zmp_feedback, com_feedback_gain)
+            fmu.watch(fmu.names("output"))
+            fmu.set(obstacle_inputs(rs.obstacles, fmu.obstacle_inputs))
+            return _loop(rs, settings, plant, fmu, m0, progress, observers, wall0, Path(fmu_file))
         finally:
             fmu.close()
 
 
-def _loop(sc, mode, gp, plan, obstacles, plant, fmu, m, progress, stop_on_fall, fall_grace_s, wall0, fmu_file,
-          zmp_feedback, com_feedback_gain):
-    h = gp.sampling_time
-    eta = gp.eta
-    n = int(round(sc.duration / h))
-    pushes = {}
-    for pu in sc.pushes:
+def _loop(rs: ResolvedScenario, settings: LoopSettings, plant: Any, fmu: FMUComponent, m: Measurement,
+          progress: Callable[[float, float], None] | None, extra_observers: Sequence[Observer], wall0: float,
+          fmu_file: Path) -> CosimRun:
+    h, n = settings.sampling_time_s, settings.samples
+    pushes: dict[int, list] = {}
+    for pu in rs.pushes:
         pushes.setdefault(int(round(pu.time / h)), []).append(pu)
+    log, steps, joints = Recorder(m, h, rs.params.eta), FootstepLog(m, h), JointLimitMonitor()
+    observers = (log, steps, joints, *extra_observers)
     setup_s = time.perf_counter() - wall0
     loop0 = time.perf_counter()
-    log = Recorder()
-    footsteps: list[Footstep] = []
     fmu_s = plant_s = 0.0
     prev: dict[str, float] | None = None
     fall_time = None
     stop_at = n
-    joint_limit = (0.0, "", None)  # largest joint-limit excess [rad], its DoF, when [s]
     for k in range(n):
         if k >= stop_at:
             break
         t = k * h
         for pu in pushes.get(k, ()):
             plant.apply_push(pu.force, pu.duration, pu.body)
-        inputs = measurement_inputs(m)
-        if zmp_feedback == "reference" and prev is not None:
-            inputs["zmp_x"], inputs["zmp_y"] = prev["zmp_ref_x"], prev["zmp_ref_y"]
-        if com_feedback_gain != 1.0 and prev is not None:
-            g = com_feedback_gain
-            for a in ("x", "y", "vx", "vy"):
-                inputs[f"com_{a}"] = prev[f"com_ref_{a}"] + g * (inputs[f"com_{a}"] - prev[f"com_ref_{a}"])
-        fmu.set(inputs)
+        fmu.set(feedback(m, prev, settings))
         t0 = time.perf_counter()
         fmu.do_step(t, h)
         out = fmu.outputs()
         t1 = time.perf_counter()
         try:
-            m_next = plant.step(references(out))
+            m = plant.step(references(out))
         except (RuntimeError, ValueError) as e:
             if plant.fallen:
                 break  # after a fall the plant may diverge or reject references: the run ends here
@@ -294,58 +255,26 @@ def _loop(sc, mode, gp, plan, obstacles, plant, fmu, m, progress, stop_on_fall, 
             raise
         plant_s += time.perf_counter() - t1
         fmu_s += t1 - t0
-        if not plant.fallen:  # (until a fall, like the obstacle clearance)
-            excess, dof = plant.joint_limit_violation()
-            if excess > joint_limit[0]:
-                joint_limit = (excess, dof, t + h)
-        if prev is not None and prev["phase"] == 1 and out["phase"] == 0:  # a touch-down at t
-            swing = "right" if prev["support_foot"] == 1 else "left"
-            meas = m.rfoot_pos if swing == "right" else m.lfoot_pos
-            footsteps.append(Footstep(t, prev["next_footstep_x"], prev["next_footstep_y"], swing,
-                                      int(prev["used_region_kind"]), int(prev["fallback_qp"]),
-                                      (float(meas[0]), float(meas[1])), prev["timing_adapted"] == 1))
-        log.add({"t": t, **_measured_row(m), **out, **dcm_prediction_error(m_next, out, eta)})
+        for ob in observers:
+            ob.step_finished(t + h, plant, m, out)
         prev = out
-        m = m_next
         if progress is not None:
-            progress(t + h, sc.duration)
+            progress(t + h, settings.duration_s)
         if plant.fallen and fall_time is None:
             fall_time = next((e.time for e in plant.events if e.kind == "fall"), t + h)
-            if stop_on_fall:
-                stop_at = min(n, k + 1 + int(round(fall_grace_s / h)))
+            if settings.stop_on_fall:
+                stop_at = min(n, k + 1 + int(round(settings.fall_grace_s / h)))
     wall = time.perf_counter() - loop0
     if fall_time is None and plant.fallen:  # the plant stopped the run (diverged) as it recorded the fall
         fall_time = next((e.time for e in plant.events if e.kind == "fall"), len(log) * h)
     fell = fall_time is not None
-    return CosimRun(sc, mode, gp, plan, obstacles, log, list(plant.events), footsteps,
-                    completed=(not fell) and len(log) == n, fell=fell, fall_time=fall_time,
-                    extra={"zmp_feedback": zmp_feedback, "controller": plant.config.controller, "mass": plant.mass,
-                           "joint_limit_violation": joint_limit},
-                    wall_s=wall, setup_s=setup_s, fmu_s=fmu_s, plant_s=plant_s, fmu_path=Path(fmu_file))
-
-
-
-def dcm_prediction_error(m_next: Measurement, out: dict[str, float], eta: float) -> dict[str, float]:
-    """How far the plant's DCM x_u = c + c_dot / eta at the end of a sample is from the gait
-    generator's LIP prediction for it (its CoM references, integrated one sample from the measured
-    state) [m]: the plant-model mismatch of that sample (a push shows up here too)."""
-    return {
-        f"dcm_err_{a}": float(m_next.com_pos[i] + m_next.com_vel[i] / eta - out[f"com_ref_{a}"] - out[f"com_ref_v{a}"] / eta)
-        for i, a in enumerate("xy")
-    }
-
-
-def _measured_row(m: Measurement) -> dict[str, float]:
-    return {
-        "com_x": m.com_pos[0], "com_y": m.com_pos[1], "com_z": m.com_pos[2],
-        "com_vx": m.com_vel[0], "com_vy": m.com_vel[1],
-        "zmp_x": m.zmp[0], "zmp_y": m.zmp[1],
-        "lfoot_x": m.lfoot_pos[0], "lfoot_y": m.lfoot_pos[1], "lfoot_z": m.lfoot_pos[2],
-        "rfoot_x": m.rfoot_pos[0], "rfoot_y": m.rfoot_pos[1], "rfoot_z": m.rfoot_pos[2],
-        "contact_left": float(m.contact_left), "contact_right": float(m.contact_right),
-        "base_z": m.base_pos[2],
-    }  # fmt: skip
-
-
-def finite_or_none(x: float | None) -> float | None:
-    return None if x is None or not math.isfinite(x) else float(x)
+    run = CosimRun(rs.scenario, rs.mode, rs.params, rs.plan, list(rs.obstacles), log, list(plant.events),
+                   steps.footsteps, completed=(not fell) and len(log) == n, fell=fell, fall_time=fall_time,
+                   extra={"zmp_feedback": settings.zmp_feedback, "controller": plant.config.controller,
+                          "mass": plant.mass, "joint_limit_violation": joints.worst},
+                   wall_s=wall, setup_s=setup_s, fmu_s=fmu_s, plant_s=plant_s, fmu_path=fmu_file, resolved=rs)
+    for ob in extra_observers:
+        finished = getattr(ob, "finished", None)
+        if finished is not None:
+            finished(run)
+    return run

@@ -42,34 +42,16 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from fmu_src import nonconvex_ismpc_fmu_ports as ports
+from fmu_src.nonconvex_ismpc_fmu_ports import Port
 from ismpc_core import FootstepPlan, ISMPCParams
 
 from . import CONTROLLERS
 
-#: FMU parameters a scenario may override, with their types (docs/fmu.md).
-FMU_PARAMETERS: dict[str, type] = {
-    **{
-        name: float
-        for name in (
-            "com_height gravity footprint_x footprint_y sampling_time control_horizon preview_horizon "
-            "step_duration double_support_duration kar_x kar_y lateral_displacement crossing_x crossing_y "
-            "foot_length foot_width obstacle_margin footstep_weight step_height stride_x stride_y "
-            "initial_left_foot_x initial_left_foot_y initial_right_foot_x initial_right_foot_y "
-            "initial_double_support_duration min_region_size fallback_slack_weight crossing_offset_y "
-            "zmp_centering_weight swing_max_speed min_single_support timing_margin"
-        ).split()
-    },
-    "n_steps": int,
-    "nonconvex": bool,
-    "first_swing_right": bool,
-    "fallback_use_sole": bool,
-    "timing_adaptation": bool,
-    "plan_file": str,
-    "tail": str,
-    "crossing_swing": str,
-    "crossing_regions": bool,
-    "qp_solver": str,
-}
+#: the FMU parameters a scenario's [params] may set: the FMU's interface (docs/fmu.md, Variables)
+FMU_PARAMETERS: dict[str, Port] = {p.name: p for p in ports.PARAMETERS}
+#: set through the scenario's mode and [walk] (and the plant's feet), not [params]
+_NOT_IN_PARAMS = ("nonconvex", "stride_x", "stride_y", "n_steps", "first_swing_right", "plan_file")
 
 
 class ScenarioError(ValueError):
@@ -135,9 +117,8 @@ class Scenario:
                            "plant": {**self.plant, **(plant or {})}})
 
     def ismpc_params(self) -> ISMPCParams:
-        """The gait generator's parameters implied by ``[params]`` (for timing and plots)."""
-        names = {f for f in ISMPCParams.__dataclass_fields__}
-        return ISMPCParams(**{k: v for k, v in self.params.items() if k in names})
+        """The gait generator's parameters implied by ``[params]`` (the FMU's conversion)."""
+        return ISMPCParams(**ports.ismpc_values(self.params))
 
     def plan(self, params: ISMPCParams, left_foot, right_foot) -> FootstepPlan:
         if self.footsteps is not None:
@@ -181,6 +162,30 @@ def _foot(key: str, v: Any) -> str:
     return v
 
 
+def _param(key: str, v: Any) -> Any:
+    """A [params] value checked against the FMU's parameter of that name: its type and range."""
+    port = FMU_PARAMETERS.get(key)
+    if port is None:
+        raise ScenarioError(f"params.{key}: unknown FMU parameter (see docs/fmu.md, Variables)")
+    where = f"params.{key}"
+    if port.type is float:
+        v = _num(where, v)
+    elif port.type is int:
+        if isinstance(v, bool) or not isinstance(v, int):
+            raise ScenarioError(f"{where}: expected an integer, got {v!r}")
+    elif port.type is bool:
+        if not isinstance(v, bool):
+            raise ScenarioError(f"{where}: expected true or false, got {v!r}")
+    elif not isinstance(v, str):
+        raise ScenarioError(f"{where}: expected a string, got {v!r}")
+    r = port.range
+    if r is not None and not r.lo <= v <= r.hi:
+        unit = f" {port.unit}" if port.unit not in ("", "1") else ""
+        raise ScenarioError(f"{where}: {v!r}{unit} is outside the FMU's accepted range [{r.lo:g}, {r.hi:g}]{unit} "
+                            f"({r.why}; docs/fmu.md, Limits)")
+    return v
+
+
 def _phase_start(plan: FootstepPlan, step: int, phase: str) -> float:
     if not 1 <= step <= plan.n_steps:
         raise ScenarioError(f"push.at_step: must be in 1..{plan.n_steps} (the plan's steps), got {step}")
@@ -212,26 +217,8 @@ def parse_scenario(doc: dict, name: str) -> Scenario:
     params = doc.get("params", {})
     if not isinstance(params, dict):
         raise ScenarioError("params: expected a table")
-    clean_params: dict[str, Any] = {}
-    for k, v in params.items():
-        if k not in FMU_PARAMETERS:
-            raise ScenarioError(f"params.{k}: unknown FMU parameter (see docs/fmu.md)")
-        t = FMU_PARAMETERS[k]
-        if t is float:
-            clean_params[k] = _num(f"params.{k}", v)
-        elif t is int:
-            if isinstance(v, bool) or not isinstance(v, int):
-                raise ScenarioError(f"params.{k}: expected an integer, got {v!r}")
-            clean_params[k] = v
-        elif t is bool:
-            if not isinstance(v, bool):
-                raise ScenarioError(f"params.{k}: expected true or false, got {v!r}")
-            clean_params[k] = v
-        else:
-            if not isinstance(v, str):
-                raise ScenarioError(f"params.{k}: expected a string, got {v!r}")
-            clean_params[k] = v
-    for k in ("nonconvex", "stride_x", "stride_y", "n_steps", "first_swing_right", "plan_file"):
+    clean_params = {k: _param(k, v) for k, v in params.items()}
+    for k in _NOT_IN_PARAMS:
         if k in clean_params:
             raise ScenarioError(f"params.{k}: set it through 'mode' / the [walk] table, not [params]")
 

@@ -18,13 +18,13 @@ from typing import Any
 
 import numpy as np
 
-from ismpc_core import ISMPC, KIND_CODES, Obstacle
+from fmu_src.nonconvex_ismpc_fmu_ports import FallbackQP, QPStatus, RegionKind
+from ismpc_core import ISMPC, Obstacle
 from ismpc_core.controller import Iteration
 from ismpc_core.zmp_constraint import centre_rows
 
 from .master import CosimRun
 
-KIND_NAMES = {v: k for k, v in KIND_CODES.items()}
 LOW_FOOT_MARGIN = 0.01  # m
 
 
@@ -35,10 +35,6 @@ def _rect_distance(c1, s1, c2, s2) -> float:
     if gx < 0 and gy < 0:
         return max(gx, gy)
     return math.hypot(max(gx, 0.0), max(gy, 0.0))
-
-
-#: fallback_qp codes (docs/fmu.md): which QP gave the references
-QP_NAMES = {0: "nominal", 1: "sole", 2: "relaxed"}
 
 
 def min_obstacle_clearance(run: CosimRun) -> float | None:
@@ -109,11 +105,11 @@ def summarize(run: CosimRun) -> dict[str, Any]:
     log = run.log
     t = log.array("t")
     status = log.array("qp_status")
-    bad = np.flatnonzero(status != 0)
+    bad = np.flatnonzero(status != QPStatus.optimal)
     ms = 1e3 * log.array("solve_time")
     sim_s = float(len(t) * run.params.sampling_time)
     n = max(len(t), 1)
-    kinds = [KIND_NAMES.get(f.region_kind, "piece") for f in run.footsteps]
+    kinds = [RegionKind(f.region_kind).name for f in run.footsteps]
     return {
         "scenario": run.scenario.name,
         "mode": run.mode,
@@ -124,13 +120,13 @@ def summarize(run: CosimRun) -> dict[str, Any]:
         "fall_time": run.fall_time,
         "qp_infeasible_count": int(len(bad)),
         "first_infeasible_time": float(t[bad[0]]) if len(bad) else None,
-        "fallback_samples": {name: int(np.sum(log.array("fallback_qp") == code))
-                             for code, name in QP_NAMES.items() if code},
+        "fallback_samples": {qp.name: int(np.sum(log.array("fallback_qp") == qp))
+                             for qp in FallbackQP if qp != FallbackQP.none},
         "max_zmp_box_growth": [float(np.max(log.array(f"zmp_box_growth_{a}"), initial=0.0)) for a in "xy"],
         "steps_taken": len(run.footsteps),
         "footsteps": [
             {"t": round(f.t, 3), "x": round(f.x, 4), "y": round(f.y, 4), "foot": f.foot, "region_kind": k,
-             "qp": QP_NAMES[f.fallback_qp], "measured_x": round(f.measured[0], 4),
+             "qp": FallbackQP(f.fallback_qp).name, "measured_x": round(f.measured[0], 4),
              "measured_y": round(f.measured[1], 4), "timing_adapted": f.adapted}
             for f, k in zip(run.footsteps, kinds)
         ],
@@ -172,19 +168,15 @@ def landed_vector(run: CosimRun, k: int) -> np.ndarray:
 def mpc_view(run: CosimRun, k: int) -> Iteration:
     """Decomposition, F^k of every sub-region and the selection at sample ``k``."""
     mpc = ISMPC(run.params, run.plan, mode=run.mode)
-    st = mpc.state
-    st.k = k
-    st.landed = landed_vector(run, k)
-    log = run.log
-    c = log.columns
+    c = run.log.columns
+    shift, adapted, feet = 0.0, -1, None
     if k > 0 and run.params.timing_adaptation:  # the plan's clock as the FMU had it (its swing clock
-        st.clock_shift = float(clock_shifts(run)[k])  # is not logged: the reach cut uses the plan's)
+        shift = float(clock_shifts(run)[k])  # is not logged: the reach cut uses the plan's)
         if c["timing_adapted"][k - 1] == 1:
-            st.adapted_step = st.timing_step = int(c["step_index"][k - 1]) - 1
+            adapted = int(c["step_index"][k - 1]) - 1
     if k > 0:  # the generator's feet references at t_k are its outputs of the previous sample
-        for f in ("l", "r"):
-            st.feet_pos["left" if f == "l" else "right"] = np.array(
-                [c[f"{f}foot_ref_x"][k - 1], c[f"{f}foot_ref_y"][k - 1], c[f"{f}foot_ref_z"][k - 1]])
+        feet = {side: [c[f"{f}foot_ref_{a}"][k - 1] for a in "xyz"] for f, side in (("l", "left"), ("r", "right"))}
+    mpc.replay_at(k, landed_vector(run, k), feet, clock_shift=shift, adapted_step=adapted)
     com = [c["com_x"][k], c["com_y"][k], c["com_z"][k]]
     vel = [c["com_vx"][k], c["com_vy"][k], 0.0]
     if run.extra.get("zmp_feedback", "reference") == "reference" and k > 0:

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from enum import IntEnum
-from typing import Any
+from typing import Any, Mapping
 
 if __name__ == "nonconvex_ismpc_fmu_ports":  # inside the FMU: resources/ holds the library renamed
     from nonconvex_ismpc_core import KIND_CODES, ISMPCParams
@@ -319,6 +319,16 @@ UNITS: dict[str, dict[str, str]] = {
     "rad": {"rad": "1"},
     "1": {},
 }
+
+
+_ISMPC_PORTS = tuple(p for p in PARAMETERS if p.ismpc)
+
+
+def ismpc_values(values: Mapping[str, Any]) -> dict[str, Any]:
+    """The ISMPCParams fields among FMU parameter ``values``, converted to their types (a field
+    missing from ``values``: the library's default). ``ISMPCParams(**ismpc_values(p))`` is the
+    FMU's conversion; a host that needs the same ISMPCParams calls it too."""
+    return {p.name: p.type(values[p.name]) if p.name in values else p.start for p in _ISMPC_PORTS}
 
 
 def _check_ports() -> None:

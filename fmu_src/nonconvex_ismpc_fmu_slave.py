@@ -85,13 +85,9 @@ class Context:
 # ---------------------------------------------------------------------------
 # Pure functions: parameters -> library objects, inputs -> MPC arguments, MPC output -> outputs
 # ---------------------------------------------------------------------------
-#: the parameters that are ISMPCParams fields, with their types
-_ISMPC_FIELDS = tuple((port.name, port.type) for port in PARAMETERS if port.ismpc)
-
-
 def ismpc_params(p: dict[str, Any]) -> ISMPCParams:
     """ISMPCParams from the FMU parameters (its ValueError names the field = the FMU parameter)."""
-    return ISMPCParams(**{name: kind(p[name]) for name, kind in _ISMPC_FIELDS})
+    return ISMPCParams(**ports.ismpc_values(p))
 
 
 def initial_feet(p: dict[str, Any]) -> tuple[tuple[float, float], tuple[float, float]]:

@@ -32,11 +32,7 @@ from __future__ import annotations
 import copy
 import math
 import time
-from typing import Literal, Sequence
-
-#: extra ZMP-box growth of the sole fallback beyond the closed-form minimum, so that the
-#: fallback plan does not start exactly on the boundary of the grown F^k [m]
-SOLE_GROWTH_MARGIN = 1.0e-3
+from typing import Literal, Mapping, Sequence
 
 import numpy as np
 
@@ -54,6 +50,10 @@ from .timing_search import StepTimingSearch, adapted_route
 from .iteration import ControllerState, Iteration, MPCOutput  # noqa: F401  (re-exported)
 
 Mode = Literal["standard", "nonconvex"]
+
+#: extra ZMP-box growth of the sole fallback beyond the closed-form minimum, so that the
+#: fallback plan does not start exactly on the boundary of the grown F^k [m]
+SOLE_GROWTH_MARGIN = 1.0e-3
 
 #: the swing foot's horizontal speed is capped at this multiple of ``swing_max_speed``
 SPEED_CAP_FACTOR = 2.5
@@ -125,6 +125,32 @@ class ISMPC(StepTimingSearch):
     @property
     def time(self) -> float:
         return self.state.k * self.params.sampling_time
+
+    def replay_at(
+        self,
+        k: int,
+        landed: np.ndarray,
+        feet_pos: Mapping[str, Sequence[float]] | None = None,
+        clock_shift: float = 0.0,
+        adapted_step: int = -1,
+    ) -> None:
+        """Put the controller at sample ``k`` as a logged run had it, so that :meth:`prepare`
+        rebuilds that sample's iteration (decomposition, F^k, selection) from the logged
+        measurements: the footstep vectors ``landed`` (2, n_p) [m] (candidates, the landed ones
+        replaced), the feet references ``{"left": (3,), "right": (3,)}`` at ``t_k`` [m] (None:
+        the initial feet), the plan clock's lead ``clock_shift`` [s] and the step last shortened by
+        the timing adaptation (0-based; -1: none). Everything else starts afresh (no warm start,
+        no swing memory): a replay of the selection, not of the QP's iterates."""
+        st = self.initial_state()
+        landed = np.asarray(landed, dtype=float)
+        if landed.shape != st.landed.shape:
+            raise ValueError(f"landed: expected shape {st.landed.shape} (x, y rows of the plan's footsteps), "
+                             f"got {landed.shape}")
+        st.k, st.landed, st.clock_shift = int(k), landed.copy(), float(clock_shift)
+        st.adapted_step = st.timing_step = int(adapted_step)
+        for foot, pos in (feet_pos or {}).items():
+            st.feet_pos[foot] = np.array(pos, dtype=float)
+        self.state = st
 
     # -- helpers -----------------------------------------------------------
     def _decision(self, n: int, t_k: float) -> np.ndarray:

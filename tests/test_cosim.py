@@ -18,6 +18,7 @@ from cosim.cli import main as cli_main
 from cosim.master import run_cosim
 from cosim.scenario import load_scenario
 from cosim.summary import summarize
+from fmu_src.nonconvex_ismpc_fmu_ports import FallbackQP
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -218,7 +219,7 @@ def test_reduced_push_torque_plant_nonconvex_recovers_with_a_crossing_step(fmu):
     s = _summary(fmu, "push_recovery", "nonconvex", MECHANISM_SCALE, "torque")
     assert s["completed"] and not s["fell"] and s["qp_infeasible_count"] == 0
     assert s["joint_limit_violation"]["max_rad"] < 0.02  # the crossing step within the URDF's joint limits
-    assert any(f["region_kind"] in ("K2", "K3") and f["qp"] == "nominal" for f in s["footsteps"] if f["t"] > 4.0)
+    assert any(f["region_kind"] in ("K2", "K3") and f["qp"] == FallbackQP.none.name for f in s["footsteps"] if f["t"] > 4.0)
 
 
 def test_reduced_push_torque_plant_standard_hits_infeasibility_or_falls(fmu):
@@ -312,7 +313,7 @@ def test_scenario_params_are_exactly_the_fmus_parameters(fmu):
     fmi_type = {float: "Real", int: "Integer", bool: "Boolean", str: "String"}
     md = read_model_description(str(fmu))
     declared = {v.name: v.type for v in md.modelVariables if v.causality == "parameter"}
-    assert {k: fmi_type[t] for k, t in FMU_PARAMETERS.items()} == declared
+    assert {k: fmi_type[port.type] for k, port in FMU_PARAMETERS.items()} == declared
 
 
 def test_the_plant_departs_from_the_lip_by_the_push_and_little_else(fmu):
@@ -332,3 +333,44 @@ does not drift); over the push's samples
         assert abs(err[before].sum()) < 2e-3 and np.abs(err[before]).max() < 1e-3
         jump = push["force"][i] * push["duration"] / log["mass"] / log["eta"]
         assert 0.9 * jump < err[during].sum() < 1.05 * jump, (a, err[during].sum(), jump)
+
+
+def test_observers_and_the_plant_factory_see_every_sample_as_the_log_does(fmu):
+    """run_cosim's contract: ``plant_factory(config, obstacles)`` builds the plant from the resolved
+    obstacles; every observer's ``step_finished(t, plant, measurement, outputs)`` runs once per
+    sample after the plant stepped, with the end time, the plant's measurement after the step
+    and the FMU's outputs by name (all of the model description's); ``finished(run)`` at the end."""
+    import tomllib
+
+    from cosim.plant import HRP4Plant
+    from cosim.scenario import parse_scenario
+    from fmu_src.nonconvex_ismpc_fmu_ports import OUTPUTS
+
+    built = []
+
+    def factory(config, obstacles):
+        built.append(tuple(obstacles))
+        return HRP4Plant(config, obstacles)
+
+    class Probe:
+        def __init__(self):
+            self.calls, self.run = [], None
+
+        def step_finished(self, t, plant, measurement, outputs):
+            assert measurement.time == plant.measure().time
+            self.calls.append((t, measurement.com_pos[0], dict(outputs)))
+
+        def finished(self, run):
+            self.run = run
+
+    probe = Probe()
+    sc = parse_scenario(tomllib.loads(SHORT.replace("duration = 4.5", "duration = 0.3")), "short")
+    run = run_cosim(sc, fmu_path=fmu, plant_factory=factory, observers=[probe])
+    assert built[-1] == (((1.5, 0.5), (0.04, 0.07, 0.01)),) and probe.run is run
+    h = run.params.sampling_time
+    assert [t for t, _, _ in probe.calls] == pytest.approx([(k + 1) * h for k in range(len(run.log))])
+    com_x = run.log.array("com_x")  # the log row of sample k holds the measurement at its start
+    assert [x for _, x, _ in probe.calls][:-1] == com_x[1:].tolist()
+    names = [p.name for p in OUTPUTS]
+    assert all(list(o) == list(probe.calls[0][2]) and set(o) == set(names) for _, _, o in probe.calls)
+    assert [o["com_ref_x"] for _, _, o in probe.calls] == run.log.columns["com_ref_x"]

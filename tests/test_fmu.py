@@ -318,7 +318,7 @@ def test_fmpy_walk_matches_the_library(fmpy_walk, library_run, unzipped):
         foot = "lfoot" if s.swing_foot == "left" else "rfoot"
         landed = np.array([outputs[k][f"{foot}_ref_x"], outputs[k][f"{foot}_ref_y"]])
         assert np.max(np.abs(landed - mpc.state.landed[:, 2 + n])) <= 1e-9, n
-    assert {o["qp_status"] for o in outputs} == {0}
+    assert {o["qp_status"] for o in outputs} == {ports.QPStatus.optimal}
     assert all(math.isfinite(v) for o in outputs for v in o.values())
     # the slave ran an FMU's own copy of the library (from this FMU's resources, or from an earlier
     # instance of this FMU in the same interpreter), not this checkout's ismpc_core
@@ -511,7 +511,7 @@ def test_invalid_parameters_fail_initialization_naming_the_parameter_and_a_new_i
     good = Host(md, unzipped, "good")
     good.initialize()
     good.fmu.doStep(0.0, DELTA)
-    assert good.read()["qp_status"] == 0
+    assert good.read()["qp_status"] == ports.QPStatus.optimal
     good.free()
 
 

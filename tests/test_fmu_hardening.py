@@ -407,7 +407,7 @@ def test_the_longest_accepted_plan_initializes_and_steps(md, unzipped):
     host.initialize(n_steps=ports.MAX_PLAN_STEPS)
     for k in range(3):
         host.fmu.doStep(k * DELTA, DELTA)
-    assert host.read()["qp_status"] == 0
+    assert host.read()["qp_status"] == ports.QPStatus.optimal
     host.free()
 
 

@@ -105,3 +105,34 @@ def test_unknown_scenario_name_or_unreadable_file(tmp_path):
     bad.write_text("duration = = 3")
     with pytest.raises(ScenarioError, match="invalid TOML"):
         load_scenario(str(bad))
+
+
+def _ranged_parameters():
+    from cosim.scenario import _NOT_IN_PARAMS, FMU_PARAMETERS
+
+    return [p for p in FMU_PARAMETERS.values() if p.range is not None and p.name not in _NOT_IN_PARAMS]
+
+
+@pytest.mark.parametrize("port", _ranged_parameters(), ids=lambda p: p.name)
+def test_params_are_checked_against_the_fmus_range_at_and_beyond_its_bounds(port):
+    """[params] takes an FMU parameter's range from the FMU's ports: a value just outside it is a
+    ScenarioError naming the parameter and the range; the bounds themselves pass this check (the
+    library may still reject them for other reasons, e.g. a zero step duration)."""
+    from cosim.scenario import _param
+
+    r = port.range
+    for v in (r.lo, r.hi):
+        assert _param(port.name, port.type(v)) == v
+    eps = 1 if port.type is int else max(abs(r.lo), abs(r.hi), 1.0) * 1e-9
+    for v in (r.lo - eps, r.hi + eps):
+        with pytest.raises(ScenarioError, match=rf"params\.{port.name}: .*outside the FMU's accepted range"):
+            _param(port.name, port.type(v))
+
+
+def test_an_out_of_range_param_exits_2_naming_it(tmp_path, capsys):
+    from cosim.cli import main
+
+    f = tmp_path / "heavy.toml"
+    f.write_text("duration = 1.0\n[params]\ngravity = 1000.0\n")
+    assert main(["run", str(f), "--no-plots", "--out", str(tmp_path / "out")]) == 2
+    assert "params.gravity: 1000.0 m/s2 is outside the FMU's accepted range [0.1, 100] m/s2" in capsys.readouterr().err

@@ -8,7 +8,8 @@ no plots) and the LIP demo (``ismpc-lip-demo``), and keeps each run's ``log.csv`
 ``python tools/compare_runs.py compare BASE NEW`` says, run by run, whether the two recordings are
 identical, except what measures the machine rather than the behaviour: the log's ``solve_time``
 column and the summary's wall-clock fields (``mpc_ms``, ``fmu_step_ms``, ``plant_step_ms``,
-``real_time_factor``, ``wall_s``, ``setup_s``) and the paths it wrote (the FMU, the demo's plot). Exit 0 when all are identical,
+``real_time_factor``, ``wall_s``, ``setup_s``) and the paths it wrote (the FMU, the demo's plot),
+with the renamings listed in ``RENAMED_VALUES`` and ``ADDED_LOG_COLUMNS``. Exit 0 when all are identical,
 1 otherwise (with the first differing values). A redesign that claims "behaviour unchanged" is
 checked this way against the commit it started from.
 """
@@ -59,9 +60,18 @@ def record(out: Path) -> None:
     print(f"recorded {demo}")
 
 
+#: renamed values, base -> new, by the summary key they sit under (narrow: only this key, only this value):
+#: the footstep's "qp" names FallbackQP's code 0 by the FMU's word "none" (it said "nominal" before)
+RENAMED_VALUES = {"qp": {"nominal": "none"}}
+#: log columns a newer recording may add: every FMU output is logged (before, the master's own
+#: list of 49 left out the ZMP velocity reference)
+ADDED_LOG_COLUMNS = {"zmp_ref_vx", "zmp_ref_vy"}
+
+
 def _strip(value: Any) -> Any:
     if isinstance(value, dict):
-        return {k: _strip(v) for k, v in value.items() if k not in SUMMARY_TIMING_FIELDS}
+        return {k: RENAMED_VALUES[k].get(v, v) if k in RENAMED_VALUES and isinstance(v, str) else _strip(v)
+                for k, v in value.items() if k not in SUMMARY_TIMING_FIELDS}
     if isinstance(value, list):
         return [_strip(v) for v in value]
     return value
@@ -94,7 +104,8 @@ def _summary(path: Path) -> Any:
 
 def _log(path: Path) -> list[dict[str, str]]:
     with path.open() as f:
-        return [{k: v for k, v in row.items() if k not in LOG_TIMING_COLUMNS} for row in csv.DictReader(f)]
+        return [{k: v for k, v in row.items() if k not in LOG_TIMING_COLUMNS | ADDED_LOG_COLUMNS}
+                for row in csv.DictReader(f)]
 
 
 def compare(base: Path, new: Path) -> int:

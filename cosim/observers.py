@@ -1,0 +1,133 @@
+"""What watches a co-simulation run: observers called once per communication step.
+
+As in fmpy's master, the stepping loop (:func:`cosim.master.run_cosim`) only exchanges signals;
+everything it records is an observer with one signature::
+
+    step_finished(t, plant, measurement, outputs) -> None
+
+called after the plant stepped, with ``t`` the simulated time at the end of the step [s], the
+plant, its :class:`~cosim.plant.Measurement` after the step and the FMU's outputs of that sample
+by name (the references the plant just tracked). An observer may also have ``finished(run)``,
+called once with the :class:`~cosim.master.CosimRun` at the end. The built-in ones:
+:class:`Recorder` (``log.csv``), :class:`FootstepLog` (touch-downs), :class:`JointLimitMonitor`.
+Each keeps the previous sample it needs itself (the measurement at the start of the step, the
+previous outputs), so the loop hands every observer the same four arguments.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+
+from fmu_src.nonconvex_ismpc_fmu_ports import Foot, Phase
+
+from .plant import Measurement
+
+
+class Observer(Protocol):
+    def step_finished(self, t: float, plant: Any, measurement: Measurement, outputs: dict[str, float]) -> None:
+        """One communication step ended at ``t`` [s]: the plant's measurement, the FMU's outputs."""
+
+
+def measured_row(m: Measurement) -> dict[str, float]:
+    """The measured columns of ``log.csv`` [m, m/s, 0/1]."""
+    return {
+        "com_x": m.com_pos[0], "com_y": m.com_pos[1], "com_z": m.com_pos[2],
+        "com_vx": m.com_vel[0], "com_vy": m.com_vel[1],
+        "zmp_x": m.zmp[0], "zmp_y": m.zmp[1],
+        "lfoot_x": m.lfoot_pos[0], "lfoot_y": m.lfoot_pos[1], "lfoot_z": m.lfoot_pos[2],
+        "rfoot_x": m.rfoot_pos[0], "rfoot_y": m.rfoot_pos[1], "rfoot_z": m.rfoot_pos[2],
+        "contact_left": float(m.contact_left), "contact_right": float(m.contact_right),
+        "base_z": m.base_pos[2],
+    }  # fmt: skip
+
+
+def dcm_prediction_error(m_next: Measurement, out: dict[str, float], eta: float) -> dict[str, float]:
+    """How far the plant's DCM x_u = c + c_dot / eta at the end of a sample is from the gait
+    generator's LIP prediction for it (its CoM references, integrated one sample from the measured
+    state) [m]: the plant-model mismatch of that sample (a push shows up here too)."""
+    return {
+        f"dcm_err_{a}": float(m_next.com_pos[i] + m_next.com_vel[i] / eta - out[f"com_ref_{a}"] - out[f"com_ref_v{a}"] / eta)
+        for i, a in enumerate("xy")
+    }
+
+
+class Recorder:
+    """Column store of the run, one row per sample, written as ``log.csv``: the sample's start
+    time ``t`` [s] and the measurement there, the FMU's outputs of the sample and the DCM
+    prediction error at its end."""
+
+    def __init__(self, initial: Measurement | None = None, sampling_time: float = 0.0, eta: float = 1.0) -> None:
+        self.columns: dict[str, list[float]] = {}
+        self._m, self._h, self._eta, self._k = initial, sampling_time, eta, 0
+
+    def step_finished(self, t: float, plant: Any, measurement: Measurement, outputs: dict[str, float]) -> None:
+        start = self._k * self._h  # as the loop counts it (t - h would round differently)
+        self.add({"t": start, **measured_row(self._m), **outputs,
+                  **dcm_prediction_error(measurement, outputs, self._eta)})
+        self._m, self._k = measurement, self._k + 1
+
+    def add(self, row: dict[str, float]) -> None:
+        for k, v in row.items():
+            self.columns.setdefault(k, []).append(float(v))
+
+    def array(self, name: str) -> np.ndarray:
+        return np.asarray(self.columns.get(name, []), dtype=float)
+
+    def __len__(self) -> int:
+        return len(next(iter(self.columns.values()), []))
+
+    def write_csv(self, path: Path) -> None:
+        names = list(self.columns)
+        data = np.column_stack([self.columns[n] for n in names]) if names else np.zeros((0, 0))
+        np.savetxt(path, data, delimiter=",", header=",".join(names), comments="", fmt="%.9g")
+
+
+@dataclass
+class Footstep:
+    t: float  # touch-down time [s]
+    x: float  # commanded footstep [m]
+    y: float
+    foot: str
+    region_kind: int  # RegionKind of the sub-region in the QP at touch-down (selected or fallback's)
+    fallback_qp: int  # FallbackQP of the QP that gave it (docs/fmu.md)
+    measured: tuple[float, float]  # where the plant's sole actually is [m]
+    adapted: bool = False  # its single support was shortened by the step-timing adaptation
+
+
+class FootstepLog:
+    """Touch-downs: a sample whose phase goes from single to double support lands the previous
+    sample's next footstep; it is logged at the sample's start with the sole's measured position
+    there."""
+
+    def __init__(self, initial: Measurement | None = None, sampling_time: float = 0.0) -> None:
+        self.footsteps: list[Footstep] = []
+        self._m, self._h, self._k = initial, sampling_time, 0
+        self._prev: dict[str, float] | None = None
+
+    def step_finished(self, t: float, plant: Any, measurement: Measurement, outputs: dict[str, float]) -> None:
+        prev, m = self._prev, self._m
+        if prev is not None and prev["phase"] == Phase.single and outputs["phase"] == Phase.double:
+            swing = "right" if prev["support_foot"] == Foot.left else "left"
+            sole = m.rfoot_pos if swing == "right" else m.lfoot_pos
+            self.footsteps.append(Footstep(self._k * self._h, prev["next_footstep_x"], prev["next_footstep_y"], swing,
+                                           int(prev["used_region_kind"]), int(prev["fallback_qp"]),
+                                           (float(sole[0]), float(sole[1])), prev["timing_adapted"] == 1))
+        self._prev, self._m, self._k = outputs, measurement, self._k + 1
+
+
+class JointLimitMonitor:
+    """The largest joint-limit excess [rad] until a fall, its DoF and when [s]
+    (``plant.joint_limit_violation()``; an upright robot only, like the obstacle clearance)."""
+
+    def __init__(self) -> None:
+        self.worst: tuple[float, str, float | None] = (0.0, "", None)
+
+    def step_finished(self, t: float, plant: Any, measurement: Measurement, outputs: dict[str, float]) -> None:
+        if not plant.fallen:
+            excess, dof = plant.joint_limit_violation()
+            if excess > self.worst[0]:
+                self.worst = (excess, dof, t)
