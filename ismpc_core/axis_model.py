@@ -186,7 +186,8 @@ class AxisModel:
         """``(w0, w)`` with ``g . Zdot = w . z - (sum w) z0``, ``z`` = ZMP samples 1..C.
 
         ``w_i = (g_i - g_{i+1}) / delta``, ``g_C = 0``: the stability constraint in
-        terms of ZMP positions (method notes, Sect. 6); ``w0 = alpha - sum(w)`` is
+        terms of ZMP positions (summation by parts of ``g . Zdot`` with
+        ``z_i = z0 + delta (zdot_0 + ... + zdot_{i-1})``); ``w0 = alpha - sum(w)`` is
         the total coefficient of the current ZMP ``z0``. Computed once per plan
         (:class:`Horizon`), as ``alpha`` and ``g`` do not depend on ``t_k``.
         """

@@ -6,7 +6,8 @@ With the stability constraint written on the ZMP samples,
 ``f_j = f_0 + Delta_1 + ... + Delta_j`` with ``Delta_j`` in its kinematic region,
 ``x_u`` is affine in independent box-constrained quantities. Its range over the
 QP's constraint set is therefore reached at box corners picked by the sign of
-each coefficient (method notes Sect. 6):
+each coefficient (every ZMP weight ``w_i`` is positive, so each ``z_i`` sits at the end of its box
+that the sign picks, and likewise each ``Delta_j``):
 
     x_u^{k,m} = base_min + min_{Delta_1 in K} c1 Delta_1,
     x_u^{k,M} = base_max + max_{Delta_1 in K} c1 Delta_1,

@@ -1,4 +1,4 @@
-"""Stability constraint with tails (paper Sect. III-C, eq. (4); method notes Sect. 5).
+"""Stability constraint with tails (paper Sect. III-C, eq. (4)); each tail's form is derived below.
 
 Boundedness condition (3): ``x_u^k = eta int_{t_k}^inf exp(-eta (tau - t_k)) x_z(tau) dtau``.
 With ``lam = exp(-eta delta)`` and a ZMP piecewise linear in the inputs

@@ -1,4 +1,5 @@
-"""Shared test configuration: hypothesis profiles and small factories.
+"""Shared test configuration: the checkout first on sys.path, and the hypothesis profiles (the
+factories the tests share are in ``tests/helpers.py``).
 
 Profiles: ``ci`` (default, fast) and ``thorough`` (select with
 ``HYPOTHESIS_PROFILE=thorough``; many more examples, for runs outside CI).

@@ -1,5 +1,5 @@
-"""The rows the QP and F^k are built from: the moving ZMP box (paper eq. (2), method notes Sect. 2)
-and the exponential ramp integrals of the anticipative tail (method notes Sect. 5, 6).
+"""The rows the QP and F^k are built from: the moving ZMP box (paper eq. (2); ismpc_core/zmp_constraint.py)
+and the exponential ramp integrals of the anticipative tail (ismpc_core/stability.py).
 
 Claims:
 - sigma_m(t) = clip((t - t_s^m) / T_ds^m, 0, 1): 0 up to the ramp's start, 1 from its end,

@@ -1,4 +1,4 @@
-"""F^k(K) as a set (paper Sect. III-F, Proposition 1; method notes Sect. 6), on given coefficients.
+"""F^k(K) as a set (paper Sect. III-F, Proposition 1; ismpc_core/feasibility.py), on given coefficients.
 
 Claims checked on synthetic ``AxisFeasibility`` data, independently of the MPC:
 

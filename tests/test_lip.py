@@ -1,4 +1,4 @@
-"""The LIP prediction model (paper Sect. III-A, eq. (1); method notes Sect. 1).
+"""The LIP prediction model (paper Sect. III-A, eq. (1)).
 
 Claim: ``discrete_lip`` is the *exact* discretisation of
 

@@ -29,7 +29,7 @@ from test_selection import P, _setup
 # once foot-inflated it leaves K1f, K1b and a lateral strip K1l of K1 (all priority 1)
 SPLITTING_OBSTACLE = (-0.2, 0.08, 0.04, 0.04)
 LATE_SINGLE_SUPPORT = (410, 425, 440)  # samples in the 4th step's single support (4.0-4.7 s); from 4.45 s the
-# F^k of K1f and K1b no longer overlap (the pieces matter more as touch-down nears, method notes 6)
+# F^k of K1f and K1b no longer overlap (the pieces matter more as touch-down nears: docs/architecture.md, crossing regions)
 
 
 def _rect_margin(bounds: tuple[float, float, float, float], u: np.ndarray) -> float:
