@@ -48,7 +48,7 @@ from typing import Any, Callable, Sequence
 
 from ismpc_core import FootstepPlan, ISMPCParams
 
-from .fmu_host import FMUComponent, ensure_fmu
+from .fmu_host import FMUComponent, FMUParameterError, ensure_fmu
 from .id_wbc import IDGains
 from .observers import Footstep, FootstepLog, JointLimitMonitor, Observer, Recorder
 from .plant import HRP4Plant, Measurement, PlantConfig, PlantEvent, TaskReferences
@@ -207,7 +207,12 @@ def run_cosim(
     with tempfile.TemporaryDirectory(prefix="ismpc_cosim_") as tmp:
         fmu = FMUComponent(fmu_file, instance_name=f"ismpc_{sc.name}_{rs.mode}")
         try:
-            fmu.set({**rs.fmu_parameters, "plan_file": rs.plan_file(Path(tmp))})
+            parameters = {**rs.fmu_parameters, "plan_file": rs.plan_file(Path(tmp))}
+            unknown = sorted(set(parameters) - set(fmu.names("parameter")))
+            if unknown:  # e.g. --fmu of another build: its model description is what counts
+                raise FMUParameterError(f"{', '.join(unknown)}: not parameters of {fmu.path.name} (its model "
+                                        f"description; documentation/index.html inside it lists them)")
+            fmu.set(parameters)
             fmu.initialize(0.0)
             fmu.watch(fmu.names("output"))
             fmu.set(obstacle_inputs(rs.obstacles, fmu.obstacle_inputs))
