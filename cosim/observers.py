@@ -65,6 +65,8 @@ class Recorder:
         self._m, self._h, self._eta, self._k = initial, sampling_time, eta, 0
 
     def step_finished(self, t: float, plant: Any, measurement: Measurement, outputs: dict[str, float]) -> None:
+        if self._m is None:
+            raise ValueError("Recorder: recording steps needs the initial measurement (Recorder(initial, h, eta))")
         start = self._k * self._h  # as the loop counts it (t - h would round differently)
         self.add({"t": start, **measured_row(self._m), **outputs,
                   **dcm_prediction_error(measurement, outputs, self._eta)})
