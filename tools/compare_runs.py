@@ -1,6 +1,6 @@
 """Behaviour identity across a refactor: record the built-in runs, then compare two recordings.
 
-``python tools/compare_runs.py record DIR`` runs, with the checkout it is started from,
+``python tools/compare_runs.py record DIR`` runs, with the checkout this script is in (``python -m`` from its root),
 ``ismpc-cosim run`` for ``push_recovery``, ``obstacle`` and ``mixed`` in both modes (DART plant,
 no plots) and the LIP demo (``ismpc-lip-demo``), and keeps each run's ``log.csv`` and
 ``summary.json`` (the demo: its ``summary.json``) under ``DIR``, with the commit it ran.
@@ -8,7 +8,8 @@ no plots) and the LIP demo (``ismpc-lip-demo``), and keeps each run's ``log.csv`
 ``python tools/compare_runs.py compare BASE NEW`` says, run by run, whether the two recordings are
 identical, except what measures the machine rather than the behaviour: the log's ``solve_time``
 column and the summary's wall-clock fields (``mpc_ms``, ``fmu_step_ms``, ``plant_step_ms``,
-``real_time_factor``, ``wall_s``, ``setup_s``) and the paths it wrote (the FMU, the demo's plot). Exit 0 when all are identical,
+``real_time_factor``, ``wall_s``, ``setup_s``) and the paths it wrote (the FMU, the demo's plot),
+with the renamings listed in ``RENAMED_VALUES`` and ``ADDED_LOG_COLUMNS``. Exit 0 when all are identical,
 1 otherwise (with the first differing values). A redesign that claims "behaviour unchanged" is
 checked this way against the commit it started from.
 """
@@ -19,7 +20,6 @@ import argparse
 import csv
 import json
 import math
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -34,34 +34,44 @@ SUMMARY_TIMING_FIELDS = {"mpc_ms", "fmu_step_ms", "plant_step_ms", "real_time_fa
                          "plot"}
 
 
-def _bin(name: str) -> str:
-    return str(Path(sys.executable).with_name(name))
+#: the checkout this script belongs to: its code is what ``record`` runs
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _run(module: str, *args: str) -> None:
+    """``python -m module args`` from the checkout's root, so that the checkout's packages are
+    imported (the console scripts put their own folder first on sys.path and would import the
+    editable install's checkout instead, whichever checkout this is)."""
+    subprocess.run([sys.executable, "-m", module, *args], check=True, stdout=subprocess.DEVNULL, cwd=ROOT)
 
 
 def record(out: Path) -> None:
-    out = out.resolve()
     out.mkdir(parents=True, exist_ok=True)
-    # the console scripts import the package the environment was installed from (an editable install
-    # points at one checkout): put this checkout first, so a worktree records its own code
-    root = Path(__file__).resolve().parents[1]
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [str(root), os.environ.get("PYTHONPATH")])))
-    commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, cwd=root).stdout.strip()
+    out = out.resolve()
+    commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, cwd=ROOT).stdout.strip()
     (out / "commit.txt").write_text(commit + "\n")
     for sc, mode in RUNS:
         d = out / f"{sc}_{mode}"
-        subprocess.run([_bin("ismpc-cosim"), "run", sc, "--mode", mode, "--no-plots", "--out", str(d)],
-                       check=True, stdout=subprocess.DEVNULL, env=env, cwd=root)
+        _run("cosim.cli", "run", sc, "--mode", mode, "--no-plots", "--out", str(d))
         print(f"recorded {d}")
     demo = out / "lip_demo"
     demo.mkdir(exist_ok=True)
-    subprocess.run([_bin("ismpc-lip-demo"), "--out", str(demo)], check=True, stdout=subprocess.DEVNULL, env=env,
-                   cwd=root)
+    _run("ismpc_core.demo", "--out", str(demo))
     print(f"recorded {demo}")
+
+
+#: renamed values, base -> new, by the summary key they sit under (narrow: only this key, only this value):
+#: the footstep's "qp" names FallbackQP's code 0 by the FMU's word "none" (it said "nominal" before)
+RENAMED_VALUES = {"qp": {"nominal": "none"}}
+#: log columns a newer recording may add: every FMU output is logged (before, the master's own
+#: list of 49 left out the ZMP velocity reference)
+ADDED_LOG_COLUMNS = {"zmp_ref_vx", "zmp_ref_vy"}
 
 
 def _strip(value: Any) -> Any:
     if isinstance(value, dict):
-        return {k: _strip(v) for k, v in value.items() if k not in SUMMARY_TIMING_FIELDS}
+        return {k: RENAMED_VALUES[k].get(v, v) if k in RENAMED_VALUES and isinstance(v, str) else _strip(v)
+                for k, v in value.items() if k not in SUMMARY_TIMING_FIELDS}
     if isinstance(value, list):
         return [_strip(v) for v in value]
     return value
@@ -94,7 +104,8 @@ def _summary(path: Path) -> Any:
 
 def _log(path: Path) -> list[dict[str, str]]:
     with path.open() as f:
-        return [{k: v for k, v in row.items() if k not in LOG_TIMING_COLUMNS} for row in csv.DictReader(f)]
+        return [{k: v for k, v in row.items() if k not in LOG_TIMING_COLUMNS | ADDED_LOG_COLUMNS}
+                for row in csv.DictReader(f)]
 
 
 def compare(base: Path, new: Path) -> int:
