@@ -154,14 +154,14 @@ def test_frame_spacing_is_the_first_sample_at_least_frame_dt_later(plant, ratio)
     """Frames are taken at the first step and then at the first step ending at least frame_dt after
     the last frame (1 ns of slack for the clock's rounding): ceil(frame_dt / h) samples apart, one
     when frame_dt < h; sampled at and around integer ratios, where the rounding decides."""
-    from cosim.master import OUTPUTS
+    from fmu_src.nonconvex_ismpc_fmu_ports import OUTPUTS
 
     h = 0.01
     d = ratio - round(ratio)
     assume(abs(d) < 1e-8 or abs(d) > 1e-6)  # not within the slack's width of a multiple of h
     expected = max(1, round(ratio) if abs(d) < 1e-8 else int(np.ceil(ratio)))
     rec = PoseRecorder(frame_dt=ratio * h)
-    out = dict.fromkeys(OUTPUTS, 0.0)
+    out = dict.fromkeys((p.name for p in OUTPUTS), 0.0)
     for k in range(1, 60):
         rec.step_finished(k * h, plant, _M(), out)
     times = rec.poses().times
