@@ -239,7 +239,7 @@ def test_push_of_087_torque_plant_nonconvex_recovers_with_every_qp_optimal(fmu):
     s = _summary(fmu, "push_recovery", "nonconvex", FIDELITY_SCALE, "torque")
     assert s["completed"] and not s["fell"] and s["qp_infeasible_count"] == 0
     assert s["joint_limit_violation"]["max_rad"] < 0.02
-    assert any(f["region_kind"] in ("K2", "K3") and f["qp"] == "nominal" for f in s["footsteps"] if f["t"] > 4.0)
+    assert any(f["region_kind"] in ("K2", "K3") and f["qp"] == FallbackQP.none.name for f in s["footsteps"] if f["t"] > 4.0)
 
 
 def test_push_of_087_torque_plant_standard_falls_or_needs_the_fallback(fmu):
