@@ -18,6 +18,7 @@ agree by construction.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -67,6 +68,19 @@ class Horizon:
         self.w0 = alpha - float(self.w.sum())
         self.box_gain = float(np.abs(self.w).sum())
         self.w.setflags(write=False)  # shared by every iteration's model
+
+    @cached_property
+    def weight_prefix_sums(self) -> tuple[list[float], list[float], float]:
+        """``(W, WO, sum w)``: ``W[j] = sum_{i < j} w_i``, ``WO[j] = sum_{i < j} w_i o_i`` with the
+        sample offsets ``o_i = (i + 1) delta`` [s] (j = 0..C), as Python floats: what
+        :mod:`ismpc_core.timing_model` needs to sum ``w . sigma`` of one ramp in closed form."""
+        w = self.w.tolist()
+        o = self.centres.sample_offsets.tolist()
+        W, WO = [0.0], [0.0]
+        for wi, oi in zip(w, o):
+            W.append(W[-1] + wi)
+            WO.append(WO[-1] + wi * oi)
+        return W, WO, W[-1]
 
     def dcm_row(self, t_k: float) -> np.ndarray:
         """``w . M(t_k) + t_row(t_k)`` (n_p,) [-]: the coefficients of the footstep vector in the

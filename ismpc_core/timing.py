@@ -40,7 +40,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Callable
+from typing import Callable, NamedTuple
 
 import numpy as np
 
@@ -57,11 +57,13 @@ PREDICTION_POINTS = 100
 MAX_CHECKS = 4
 BACK_OFFS = 4
 BISECTIONS = 5
+#: 1..PREDICTION_POINTS: the prediction grid is this times t_cap / PREDICTION_POINTS
+_GRID = np.arange(1, PREDICTION_POINTS + 1, dtype=float)
 
 
-@dataclass(frozen=True)
-class Line:
-    """``a + b t`` for ``t`` in [0, 1] between two evaluation nodes [m]."""
+class Line(NamedTuple):
+    """``a + b t`` for ``t`` in [0, 1] between two evaluation nodes [m] (a tuple: the search
+    builds a few per sub-region and sample)."""
 
     a: float
     b: float
@@ -100,16 +102,21 @@ def region_bounds_lines(
 
 def best_margin(lines: list[Line], t_hi: float = 1.0) -> tuple[float, float]:
     """``(max over t in [0, t_hi] of min_i line_i(t), the t where it is reached)``: the margin is
-    concave piecewise linear in ``t``, so its maximum is at an end or where two lines cross."""
+    concave piecewise linear in ``t``, so its maximum is at an end or where two lines cross (the
+    smallest such ``t`` among equal maxima)."""
     ts = [0.0, t_hi]
-    for i, p in enumerate(lines):
-        for q in lines[i + 1:]:
-            if p.b != q.b:
-                t = (q.a - p.a) / (p.b - q.b)
+    for i, (pa, pb) in enumerate(lines):
+        for qa, qb in lines[i + 1:]:
+            if pb != qb:
+                t = (qa - pa) / (pb - qb)
                 if 0.0 < t < t_hi:
                     ts.append(t)
-    best = max(ts, key=lambda t: (min(l.at(t) for l in lines), -t))
-    return min(l.at(best) for l in lines), best
+    best_v, best_t = -math.inf, 0.0
+    for t in ts:
+        v = min([a + b * t for a, b in lines])
+        if v > best_v or (v == best_v and t < best_t):
+            best_v, best_t = v, t
+    return best_v, best_t
 
 
 def first_at_least(lines: list[Line], c: float, t_hi: float = 1.0) -> float | None:
@@ -254,7 +261,7 @@ def _cut_binds(cand: Candidate, time_left: float) -> bool:
     if cand.reach is None:
         return False
     rc = cand.reach
-    r = float(rc.radius(time_left))
+    r = max(rc.slope * time_left - rc.offset, rc.floor)  # Reach.radius of one float, without numpy
     x0, x1, y0, y1 = cand.bounds
     return x0 < rc.centre[0] - r or x1 > rc.centre[0] + r or y0 < rc.centre[1] - r or y1 > rc.centre[1] + r
 
@@ -265,10 +272,15 @@ def _margins(
 ) -> np.ndarray:
     """Predicted margins [m] of the DCM in F^k(K_nu) at many timings at once: the axes' F^k data
     interpolated linearly in ``t`` between ``ax0`` (t = 0) and ``ax1`` (t = 1), K_nu cut to the
-    swing's reach at each ``time_left`` [s]; -inf where the cut leaves nothing."""
+    swing's reach at each ``time_left`` [s]; -inf where the cut leaves nothing.
+
+    With ``c1 >= 0`` at both nodes (as :class:`AxisFeasibility` has it) the interpolated ``c1`` is
+    ``>= 0`` too, so the lower bound takes K_nu's lower end and the upper bound its upper end
+    wherever the cut leaves a box (``k_lo < k_hi``): the same values as the general
+    ``min/max(c1 k_lo, c1 k_hi)``, with fewer array operations."""
     x0, x1, y0, y1 = cand.bounds
     k = [x0, x1, y0, y1]
-    valid = np.ones(len(time_left), dtype=bool)
+    valid = None
     if cand.reach is not None:
         rc = cand.reach
         r = rc.radius(time_left)
@@ -276,13 +288,19 @@ def _margins(
              np.maximum(y0, rc.centre[1] - r), np.minimum(y1, rc.centre[1] + r)]
         size = max(prob.min_size, 1e-12)
         valid = (k[1] - k[0] >= size) & (k[3] - k[2] >= size)
-    m = np.full(len(time_left), np.inf)
+    m = None
     for axis, (a, b) in enumerate(zip(ax0, ax1)):
         c1 = a.c1 + t * (b.c1 - a.c1)
-        lo_b = a.base_min + t * (b.base_min - a.base_min) + np.minimum(c1 * k[2 * axis], c1 * k[2 * axis + 1])
-        hi_b = a.base_max + t * (b.base_max - a.base_max) + np.maximum(c1 * k[2 * axis], c1 * k[2 * axis + 1])
-        m = np.minimum(m, np.minimum(prob.u[axis] - lo_b, hi_b - prob.u[axis]))
-    return np.where(valid, m, -np.inf)
+        k_lo, k_hi = k[2 * axis], k[2 * axis + 1]
+        if a.c1 >= 0.0 and b.c1 >= 0.0:
+            at_lo, at_hi = c1 * k_lo, c1 * k_hi
+        else:
+            at_lo, at_hi = np.minimum(c1 * k_lo, c1 * k_hi), np.maximum(c1 * k_lo, c1 * k_hi)
+        lo_b = a.base_min + t * (b.base_min - a.base_min) + at_lo
+        hi_b = a.base_max + t * (b.base_max - a.base_max) + at_hi
+        m_axis = np.minimum(prob.u[axis] - lo_b, hi_b - prob.u[axis])
+        m = m_axis if m is None else np.minimum(m, m_axis)
+    return m if valid is None else np.where(valid, m, -np.inf)
 
 
 def _shortening_for(
@@ -304,7 +322,8 @@ def _shortening_for(
     # quick rejection, before the route and reach are worked out: the cut and the route only
     # shrink K_nu and its timings, so the uncut lines over all timings bound the margin from above
     lines = region_bounds_lines(ax_a, ax_b, bounds, bounds, prob.u)
-    if best_margin(lines)[0] < -PREDICTION_SLACK:
+    # (a line that stays below the slack over [0, 1] decides alone: the margin is the lines' minimum)
+    if any(max(a, a + b) < -PREDICTION_SLACK for a, b in lines) or best_margin(lines)[0] < -PREDICTION_SLACK:
         return None
     cand = prob.candidate(index)
     own_shortest = max(prob.shortest, cand.min_time_left)
@@ -322,7 +341,8 @@ def _shortening_for(
     if t_closed is not None and not _cut_binds(cand, time_left_at(t_closed)):
         tries = [max(t_closed, 1e-6)]  # (t = 0, the planned timing, is infeasible: rule 2 runs)
     else:
-        t = np.linspace(0.0, t_cap, PREDICTION_POINTS + 1)[1:]
+        t = _GRID * (t_cap / PREDICTION_POINTS)  # np.linspace(0, t_cap, PREDICTION_POINTS + 1)[1:], bit for bit
+        t[-1] = t_cap
         m = _margins(prob, cand, t, ax_a, ax_b, -np.log(lam_a + t * (lam_b - lam_a)) / eta)
         best = float(m.max())
         if best < -PREDICTION_SLACK:

@@ -18,6 +18,7 @@ from .feasibility import AxisFeasibility, feasibility_region
 from .iteration import Iteration
 from .regions import ConvexRegion
 from .swing import H_START, crossing_corner, route_time, sweeps_stance_sole
+from .timing_model import ShiftedFeasibility
 from .timing import Candidate, Exact, Reach, TimingProblem, retimed_swing_clock, shortest_time_left
 
 if TYPE_CHECKING:  # the attributes this mixin reads, for type checkers
@@ -55,10 +56,13 @@ class StepTimingSearch:
         phase = elapsed / duration
         u = (float(it.dcm[0]), float(it.dcm[1]))
         axes: dict[float, tuple[AxisFeasibility, AxisFeasibility]] = {0.0: it.axis_feasibility}
+        model: list[ShiftedFeasibility] = []  # the exact model at other timings, formed when first needed
 
         def axes_at(d: float) -> tuple[AxisFeasibility, AxisFeasibility]:
             if d not in axes:
-                axes[d] = self._axis_feasibility_at(it, self.time + (st.clock_shift + d))
+                if not model:
+                    model.append(self._shifted_feasibility(it, left - shortest))
+                axes[d] = model[0].at(self.time + (st.clock_shift + d))
             return axes[d]
 
         def exact(index: int, d: float) -> Exact:
@@ -81,6 +85,17 @@ class StepTimingSearch:
         choice = problem.solve() if problem is not None else None
         return None if choice is None else choice.delta_t
 
+    def _shifted_feasibility(self, it: Iteration, max_shortening: float) -> ShiftedFeasibility:
+        """The exact F^k data of ``it``'s state at the plan times of every shortening in ``[0,
+        max_shortening]`` [s] (:mod:`ismpc_core.timing_model`): the values of
+        :meth:`_axis_feasibility_at`, with what does not depend on the timing formed once."""
+        pr, st = self.params, self.state
+        t0 = self.time + st.clock_shift
+        return ShiftedFeasibility(
+            self._horizon, t0, t0 + max(max_shortening, 0.0), st.landed, (float(it.zmp[0]), float(it.zmp[1])),
+            (float(it.stance[0]), float(it.stance[1])), (pr.footprint_x / 2, pr.footprint_y / 2),
+            lambda t: self._decision(it.n, t), lambda F: self._kin_boxes(it.n, F))
+
     def _axis_feasibility_at(self, it: Iteration, t_plan: float) -> tuple[AxisFeasibility, AxisFeasibility]:
         """Both axes' F^k data of ``it``'s state at plan time ``t_plan`` [s] (what
         :meth:`_models_at` then :meth:`AxisFeasibility.from_model` give, without the QP's matrices)."""
@@ -100,23 +115,25 @@ class StepTimingSearch:
         the adapted swing's route (:func:`ismpc_core.swing.route_time`), as time left to touch-down
         (the re-timed swing moves horizontally for ``1 - max(phase, H_START)`` of the remaining
         ``1 - phase`` of its clock), and the swing's reach box as a function of the time left (what
-        :meth:`_reach` gives on the re-timed clock)."""
+        :meth:`_reach` gives on the re-timed clock). (Positions as Python floats: the same
+        arithmetic as on arrays, without their overhead.)"""
         pr, s = self.params, self.plan.steps[it.n]
-        foot = self.state.feet_pos[s.swing_foot]
+        f = self.state.feet_pos[s.swing_foot]
+        foot, stance = (float(f[0]), float(f[1])), (float(it.stance[0]), float(it.stance[1]))
         x0, x1, y0, y1 = region.bounds
-        near = np.array([min(max(foot[0] - it.stance[0], x0), x1), min(max(foot[1] - it.stance[1], y0), y1)])
+        near = (min(max(foot[0] - stance[0], x0), x1), min(max(foot[1] - stance[1], y0), y1))
         side = 1.0 if s.swing_foot == "left" else -1.0
         route = adapted_route(pr.crossing_swing)
-        t_route = route_time(foot, it.stance + near, it.stance, side, pr.foot_length, pr.foot_width, route,
-                             pr.swing_max_speed)
+        t_route = route_time(foot, (stance[0] + near[0], stance[1] + near[1]), stance, side, pr.foot_length,
+                             pr.foot_width, route, pr.swing_max_speed)
         moving = (1.0 - max(phase, H_START)) / max(1.0 - phase, 1e-9)  # horizontal share of the time left
-        centre, offset = (float(foot[0] - it.stance[0]), float(foot[1] - it.stance[1])), 0.0
+        centre, offset = (foot[0] - stance[0], foot[1] - stance[1]), 0.0
         if route == "tangent":
-            mid = (it.stance[0] + 0.5 * (x0 + x1), it.stance[1] + 0.5 * (y0 + y1))
-            if sweeps_stance_sole(foot, mid, it.stance, pr.foot_length, pr.foot_width):
-                c = crossing_corner(mid, it.stance, side, pr.foot_length, pr.foot_width)
-                centre = (c[0] - float(it.stance[0]), c[1] - float(it.stance[1]))
-                offset = max(abs(c[0] - float(foot[0])), abs(c[1] - float(foot[1])))
+            mid = (stance[0] + 0.5 * (x0 + x1), stance[1] + 0.5 * (y0 + y1))
+            if sweeps_stance_sole(foot, mid, stance, pr.foot_length, pr.foot_width):
+                c = crossing_corner(mid, stance, side, pr.foot_length, pr.foot_width)
+                centre = (c[0] - stance[0], c[1] - stance[1])
+                offset = max(abs(c[0] - foot[0]), abs(c[1] - foot[1]))
         reach = Reach(centre, pr.swing_max_speed * moving, offset, 0.5 * pr.min_region_size + 1e-9)
         return Candidate(region.priority, region.bounds, t_route / max(moving, 1e-9), reach)
 

@@ -1,0 +1,154 @@
+"""The exact F^k data of one sample's state at other plan times: what the step-timing search evaluates.
+
+The search (:mod:`ismpc_core.timing`) checks candidate touch-downs against the F^k data of the QP
+that would be solved at the shifted plan clock ``t_plan = t_k + d``. Those data are (per axis,
+:class:`~ismpc_core.feasibility.AxisFeasibility`) functions of ``row(t_plan) = w . M(t_plan) +
+t_row(t_plan)`` (:meth:`ismpc_core.axis_model.Horizon.dcm_row`), and ``row`` is, over the
+ramps ``m`` of the plan that can move within the horizon at any ``d`` of the search,
+
+    row(t) = S a_lo + sum_m coef_m(t) (a_{m+1} - a_m),
+    coef_m(t) = sum_i w_i sigma_m(t + i delta) + eta int_{T_c}^{T_p} e^{-eta tau} sigma_m(t + tau) dtau
+                + e^{-eta T_p} sigma_m(t + T_p),
+
+with ``S = sum_i w_i + exp(-eta T_c)`` (the complete ramps, folded into the anchor ``a_lo``
+where the earliest of them ends). Only the ``coef_m`` (a few numbers) depend on the timing. So
+:class:`ShiftedFeasibility` forms, once per sample, everything else: the ramp window for the
+whole range of ``d``, the products of the anchors and increments with the footstep vector
+(``row . p`` is then ``S (a_lo . p) + coef . (steps p)``), the decision footsteps' columns; an
+evaluation at one ``d`` is then the ``coef_m`` and a few scalar sums (Python floats: the
+vectors have 2-5 entries). The values equal ``AxisFeasibility.from_dcm_row(Horizon.dcm_row(...))``
+up to the summation order (within 1e-15 m here; ``tests/test_timing_model.py``).
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+from typing import Callable
+
+import numpy as np
+
+from .axis_model import Horizon
+from .feasibility import AxisFeasibility
+
+Pair = tuple[AxisFeasibility, AxisFeasibility]
+
+
+class ShiftedFeasibility:
+    """Both axes' F^k data of one state at plan times ``t_plan`` in ``[t_first, t_last]`` [s].
+
+    ``p``: the footstep vectors (2, n_p) [m] (decision entries ignored); ``z0``, ``stance``,
+    ``half_box``: per axis (x, y) [m]; ``decision(t_plan)``: the decision footsteps' indices into
+    ``p`` at that plan time; ``kin_boxes(F)``: the (2, F) lower and upper bounds of the later
+    footsteps' displacements (entry 0 unused) when there are ``F`` decision footsteps."""
+
+    def __init__(
+        self, horizon: Horizon, t_first: float, t_last: float, p: np.ndarray, z0: tuple[float, float],
+        stance: tuple[float, float], half_box: tuple[float, float],
+        decision: Callable[[float], np.ndarray], kin_boxes: Callable[[int], tuple[np.ndarray, np.ndarray]],
+    ) -> None:
+        centres, stab = horizon.centres, horizon.stability
+        pr = stab.params
+        self._offsets_list = centres.sample_offsets.tolist()  # o_i = i delta, i = 1..C [s]
+        self._w_prefix, self._wo_prefix, self._w_total = horizon.weight_prefix_sums
+        lo, hi = centres.window.active(t_first + float(centres.sample_offsets[0]),
+                                       t_last + float(centres.sample_offsets[-1]))
+        self._tail = pr.tail == "anticipative"
+        if self._tail:
+            lo_t, hi_t = stab.window.active(t_first + pr.control_horizon, t_last + pr.preview_horizon)
+            lo, hi = min(lo, lo_t), max(hi, hi_t)
+        self._lo = lo
+        c0, c1, first, steps = centres.terms.blocks(lo, hi)
+        self._starts_list = centres.ramp_starts[lo:hi].tolist()
+        self._durations_list = centres.ramp_durations[lo:hi].tolist()
+        self._S = self._w_total + (stab.complete_factor if self._tail else 0.0)
+        self._eta, self._Tc, self._Tp, self._hold = pr.eta, pr.control_horizon, pr.preview_horizon, stab.hold_factor
+        self._e_Tp = math.exp(-self._eta * self._Tp)
+        self._c0, self._c1 = c0, c1
+        self._first_list, self._steps_list = first.tolist(), steps.tolist()
+        self._p = np.asarray(p, dtype=float)
+        pw = self._p[:, c0:c1]  # (2, c1 - c0)
+        self._first_p = (pw @ first).tolist()  # a_lo . p per axis
+        self._steps_p = (steps @ pw.T).tolist()  # (ramps, 2): (a_{m+1} - a_m) . p
+        self._w0, self._z0, self._stance, self._half = horizon.w0, z0, stance, half_box
+        self._gain = horizon.box_gain
+        self._decision, self._kin_boxes = decision, kin_boxes
+        self._per_decision: dict[tuple[int, ...], tuple] = {}
+
+    def coefficients(self, t_plan: float) -> list[float]:
+        """``coef_m(t_plan)`` of the ramps of the window [-] (see the module docstring), in closed
+        form per ramp: the samples before the ramp starts weigh 0, those after it ends ``w_i``,
+        those on it ``w_i (t + o_i - s) / D``, summed with the prefix sums of ``w_i`` and ``w_i o_i``
+        (``o_i = i delta``); the tail's integral as in :func:`~ismpc_core.stability.exp_ramp_integrals`."""
+        offsets, W, WO, W_all = self._offsets_list, self._w_prefix, self._wo_prefix, self._w_total
+        eta, Tc, Tp, hold, e_Tp, k = self._eta, self._Tc, self._Tp, self._hold, self._e_Tp, 1.0 / self._eta
+        coef = []
+        for s, D in zip(self._starts_list, self._durations_list):
+            r = s - t_plan  # the ramp's start, relative to t_plan [s]
+            j0 = bisect.bisect_right(offsets, r)  # samples j < j0 have not reached the ramp
+            j1 = max(bisect.bisect_left(offsets, r + D), j0)  # samples j >= j1 are past it
+            c = (-r * (W[j1] - W[j0]) + (WO[j1] - WO[j0])) / D + (W_all - W[j1])
+            if self._tail:
+                lo, hi = min(max(r, Tc), Tp), min(max(r + D, Tc), Tp)
+                e_lo, e_hi = math.exp(-eta * lo), math.exp(-eta * hi)
+                c += (e_lo * ((lo - r) + k) - e_hi * ((hi - r) + k)) / D + (e_hi - e_Tp)
+                c += hold * min(max((Tp - r) / D, 0.0), 1.0)
+            coef.append(c)
+        return coef
+
+    def _decision_data(self, dec: np.ndarray) -> tuple:
+        """What an evaluation needs of one decision set, formed once: the decision footsteps'
+        columns of ``a_lo`` and of the increments (0 outside the window's columns), their
+        entries of ``p``, and the later footsteps' kinematic bounds."""
+        key = tuple(dec.tolist())
+        hit = self._per_decision.get(key)
+        if hit is None:
+            width, first_l = self._c1 - self._c0, self._first_list
+            cols = [j - self._c0 for j in key]
+            first = [first_l[c] if 0 <= c < width else 0.0 for c in cols]
+            steps = [[row[c] if 0 <= c < width else 0.0 for c in cols] for row in self._steps_list]
+            lo, hi = self._kin_boxes(len(key))
+            lo_l, hi_l = lo[:, 1:].tolist(), hi[:, 1:].tolist()
+            hit = self._per_decision[key] = (len(key), first, steps, self._p[:, list(key)].tolist(),
+                                             [(lo_l[a], hi_l[a]) for a in (0, 1)])
+        return hit
+
+    def at(self, t_plan: float) -> Pair:
+        """Both axes' :class:`AxisFeasibility` at plan time ``t_plan`` [s] (the same values as
+        :meth:`AxisFeasibility.from_dcm_row` of :meth:`Horizon.dcm_row`, up to rounding)."""
+        coef = self.coefficients(t_plan)
+        S = self._S
+        F, first, steps, p_dec, boxes = self._decision_data(self._decision(t_plan))
+        # the decision footsteps' coefficients of x_u (the same on both axes): row[decision]
+        cf = [S * f for f in first]
+        for cm, row in zip(coef, steps):
+            for j in range(F):
+                cf[j] += cm * row[j]
+        out = []
+        for a in (0, 1):
+            row_p = S * self._first_p[a]
+            for cm, sp in zip(coef, self._steps_p):
+                row_p += cm * sp[a]
+            # x_u's part from the current ZMP and the fixed footsteps: row . p without the decision ones
+            const = self._w0 * self._z0[a] + row_p - sum(c * v for c, v in zip(cf, p_dec[a]))
+            out.append(_axis(const, cf, self._stance[a], boxes[a], self._half[a], self._gain))
+        return out[0], out[1]
+
+
+def _axis(const: float, cf: list[float], stance: float, boxes: tuple[list[float], list[float]], half_box: float,
+          gain: float) -> AxisFeasibility:
+    """:meth:`AxisFeasibility._of` in Python floats (2-5 decision footsteps: cheaper than arrays)."""
+    spread = half_box * gain
+    if not cf:
+        return AxisFeasibility(const - spread, const + spread, 0.0, gain)
+    const += sum(cf) * stance
+    # coefficient of every displacement: the reverse cumulative sum of the footsteps' coefficients
+    c = list(cf)
+    for j in range(len(c) - 2, -1, -1):
+        c[j] += c[j + 1]
+    lo = hi = 0.0
+    for cj, kl, kh in zip(c[1:], boxes[0], boxes[1]):
+        x0, x1 = cj * kl, cj * kh
+        lo += min(x0, x1)
+        hi += max(x0, x1)
+    return AxisFeasibility(const - spread + lo, const + spread + hi, c[0], gain)
