@@ -24,7 +24,7 @@ import numpy as np
 
 from .params import ISMPCParams
 from .stability import StabilityConstraint
-from .zmp_constraint import MovingBoxCentres
+from .zmp_constraint import Held, MovingBoxCentres
 
 
 @dataclass(frozen=True)
@@ -82,20 +82,23 @@ class Horizon:
             WO.append(WO[-1] + wi * oi)
         return W, WO, W[-1]
 
-    def dcm_row(self, t_k: float) -> np.ndarray:
+    def dcm_row(self, t_k: float, held: Held = None) -> np.ndarray:
         """``w . M(t_k) + t_row(t_k)`` (n_p,) [-]: the coefficients of the footstep vector in the
         DCM's value when every ZMP sample sits at its box centre, the part of Proposition 1's
-        bounds that moves with the timing (M's rows weighted without forming ``M``)."""
-        return self.centres.weighted_row(t_k, self.w) + self.stability.tail_row(t_k)
+        bounds that moves with the timing (M's rows weighted without forming ``M``). ``held``: a
+        ramp held back (:data:`ismpc_core.zmp_constraint.Held`)."""
+        return self.centres.weighted_row(t_k, self.w, held) + self.stability.tail_row(t_k, held)
 
-    def at(self, t_k: float) -> HorizonTiming:
+    def at(self, t_k: float, held: Held = None) -> HorizonTiming:
+        """The model at plan time ``t_k`` [s]; ``held = (m, s)``: with ramp ``m`` starting ``s``
+        seconds later than planned (a shortening decided in double support, docs/timing.md)."""
         st = self.stability
-        a, b = self.centres.columns(t_k), st.columns(t_k)
+        a, b = self.centres.columns(t_k, held), st.columns(t_k, held)
         if b.stop <= b.start:
             span = a
         else:
             span = slice(min(a.start, b.start), max(a.stop, b.stop))
-        return HorizonTiming(self.centres.rows(t_k), st.alpha, st.g, st.tail_row(t_k), self.w0, self.w,
+        return HorizonTiming(self.centres.rows(t_k, held), st.alpha, st.g, st.tail_row(t_k, held), self.w0, self.w,
                              self.box_gain, span)
 
 

@@ -41,6 +41,7 @@ SOLE_GROWTH_MARGIN = 1.0e-3
 import numpy as np
 
 from .axis_model import AxisModel, DecisionColumns, Horizon
+from .zmp_constraint import Held
 from .decomposition import Obstacle, canonical_to_support_frame, decompose_for_support, kbar
 from .feasibility import AxisFeasibility, box_growth_needed, feasibility_region
 from .lip import discrete_lip, dcm, lip_acceleration
@@ -174,13 +175,14 @@ class ISMPC(StepTimingSearch):
         return regions
 
     def _models_at(
-        self, n: int, t_plan: float, stance: np.ndarray, z: np.ndarray
+        self, n: int, t_plan: float, stance: np.ndarray, z: np.ndarray, held: Held = None
     ) -> tuple[np.ndarray, tuple[AxisModel, AxisModel]]:
-        """The decision footsteps and both axes' models (steps 2-3) at plan time ``t_plan`` [s]."""
+        """The decision footsteps and both axes' models (steps 2-3) at plan time ``t_plan`` [s]
+        (``held``: the running double support held back, see :meth:`plan_clock`)."""
         pr, st = self.params, self.state
         decision = self._decision(n, t_plan) if n < self.plan.n_steps else np.zeros(0, dtype=int)
         lo, hi = self._kin_boxes(n, len(decision))
-        timing = self._horizon.at(t_plan)
+        timing = self._horizon.at(t_plan) if held is None else self._horizon.at(t_plan, held)
         columns = DecisionColumns.of(timing, decision)
         models = tuple(
             AxisModel.build(
@@ -308,6 +310,22 @@ class ISMPC(StepTimingSearch):
                 store[name] = w
         st.warm_key = key
 
+    def plan_clock(self) -> tuple[float, int, str, Held]:
+        """``(t_k, n, phase, held)`` now: the plan's clock ``k delta + clock_shift`` [s], the
+        running step and phase there, and the double-support ramp held back by a shortening
+        decided in that double support (``ControllerState.ds_shift``; None otherwise). Once that
+        single support has begun the shortening is a clock shift like any other (the ramp is
+        complete): :meth:`step` folds it into ``clock_shift``, and this reads it so until then."""
+        st, plan = self.state, self.plan
+        t_k = self.time + st.clock_shift
+        n, phase = plan.step_index_at(t_k), plan.phase_at(t_k)
+        if not st.ds_shift:
+            return t_k, n, phase, None
+        if phase == "double":
+            return t_k, n, phase, (n, st.ds_shift)
+        t_k += st.ds_shift
+        return t_k, plan.step_index_at(t_k), plan.phase_at(t_k), None
+
     # -- the iteration -----------------------------------------------------
     def prepare(
         self,
@@ -330,9 +348,7 @@ class ISMPC(StepTimingSearch):
             for name, v in (("com_pos", c), ("com_vel", cv), ("zmp", z)):
                 if not np.all(np.isfinite(v)):
                     raise ValueError(f"{name}: must be finite, got {v.tolist()}")
-        t_k = self.time + st.clock_shift
-        n = plan.step_index_at(t_k)
-        phase = plan.phase_at(t_k)
+        t_k, n, phase, held = self.plan_clock()
         N = plan.n_steps
         if n < N:
             stance_foot = plan.steps[n].stance_foot
@@ -341,7 +357,10 @@ class ISMPC(StepTimingSearch):
             stance_foot = plan.support_foot_at(t_k)
             stance_idx = plan.final_index[stance_foot]
         stance = st.landed[:, stance_idx].copy()
-        decision, models = self._models_at(n, t_k, stance, z)
+        if held is None:
+            decision, models = self._models_at(n, t_k, stance, z)
+        else:  # the model sees the later ramps ``held[1]`` earlier (the plan read that far ahead)
+            decision, models = self._models_at(n, t_k + held[1], stance, z, held)
         F = len(decision)
         u = dcm(c[:2], cv[:2], pr.eta)
         fx, fy = AxisFeasibility.from_model(models[0]), AxisFeasibility.from_model(models[1])
@@ -361,7 +380,7 @@ class ISMPC(StepTimingSearch):
         else:
             regions, feas, sel, t_selection = [], [], None, 0.0
         return Iteration(t_k, n, phase, stance_foot, stance, decision, models, c, cv, z, u,
-                         (fx, fy), regions, feas, sel, t_selection)
+                         (fx, fy), regions, feas, sel, t_selection, held)
 
     def solve(self, it: Iteration, region_index: int | None, relaxed: bool = False,
               growth: tuple[float, float] = (0.0, 0.0)) -> tuple[np.ndarray | None, np.ndarray | None, QPSolution]:
@@ -404,10 +423,12 @@ class ISMPC(StepTimingSearch):
         t_start = time.perf_counter()
         pr, st = self.params, self.state
         t_real = self.time
+        if st.ds_shift and self.plan.phase_at(self.time + st.clock_shift) != "double":
+            st.clock_shift, st.ds_shift = st.clock_shift + st.ds_shift, 0.0  # the shortened single support began
         it = self.prepare(com_pos, com_vel, zmp, obstacles)
         if it.n != st.timing_step:  # a new step: its single support starts on today's clock
             st.timing_step, st.step_shift = it.n, st.clock_shift
-        if pr.timing_adaptation and it.selection is not None and not it.selection.feasible and it.phase == "single":
+        if pr.timing_adaptation and it.selection is not None and not it.selection.feasible:
             shortening = self._timing_search(it, obstacles)
             if shortening is not None:
                 self._shorten(it, shortening)
@@ -494,7 +515,7 @@ class ISMPC(StepTimingSearch):
             zmp_box_centre=centre,
             fallback=fallback,
             zmp_box_growth=growth,
-            touchdown_time=(steps[min(it.n, N - 1)].t_end - st.clock_shift) if N else 0.0,
+            touchdown_time=(steps[min(it.n, N - 1)].t_end - st.clock_shift - st.ds_shift) if N else 0.0,
             timing_adapted=st.adapted_step == it.n,
         )
 

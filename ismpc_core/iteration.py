@@ -38,6 +38,10 @@ class ControllerState:
     timing_step: int = -1
     #: (step, swing duration, elapsed offset) [s] of a re-timed swing (see timing.retimed_swing_clock)
     swing_clock: tuple[int, float, float] | None = None
+    #: the coming single support's shortening decided in the running double support [s]: the
+    #: later ramps come that much earlier, the running one keeps its timing (docs/timing.md,
+    #: "Double support"); folded into ``clock_shift`` when that single support begins
+    ds_shift: float = 0.0
 
 
 @dataclass
@@ -60,6 +64,9 @@ class Iteration:
     region_feasibility: list[FeasibilityRegion]  # F^k(K_nu)
     selection: Selection | None
     selection_time_s: float = 0.0  # decomposition + feasibility check + selection (not the reach cut) [s]
+    #: the running double-support ramp held back (its index, by how much [s]; the models are the
+    #: plan read that much ahead of ``t_k``), or None (ISMPC.plan_clock)
+    held: tuple[int, float] | None = None
 
     def fk(self, index: int | None) -> FeasibilityRegion:
         """F^k with sub-region ``index`` for the first footstep (``None``/no footstep: none)."""

@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 
 from .params import ISMPCParams
-from .zmp_constraint import AnchorRows, RampTerms, RampWindow
+from .zmp_constraint import AnchorRows, Held, RampTerms, RampWindow, held_window
 
 
 def clip(x: np.ndarray, lo: float | np.ndarray, hi: float | np.ndarray) -> np.ndarray:
@@ -106,7 +106,16 @@ class StabilityConstraint:
         return cls(params, float(alpha), g, s, d, RampTerms.of(rows), RampWindow.of(s, d), rows.n_p,
                    float(np.exp(-eta * params.control_horizon)), float(np.exp(-eta * params.preview_horizon)))
 
-    def tail_row(self, t_k: float) -> np.ndarray:
+    def _ramps(self, t_k: float, held: Held) -> tuple[int, int, np.ndarray]:
+        """The ramps that move within ``[t_k + T_c, t_k + T_p]`` and their starts [s] (``held``:
+        :data:`ismpc_core.zmp_constraint.Held`)."""
+        pr = self.params
+        lo, hi = self.window.active(t_k + pr.control_horizon, t_k + pr.preview_horizon)
+        if held is None:
+            return lo, hi, self.ramp_starts[lo:hi]
+        return held_window(lo, hi, self.ramp_starts, held)
+
+    def tail_row(self, t_k: float, held: Held = None) -> np.ndarray:
         """``t`` at ``t_k`` [s]: the tail's coefficients of the footstep vector ``p`` (zero unless
         the tail is anticipative): ``eta int_{T_c}^inf exp(-eta tau) mc_tail(tau) dtau``."""
         pr = self.params
@@ -114,21 +123,22 @@ class StabilityConstraint:
         if pr.tail != "anticipative":
             return out
         Tc, Tp = pr.control_horizon, pr.preview_horizon
-        lo, hi = self.window.active(t_k + Tc, t_k + Tp)
+        lo, hi, starts = self._ramps(t_k, held)
         c0, c1, first, steps = self.terms.blocks(lo, hi)
-        s = self.ramp_starts[lo:hi] - t_k
+        s = starts - t_k
         d = self.ramp_durations[lo:hi]
         integ = exp_ramp_integrals(s, d, Tc, Tp, pr.eta)
         hold = self.hold_factor * clip((Tp - s) / d, 0.0, 1.0)
         out[c0:c1] = self.complete_factor * first + (integ + hold) @ steps  # a_0 and the complete ramps: a_lo
         return out
 
-    def columns(self, t_k: float) -> slice:
+    def columns(self, t_k: float, held: Held = None) -> slice:
         """Columns of p outside which :meth:`tail_row` at ``t_k`` is zero."""
         pr = self.params
         if pr.tail != "anticipative":
             return slice(0, 0)
-        return slice(*self.terms.columns(*self.window.active(t_k + pr.control_horizon, t_k + pr.preview_horizon)))
+        lo, hi, _ = self._ramps(t_k, held)
+        return slice(*self.terms.columns(lo, hi))
 
 
 def stability_row(

@@ -46,6 +46,7 @@ class ShiftedFeasibility:
         self, horizon: Horizon, t_first: float, t_last: float, p: np.ndarray, z0: tuple[float, float],
         stance: tuple[float, float], half_box: tuple[float, float],
         decision: Callable[[float], np.ndarray], kin_boxes: Callable[[int], tuple[np.ndarray, np.ndarray]],
+        held: int | None = None,
     ) -> None:
         centres, stab = horizon.centres, horizon.stability
         pr = stab.params
@@ -57,6 +58,9 @@ class ShiftedFeasibility:
         if self._tail:
             lo_t, hi_t = stab.window.active(t_first + pr.control_horizon, t_last + pr.preview_horizon)
             lo, hi = min(lo, lo_t), max(hi, hi_t)
+        if held is not None:  # the running double-support ramp keeps its timing: always in the window
+            lo, hi = min(lo, held), max(hi, held + 1)
+        self._held = None if held is None else held - lo  # its position in the window
         self._lo = lo
         c0, c1, first, steps = centres.terms.blocks(lo, hi)
         self._starts_list = centres.ramp_starts[lo:hi].tolist()
@@ -75,7 +79,7 @@ class ShiftedFeasibility:
         self._decision, self._kin_boxes = decision, kin_boxes
         self._per_decision: dict[tuple[int, ...], tuple] = {}
 
-    def coefficients(self, t_plan: float) -> list[float]:
+    def coefficients(self, t_plan: float, held_shift: float = 0.0) -> list[float]:
         """``coef_m(t_plan)`` of the ramps of the window [-] (see the module docstring), in closed
         form per ramp: the samples before the ramp starts weigh 0, those after it ends ``w_i``,
         those on it ``w_i (t + o_i - s) / D``, summed with the prefix sums of ``w_i`` and ``w_i o_i``
@@ -83,7 +87,9 @@ class ShiftedFeasibility:
         offsets, W, WO, W_all = self._offsets_list, self._w_prefix, self._wo_prefix, self._w_total
         eta, Tc, Tp, hold, e_Tp, k = self._eta, self._Tc, self._Tp, self._hold, self._e_Tp, 1.0 / self._eta
         coef = []
-        for s, D in zip(self._starts_list, self._durations_list):
+        for m, (s, D) in enumerate(zip(self._starts_list, self._durations_list)):
+            if m == self._held:
+                s = s + held_shift  # started (planned) earlier, held back by what the plan clock runs ahead
             r = s - t_plan  # the ramp's start, relative to t_plan [s]
             j0 = bisect.bisect_right(offsets, r)  # samples j < j0 have not reached the ramp
             j1 = max(bisect.bisect_left(offsets, r + D), j0)  # samples j >= j1 are past it
@@ -113,10 +119,12 @@ class ShiftedFeasibility:
                                              [(lo_l[a], hi_l[a]) for a in (0, 1)])
         return hit
 
-    def at(self, t_plan: float) -> Pair:
+    def at(self, t_plan: float, held_shift: float = 0.0) -> Pair:
         """Both axes' :class:`AxisFeasibility` at plan time ``t_plan`` [s] (the same values as
-        :meth:`AxisFeasibility.from_dcm_row` of :meth:`Horizon.dcm_row`, up to rounding)."""
-        coef = self.coefficients(t_plan)
+        :meth:`AxisFeasibility.from_dcm_row` of :meth:`Horizon.dcm_row`, up to rounding);
+        ``held_shift``: how much later than planned the held ramp starts [s] (``Horizon.dcm_row``'s
+        ``held``)."""
+        coef = self.coefficients(t_plan, held_shift)
         S = self._S
         F, first, steps, p_dec, boxes = self._decision_data(self._decision(t_plan))
         # the decision footsteps' coefficients of x_u (the same on both axes): row[decision]

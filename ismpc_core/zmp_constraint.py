@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import bisect
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Optional
 
 import numpy as np
 
@@ -107,6 +107,24 @@ class RampWindow:
         lo = max(bisect.bisect_right(self.ends, t_first) - 1, 0)
         hi = min(bisect.bisect_left(self.starts, t_last) + 1, n)
         return lo, max(hi, lo)
+
+
+#: a ramp of the plan held back: ``(m, s)``, ramp ``m`` starts ``s`` seconds later than planned (the
+#: running double support when the step-timing adaptation shortens the single support after it,
+#: docs/timing.md); None: the plan's ramps
+Held = Optional[tuple[int, float]]
+
+
+def held_window(lo: int, hi: int, starts: np.ndarray, held: tuple[int, float]) -> tuple[int, int, np.ndarray]:
+    """The window ``[lo, hi)`` of ramps widened to hold ramp ``m`` (a ramp moved later may still be
+    running where the plan has it complete), and the window's starts with ``m``'s moved by ``s``."""
+    m, shift = held
+    lo = min(lo, m)
+    hi = max(hi, lo)
+    out = np.array(starts[lo:hi], dtype=float)
+    if lo <= m < hi:
+        out[m - lo] += shift
+    return lo, hi, out
 
 
 @dataclass(frozen=True)
@@ -215,26 +233,36 @@ class MovingBoxCentres:
     def _window(self, t_k: float) -> tuple[int, int]:
         return self.window.active(t_k + float(self.sample_offsets[0]), t_k + float(self.sample_offsets[-1]))
 
-    def rows(self, t_k: float) -> np.ndarray:
-        """``M`` at ``t_k`` [-], (C, n_p): the same as :func:`centre_rows` at ``t_k + i delta``."""
-        t = t_k + self.sample_offsets
+    def _ramps(self, t_k: float, held: Held) -> tuple[int, int, np.ndarray]:
+        """The window of ramps at ``t_k`` and their starts [s]; ``held = (m, s)``: ramp ``m``
+        starts ``s`` seconds later than in the plan (it is then always in the window)."""
         lo, hi = self._window(t_k)
+        if held is None:
+            return lo, hi, self.ramp_starts[lo:hi]
+        return held_window(lo, hi, self.ramp_starts, held)
+
+    def rows(self, t_k: float, held: Held = None) -> np.ndarray:
+        """``M`` at ``t_k`` [-], (C, n_p): the same as :func:`centre_rows` at ``t_k + i delta``
+        (``held``: see :meth:`_ramps`)."""
+        t = t_k + self.sample_offsets
+        lo, hi, starts = self._ramps(t_k, held)
         c0, c1, first, steps = self.terms.blocks(lo, hi)
-        sigma = np.minimum(np.maximum((t[:, None] - self.ramp_starts[lo:hi]) / self.ramp_durations[lo:hi], 0.0), 1.0)
+        sigma = np.minimum(np.maximum((t[:, None] - starts) / self.ramp_durations[lo:hi], 0.0), 1.0)
         M = np.zeros((len(t), self.n_p))
         M[:, c0:c1] = first + sigma @ steps  # a_lo: the complete ramps folded into the first anchor
         return M
 
-    def weighted_row(self, t_k: float, w: np.ndarray) -> np.ndarray:
+    def weighted_row(self, t_k: float, w: np.ndarray, held: Held = None) -> np.ndarray:
         """``w . M(t_k)`` (n_p,) [-] for sample weights ``w`` (C,), without forming ``M``."""
         t = t_k + self.sample_offsets
-        lo, hi = self._window(t_k)
+        lo, hi, starts = self._ramps(t_k, held)
         c0, c1, first, steps = self.terms.blocks(lo, hi)
-        sigma = np.minimum(np.maximum((t[:, None] - self.ramp_starts[lo:hi]) / self.ramp_durations[lo:hi], 0.0), 1.0)
+        sigma = np.minimum(np.maximum((t[:, None] - starts) / self.ramp_durations[lo:hi], 0.0), 1.0)
         out = np.zeros(self.n_p)
         out[c0:c1] = float(np.add.reduce(w)) * first + (w @ sigma) @ steps
         return out
 
-    def columns(self, t_k: float) -> slice:
+    def columns(self, t_k: float, held: Held = None) -> slice:
         """Columns of p outside which :meth:`rows` at ``t_k`` is zero."""
-        return slice(*self.terms.columns(*self._window(t_k)))
+        lo, hi, _ = self._ramps(t_k, held)
+        return slice(*self.terms.columns(lo, hi))
