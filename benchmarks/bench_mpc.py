@@ -7,10 +7,11 @@ non-convex additions (decomposition + feasibility check + selection) as a ratio
 to the standard iteration, the cost of brute-force enumeration (one QP per
 sub-region) for comparison, and the step-timing adaptation's cost: with it on
 where it is never needed (a nominal walk, interleaved with it off), and the
-search itself at the samples of the paper's full push where it runs, against
-the median non-convex iteration.
+search itself at the samples of the paper's full push where it runs (in single
+support, and in the double supports after it), against the median non-convex
+iteration and against the iterations that need a fallback QP.
 
-    .venv/bin/python benchmarks/bench_mpc.py [--repeat 3]
+    .venv/bin/python benchmarks/bench_mpc.py [--repeat 3] [--only-timing]
 """
 
 from __future__ import annotations
@@ -100,7 +101,7 @@ def _timing_cost(repeat=3):
         for flag, acc in ((False, off), (True, on)):
             run = simulate_lip(ISMPC(p.replace(timing_adaptation=flag), plan, mode="nonconvex"), plan.end_time)
             acc += [o.solve_time_s for o in run.outputs if len(o.footsteps)]
-    search, found = [], []
+    search, found, phase = [], [], []
     original = ctl.ISMPC._timing_search
 
     def timed(self, it, obstacles):
@@ -108,6 +109,7 @@ def _timing_cost(repeat=3):
         d = original(self, it, obstacles)
         search.append(time.perf_counter() - t0)
         found.append(d is not None)
+        phase.append(it.phase)
         return d
 
     dv = (100.0 * p.sampling_time / HRP4_MASS, 135.0 * p.sampling_time / HRP4_MASS)  # the paper's push
@@ -122,6 +124,9 @@ def _timing_cost(repeat=3):
         finally:
             ctl.ISMPC._timing_search = original
     med = lambda a: float(np.median(a))  # noqa: E731
+    # the searches in single support (the push's own step) and in double support (the next ones)
+    ss = [t for t, ph in zip(search, phase) if ph == "single"]
+    ds = [t for t, ph in zip(search, phase) if ph == "double"]
     return {
         "iteration_off_ms": round(1e3 * med(off), 4),
         "iteration_on_not_needed_ms": round(1e3 * med(on), 4),
@@ -133,13 +138,22 @@ def _timing_cost(repeat=3):
         "search_over_iteration": round(med(search) / med(off), 4),
         "fallback_iteration_ms": round(1e3 * med(fallback), 4),
         "search_over_fallback_iteration": round(med(search) / med(fallback), 4),
+        "single_support_searches": len(ss),
+        "single_support_search_median_ms": round(1e3 * med(ss), 4) if ss else None,
+        "double_support_searches": len(ds),
+        "double_support_search_median_ms": round(1e3 * med(ds), 4) if ds else None,
     }
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--only-timing", action="store_true",
+                    help="only the step-timing adaptation's entry (for interleaved runs of two trees)")
     a = ap.parse_args()
+    if a.only_timing:
+        print(json.dumps({"timing_adaptation": _timing_cost(a.repeat)}, indent=2))
+        return
     p = ISMPCParams()
     plan = FootstepPlan.from_walk(p, stride_x=0.2, n_steps=12, first_swing="left")
     obstacle = [Obstacle(center=plan.steps[3].target, size=(0.04, 0.07))]

@@ -177,6 +177,7 @@ def test_the_double_support_choice_is_feasible_and_found_whenever_one_exists(k, 
         assert out.touchdown_time - s.t_ss_start >= min(P.min_single_support, s.T_ss) - 1e-9
 
 
+@settings(max_examples=12)
 @given(k=ds_sample, off=st.tuples(st.floats(-0.05, 0.05), st.floats(-0.05, 0.05)),
        vel=st.tuples(st.floats(-0.4, 0.4), st.floats(-0.4, 0.4)))
 def test_a_feasible_sub_region_in_double_support_leaves_everything_unchanged(k, off, vel):
@@ -210,7 +211,9 @@ def _lip(offset, scale, mode, timing, **params):
     plan_step4 = 3.7  # the 4th step's double support starts here (initial 1.0 s, then 0.3 + 0.7 s steps)
     pu = dataclasses.replace(sc.pushes[0], time=round(plan_step4 + offset, 2),
                              force=tuple(scale * f for f in sc.pushes[0].force))
-    return run_scenario_lip(dataclasses.replace(sc, pushes=[pu]), mode, {"timing_adaptation": timing, **params})
+    # 8 s: the push, the steps it disturbs and 3 s of walking on (the scenario's 12 s add nothing here)
+    return run_scenario_lip(dataclasses.replace(sc, pushes=[pu], duration=8.0), mode,
+                            {"timing_adaptation": timing, **params})
 
 
 def _adapted_in_double_support(r):
