@@ -39,7 +39,8 @@ MAGIC = b"NCISMPC-FMUSTATE"  # 16 bytes
 FORMAT_VERSION = 1  # of the envelope (header + JSON payload)
 MODEL = "NonConvexISMPC"
 #: Layout of the snapshot (bump when a field is added to Context / ControllerState).
-LAYOUT = 4  # 3: the safe format (2 was pickled, with ControllerState.warm_dual); 4: the timing adaptation's clock
+LAYOUT = 5  # 3: the safe format (2 was pickled, with ControllerState.warm_dual); 4: the timing adaptation's clock;
+#: 5: its shortening decided in double support (ControllerState.ds_shift)
 _HEADER = struct.Struct("<16sIQ32s")
 
 MAX_STATE_BYTES = 64 * 2**20  # far above the largest plan's state (MAX_PLAN_STEPS footsteps)
@@ -51,7 +52,8 @@ MAX_VECTOR = 1_000_000  # elements of a warm-start vector
 CONTEXT_FIELDS = ("parameters", "inputs", "outputs", "footsteps", "feet", "start_time", "k", "initialized",
                   "error", "qp_status")
 CONTROLLER_FIELDS = ("k", "landed", "feet_pos", "feet_vel", "zmp", "warm", "warm_dual", "warm_key", "swing",
-                     "swing_step_index", "clock_shift", "adapted_step", "step_shift", "timing_step", "swing_clock")
+                     "swing_step_index", "clock_shift", "adapted_step", "step_shift", "timing_step", "swing_clock",
+                     "ds_shift")
 SWING_FIELDS = ("y_start_phase", "acc")
 
 
@@ -233,7 +235,7 @@ def _controller(c: Any) -> dict[str, Any]:
         "adapted_step": _int("controller.adapted_step", c["adapted_step"], -1, MAX_FOOTSTEPS),
         "timing_step": _int("controller.timing_step", c["timing_step"], -1, MAX_FOOTSTEPS),
     }
-    for name in ("clock_shift", "step_shift"):  # [s], what the timing adaptation brought forward
+    for name in ("clock_shift", "step_shift", "ds_shift"):  # [s], what the timing adaptation brought forward
         v = _scalar(f"controller.{name}", c[name], (float,), finite=True)
         if not 0.0 <= v <= 1e9:
             raise StateError(f"controller.{name}: must be in [0, 1e9] s, got {v!r}")
@@ -283,6 +285,7 @@ def controller_snapshot(st: ControllerState) -> dict[str, Any]:
         "step_shift": float(st.step_shift), "timing_step": int(st.timing_step),
         "swing_clock": None if st.swing_clock is None else [int(st.swing_clock[0]), float(st.swing_clock[1]),
                                                             float(st.swing_clock[2])],
+        "ds_shift": float(st.ds_shift),
     }
 
 
@@ -296,7 +299,8 @@ def controller_state(c: dict[str, Any]) -> ControllerState:
         warm_key=tuple(c["warm_key"]),
         swing=SwingPlan(y_start_phase=c["swing"]["y_start_phase"], acc=c["swing"]["acc"].copy()),
         swing_step_index=c["swing_step_index"], clock_shift=c["clock_shift"], adapted_step=c["adapted_step"],
-        step_shift=c["step_shift"], timing_step=c["timing_step"], swing_clock=c["swing_clock"])
+        step_shift=c["step_shift"], timing_step=c["timing_step"], swing_clock=c["swing_clock"],
+        ds_shift=c["ds_shift"])
 
 
 def check_controller_fields() -> None:
