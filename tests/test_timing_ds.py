@@ -247,3 +247,24 @@ def test_a_push_in_double_support_is_recovered_by_shortening_the_coming_single_s
     ss = r.adapted_single_supports
     assert ss and all(v >= r.mpc.params.min_single_support - 1e-9 for v in ss.values())
     assert min(ss.values()) < r.mpc.params.single_support_duration - 0.05
+
+
+def test_the_double_support_bounds_are_affine_in_lambda_up_to_the_sampling():
+    """Continuous time: the F^k bounds are affine in lambda in double support too (T_ds fixed, the
+    running ramp does not move); the sampled horizon bends them, less than in single support
+    (there 2 mm): the exact bounds stay within 0.1 mm of the secant through the planned and the
+    shortest timing (1.4e-5 m measured), and the deviation is more than rounding (the bend is
+    real, hence the exact checks)."""
+    worst = 0.0
+    for k in (170, 185, 199, 270, 290, 370, 385, 470):
+        mpc, it, prob = _problem(k)
+        if prob is None or prob.max_shortening <= 0.0:
+            continue
+        l0, l1 = lam(prob.eta, prob.time_left), lam(prob.eta, prob.shortest)
+        for nu in range(len(prob.regions)):
+            b0, b1 = _bounds(prob.exact(nu, 0.0)), _bounds(prob.exact(nu, prob.max_shortening))
+            for t in np.linspace(0.1, 0.9, 9):
+                d = prob.time_left - time_left_of(prob.eta, l0 + t * (l1 - l0))
+                bt = _bounds(prob.exact(nu, d))
+                worst = max(worst, max(abs(bt[i] - (b0[i] + t * (b1[i] - b0[i]))) for i in range(4)))
+    assert 1e-9 < worst < 1e-4, worst
