@@ -18,12 +18,13 @@ agree by construction.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
 from .params import ISMPCParams
 from .stability import StabilityConstraint
-from .zmp_constraint import MovingBoxCentres
+from .zmp_constraint import Held, MovingBoxCentres
 
 
 @dataclass(frozen=True)
@@ -68,20 +69,36 @@ class Horizon:
         self.box_gain = float(np.abs(self.w).sum())
         self.w.setflags(write=False)  # shared by every iteration's model
 
-    def dcm_row(self, t_k: float) -> np.ndarray:
+    @cached_property
+    def weight_prefix_sums(self) -> tuple[list[float], list[float], float]:
+        """``(W, WO, sum w)``: ``W[j] = sum_{i < j} w_i``, ``WO[j] = sum_{i < j} w_i o_i`` with the
+        sample offsets ``o_i = (i + 1) delta`` [s] (j = 0..C), as Python floats: what
+        :mod:`ismpc_core.timing_model` needs to sum ``w . sigma`` of one ramp in closed form."""
+        w = self.w.tolist()
+        o = self.centres.sample_offsets.tolist()
+        W, WO = [0.0], [0.0]
+        for wi, oi in zip(w, o):
+            W.append(W[-1] + wi)
+            WO.append(WO[-1] + wi * oi)
+        return W, WO, W[-1]
+
+    def dcm_row(self, t_k: float, held: Held = None) -> np.ndarray:
         """``w . M(t_k) + t_row(t_k)`` (n_p,) [-]: the coefficients of the footstep vector in the
         DCM's value when every ZMP sample sits at its box centre, the part of Proposition 1's
-        bounds that moves with the timing (M's rows weighted without forming ``M``)."""
-        return self.centres.weighted_row(t_k, self.w) + self.stability.tail_row(t_k)
+        bounds that moves with the timing (M's rows weighted without forming ``M``). ``held``: a
+        ramp held back (:data:`ismpc_core.zmp_constraint.Held`)."""
+        return self.centres.weighted_row(t_k, self.w, held) + self.stability.tail_row(t_k, held)
 
-    def at(self, t_k: float) -> HorizonTiming:
+    def at(self, t_k: float, held: Held = None) -> HorizonTiming:
+        """The model at plan time ``t_k`` [s]; ``held = (m, s)``: with ramp ``m`` starting ``s``
+        seconds later than planned (a shortening decided in double support, docs/timing.md)."""
         st = self.stability
-        a, b = self.centres.columns(t_k), st.columns(t_k)
+        a, b = self.centres.columns(t_k, held), st.columns(t_k, held)
         if b.stop <= b.start:
             span = a
         else:
             span = slice(min(a.start, b.start), max(a.stop, b.stop))
-        return HorizonTiming(self.centres.rows(t_k), st.alpha, st.g, st.tail_row(t_k), self.w0, self.w,
+        return HorizonTiming(self.centres.rows(t_k, held), st.alpha, st.g, st.tail_row(t_k, held), self.w0, self.w,
                              self.box_gain, span)
 
 
