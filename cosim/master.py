@@ -155,14 +155,11 @@ def obstacle_inputs(obstacles: Sequence[ObstacleSpec], n_inputs: int) -> dict[st
 
 
 #: the crossing swing the DART HRP-4 is driven with unless a scenario's [params] sets
-#: ``crossing_swing`` (issue #17): "direct", straight over the stance sole's footprint, which the
-#: plant can follow because DART does not collide the robot with itself (``sole_sole_contacts``
-#: counts where the soles' boxes meet). Measured (README: Results): with the library's default
-#: "around" the swing foot lags its reference by 8-11 cm and lands 1.3 cm short, and the non-convex
-#: scheme falls from 0.85x of the paper's push; "tangent" (the shortest route that keeps the soles
-#: 2 cm apart) falls from 0.78x; "direct" recovers up to 0.87x with every QP optimal. The LIP
-#: runs and the FMU's own default stay the library's ("around").
-DART_CROSSING_SWING = "direct"
+#: ``crossing_swing``: the library's own ("around"), the route the LIP and the FMU assume and one
+#: that keeps the soles apart. "direct" (straight over the stance sole's footprint) is executable
+#: in DART only because DART does not collide the robot with itself: a real HRP-4's legs would
+#: collide, so it is an option to compare with (README: Results), never the default.
+DART_CROSSING_SWING = "around"
 
 
 def references(out: dict[str, float], eta: float = 0.0) -> TaskReferences:
