@@ -229,12 +229,17 @@ def test_reduced_push_torque_plant_standard_hits_infeasibility_or_falls(fmu):
 
 
 # Issue #17 (plant fidelity): the ideal LIP recovers the paper's push with the crossing regions up to
-# about 0.89x of it; with the plant's CoM jerk feed-forward, the whole sole in the whole-body QP, the
-# feet referenced at the soles' centres and the direct crossing swing, the DART HRP-4 does too at
-# 0.87x: every QP optimal, a crossing step, while the standard scheme needs the fallback QPs.
+# about 0.9x of it. The goal: the DART HRP-4 does too at 0.87x, every QP optimal, a crossing step,
+# while the standard scheme needs the fallback QPs. Measured (README: Results): with the CoM jerk
+# feed-forward, the whole sole, the feet at the soles' centres and the softer torso it does, but only
+# with the direct crossing swing, which sweeps the swing sole over the stance sole's footprint (DART
+# does not collide the robot with itself; a real HRP-4 could not). With the default route, which
+# keeps the soles apart, the swing lags 8-11 cm and the non-convex scheme falls (6.2 s): not reproduced.
 FIDELITY_SCALE = 0.87
 
 
+@pytest.mark.xfail(strict=True, reason="issue #17: with a crossing swing that keeps the soles apart (the default "
+                   "'around') the DART HRP-4 falls at 0.87x; only the non-physical 'direct' route recovers it")
 def test_push_of_087_torque_plant_nonconvex_recovers_with_every_qp_optimal(fmu):
     s = _summary(fmu, "push_recovery", "nonconvex", FIDELITY_SCALE, "torque")
     assert s["completed"] and not s["fell"] and s["qp_infeasible_count"] == 0
@@ -250,8 +255,9 @@ def test_push_of_087_torque_plant_standard_falls_or_needs_the_fallback(fmu):
 
 def test_plant_fidelity_leaves_the_push_out_and_counts_each_single_support(fmu):
     """summary.json's plant_fidelity: one entry per single support up to the end of the run; the
-    push's own DCM jump (impulse / (m eta), about 9 cm at 0.78x) is not in the crossing step's
-    sum, which is the plant's drift (a few cm at most), and the run's maximum is the largest sum."""
+    crossing step's sum is that of |dcm_err| over its samples outside the push (recomputed here
+    from the log), while the push's own samples carry its DCM jump (impulse / (m eta), about 9 cm
+    at 0.78x), which would otherwise swamp the plant's share; the run's maximum is the largest sum."""
     s = _summary(fmu, "push_recovery", "nonconvex", MECHANISM_SCALE, "torque")
     log = _logs[("push_recovery", "nonconvex", MECHANISM_SCALE, "torque")]
     fid = s["plant_fidelity"]
@@ -261,7 +267,11 @@ def test_plant_fidelity_leaves_the_push_out_and_counts_each_single_support(fmu):
     jump = float(np.hypot(*push["force"][:2])) * push["duration"] / log["mass"] / log["eta"]
     crossing = next(f for f in fid["per_single_support"] if f["t_start"] <= push["time"] < f["t_end"])
     assert crossing["samples"] == round((crossing["t_end"] - crossing["t_start"] - push["duration"]) / 0.01)
-    assert crossing["sum_abs_dcm_err_m"] < 0.5 * jump
+    t, err = log["t"], np.hypot(log["dcm_err_x"], log["dcm_err_y"])
+    in_step = (t > crossing["t_start"] - 1e-9) & (t < crossing["t_end"] - 1e-9)
+    pushed = (t > push["time"] - 1e-9) & (t < push["time"] + push["duration"] - 1e-9)
+    assert crossing["sum_abs_dcm_err_m"] == pytest.approx(float(err[in_step & ~pushed].sum()), rel=1e-12)
+    assert err[in_step & pushed].sum() > 0.5 * jump  # what leaving the push out leaves out
     assert fid["max_m"] == max(f["sum_abs_dcm_err_m"] for f in fid["per_single_support"])
 
 
