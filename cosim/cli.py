@@ -2,6 +2,8 @@
 
     ismpc-cosim run SCENARIO [--mode nonconvex|standard] [--timing] [--out DIR] [--fmu PATH] [--no-plots]
     ismpc-cosim compare SCENARIO [--variants V,V] [--timing] [--out DIR] [--fmu PATH] [--no-plots]
+    ismpc-cosim sweep SCENARIO [--plant lip|dart] [--directions N] [--variants V,V] [--timing]
+                      [--workers N | --scheduler tcp://HOST:PORT] [--out DIR] [--resume] [--tolerance NS]
     ismpc-cosim list
 
 ``--timing``: the step-timing adaptation (``[params] timing_adaptation = true``, docs/timing.md).
@@ -121,7 +123,14 @@ def main(argv: list[str] | None = None) -> int:
                        help="multiply every push force by S (same timing), e.g. 0.78 for the band in which the "
                             "paper's push-recovery mechanism shows in DART (README: Results)")
     sub.add_parser("list", help="the built-in scenarios")
+    from .sweep_cli import add_parser as add_sweep_parser  # the robustness envelope (cosim/sweep*.py)
+
+    add_sweep_parser(sub, VARIANTS)
     args = ap.parse_args(argv)
+    if args.cmd == "sweep":
+        from .sweep_cli import command as sweep_command
+
+        return sweep_command(args, parse_variants)
 
     try:
         from .scenario import ScenarioError, builtin_names, load_scenario

@@ -43,7 +43,7 @@ import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
@@ -203,11 +203,14 @@ def run_cosim(
     fall_grace_s: float = 0.5,
     zmp_feedback: str = "reference",
     com_feedback_gain: float = 1.0,
+    plant_factory: Callable[[PlantConfig, Sequence[Any]], Any] | None = None,
 ) -> CosimRun:
     """Co-simulate ``scenario`` (``mode`` overrides the scenario's) and return the run.
 
     ``progress(t, duration)`` is called every sample. After a fall the run
     goes on for ``fall_grace_s`` (to show it) and stops if ``stop_on_fall``.
+    ``plant_factory(config, obstacles)`` builds the plant (default :class:`HRP4Plant`; e.g.
+    :class:`cosim.lip_plant.LIPPlant` for the ideal LIP).
     """
     if zmp_feedback not in ("reference", "measured"):
         raise ValueError(f"zmp_feedback: must be 'reference' or 'measured', got {zmp_feedback!r}")
@@ -217,7 +220,8 @@ def run_cosim(
     wall0 = time.perf_counter()
     if plant_config is None:
         plant_config = plant_config_of(sc.plant)
-    plant = HRP4Plant(plant_config, obstacles=())  # obstacles placed below, once resolved
+    make_plant = HRP4Plant if plant_factory is None else plant_factory
+    plant = make_plant(plant_config, ())  # obstacles placed below, once resolved
     m0 = plant.measure()
     with tempfile.TemporaryDirectory(prefix="ismpc_cosim_") as tmp:
         plan_file = ""
@@ -232,7 +236,7 @@ def run_cosim(
         plan = sc.plan(gp, tuple(m0.lfoot_pos[:2]), tuple(m0.rfoot_pos[:2]))
         obstacles = [(ob.resolved_center(plan), ob.size) for ob in sc.obstacles]
         if obstacles:
-            plant = HRP4Plant(plant_config, obstacles=obstacles)
+            plant = make_plant(plant_config, obstacles)
             m0 = plant.measure()
         fmu = FMUComponent(fmu_file, instance_name=f"ismpc_{sc.name}_{mode}")
         try:
