@@ -169,8 +169,9 @@ def sweep(cfg: SweepConfig, engine: Any, out_dir: str | Path, resume: bool = Fal
     out.mkdir(parents=True, exist_ok=True)
     runs_path = out / RUNS_FILE
     cache = load_records(runs_path, cfg) if resume else {}
-    if not resume:
-        runs_path.write_text("")
+    # the file holds whole records only: a line cut short by an interruption would glue itself to
+    # the next record appended
+    runs_path.write_text("".join(json.dumps(r) + "\n" for r in cache.values()))
     wall0 = time.perf_counter()
     brackets = [(Bracket(name, d, cfg.first_Ns, cfg.tolerance_Ns), v)
                 for d in directions_deg(cfg.directions) for v, name in zip(cfg.variants, cfg.variant_names())]
