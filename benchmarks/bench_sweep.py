@@ -1,0 +1,71 @@
+"""Wall time of a LIP sweep and the local engine's parallel efficiency (JSON on stdout).
+
+    python benchmarks/bench_sweep.py [--directions 4] [--variants standard,nonconvex]
+                                     [--tolerance 0.5] [--workers 1,2] [--repeat 1]
+
+Each sweep runs with ``--workers`` 1, then 2 (interleaved when repeated), into a fresh folder;
+the parallel efficiency of n workers is ``T_1 / (n T_n)`` (medians). The machine's load
+averages (``os.getloadavg``) before and after each sweep are reported alongside: on a shared
+VM other tenants' load shows up as a lower efficiency, which the numbers should be read with.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from cosim.cli import parse_variants  # noqa: E402
+from cosim.fmu_host import ensure_fmu  # noqa: E402
+from cosim.scenario import load_scenario  # noqa: E402
+from cosim.sweep import SweepConfig, sweep  # noqa: E402
+from cosim.sweep_engines import LocalEngine  # noqa: E402
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scenario", default="push_recovery")
+    ap.add_argument("--directions", type=int, default=4)
+    ap.add_argument("--variants", default="standard,nonconvex")
+    ap.add_argument("--tolerance", type=float, default=0.5)
+    ap.add_argument("--workers", default="1,2", help="comma-separated worker counts")
+    ap.add_argument("--repeat", type=int, default=1)
+    args = ap.parse_args()
+    fmu = str(ensure_fmu())
+    cfg = SweepConfig(load_scenario(args.scenario), plant="lip", directions=args.directions,
+                      variants=parse_variants(args.variants, False), tolerance_Ns=args.tolerance, fmu_path=fmu)
+    counts = [int(w) for w in args.workers.split(",")]
+    walls: dict[int, list[float]] = {n: [] for n in counts}
+    runs: dict[int, list[dict]] = {n: [] for n in counts}
+    for _ in range(args.repeat):
+        for n in counts:
+            with tempfile.TemporaryDirectory(prefix="bench_sweep_") as out:
+                load0 = os.getloadavg()
+                t0 = time.perf_counter()
+                s = sweep(cfg, LocalEngine(n), out, progress=False, plot=False)
+                wall = time.perf_counter() - t0
+                walls[n].append(wall)
+                runs[n].append({"wall_s": wall, "runs": s["runs_executed"], "load_before": load0,
+                                "load_after": os.getloadavg(), "results": s["results"]})
+    med = {n: statistics.median(w) for n, w in walls.items()}
+    base = counts[0]
+    same = all(r["results"] == runs[base][0]["results"] for n in counts for r in runs[n])
+    print(json.dumps({
+        "scenario": args.scenario, "directions": args.directions, "variants": args.variants,
+        "tolerance_Ns": args.tolerance, "cpu_count": os.cpu_count(),
+        "median_wall_s": {str(n): med[n] for n in counts},
+        "parallel_efficiency": {str(n): med[base] * base / (n * med[n]) for n in counts},
+        "results_identical_across_worker_counts": same,
+        "sweeps": {str(n): [{k: v for k, v in r.items() if k != "results"} for r in runs[n]] for n in counts},
+    }, indent=2))
+
+
+if __name__ == "__main__":
+    main()
