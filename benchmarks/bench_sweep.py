@@ -1,7 +1,7 @@
 """Wall time of a LIP sweep and the local engine's parallel efficiency (JSON on stdout).
 
     python benchmarks/bench_sweep.py [--directions 4] [--variants standard,nonconvex]
-                                     [--tolerance 0.5] [--workers 1,2] [--repeat 1]
+                                     [--tolerance 0.5] [--workers 1,2] [--repeat 1] [--at-push-direction]
 
 Each sweep runs with ``--workers`` 1, then 2 (interleaved when repeated), into a fresh folder;
 the parallel efficiency of n workers is ``T_1 / (n T_n)`` (medians). The machine's load
@@ -25,7 +25,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from cosim.cli import parse_variants  # noqa: E402
 from cosim.fmu_host import ensure_fmu  # noqa: E402
 from cosim.scenario import load_scenario  # noqa: E402
-from cosim.sweep import SweepConfig, sweep  # noqa: E402
+from cosim.sweep import SweepConfig, push_direction_deg, ratios, sweep  # noqa: E402
 from cosim.sweep_engines import LocalEngine  # noqa: E402
 
 
@@ -37,10 +37,14 @@ def main() -> None:
     ap.add_argument("--tolerance", type=float, default=0.5)
     ap.add_argument("--workers", default="1,2", help="comma-separated worker counts")
     ap.add_argument("--repeat", type=int, default=1)
+    ap.add_argument("--at-push-direction", action="store_true",
+                    help="the directions start at the scenario's own push direction (e.g. --directions 1: only it)")
     args = ap.parse_args()
     fmu = str(ensure_fmu())
-    cfg = SweepConfig(load_scenario(args.scenario), plant="lip", directions=args.directions,
-                      variants=parse_variants(args.variants, False), tolerance_Ns=args.tolerance, fmu_path=fmu)
+    sc = load_scenario(args.scenario)
+    cfg = SweepConfig(sc, plant="lip", directions=args.directions, variants=parse_variants(args.variants, False),
+                      tolerance_Ns=args.tolerance, fmu_path=fmu,
+                      offset_deg=push_direction_deg(sc) if args.at_push_direction else 0.0)
     counts = [int(w) for w in args.workers.split(",")]
     walls: dict[int, list[float]] = {n: [] for n in counts}
     runs: dict[int, list[dict]] = {n: [] for n in counts}
@@ -63,6 +67,7 @@ def main() -> None:
         "median_wall_s": {str(n): med[n] for n in counts},
         "parallel_efficiency": {str(n): med[base] * base / (n * med[n]) for n in counts},
         "results_identical_across_worker_counts": same,
+        "results": runs[base][0]["results"], "ratios": ratios(runs[base][0]["results"], push_direction_deg(sc)),
         "sweeps": {str(n): [{k: v for k, v in r.items() if k != "results"} for r in runs[n]] for n in counts},
     }, indent=2))
 

@@ -59,9 +59,10 @@ def first_probe(impulse_Ns: float, tolerance_Ns: float) -> float:
     return tolerance_Ns * 2.0**n
 
 
-def directions_deg(n: int) -> list[float]:
-    """``n`` equally spaced push directions [deg] from 0 (+x, forward), counter-clockwise."""
-    return [360.0 * i / n for i in range(n)]
+def directions_deg(n: int, offset_deg: float = 0.0) -> list[float]:
+    """``n`` equally spaced push directions [deg] from ``offset_deg`` (0: +x, forward),
+    counter-clockwise."""
+    return [(offset_deg + 360.0 * i / n) % 360.0 for i in range(n)]
 
 
 def angle_between_deg(a: float, b: float) -> float:
@@ -113,6 +114,9 @@ class SweepConfig:
     variants: Sequence[tuple[str, bool]] = (("standard", False), ("nonconvex", False))
     tolerance_Ns: float = 0.5
     fmu_path: str = ""
+    #: the first direction [deg] (library use, e.g. the scenario's own push direction; the
+    #: command line's directions start at 0)
+    offset_deg: float = 0.0
     first_Ns: float = field(init=False)
 
     def __post_init__(self) -> None:
@@ -174,7 +178,7 @@ def sweep(cfg: SweepConfig, engine: Any, out_dir: str | Path, resume: bool = Fal
     runs_path.write_text("".join(json.dumps(r) + "\n" for r in cache.values()))
     wall0 = time.perf_counter()
     brackets = [(Bracket(name, d, cfg.first_Ns, cfg.tolerance_Ns), v)
-                for d in directions_deg(cfg.directions) for v, name in zip(cfg.variants, cfg.variant_names())]
+                for d in directions_deg(cfg.directions, cfg.offset_deg) for v, name in zip(cfg.variants, cfg.variant_names())]
     bar = _bar(brackets, cfg, progress)
     counts = {"executed": 0, "resumed": 0, "retried": 0}
     failed: list[dict[str, Any]] = []
@@ -230,6 +234,7 @@ def sweep(cfg: SweepConfig, engine: Any, out_dir: str | Path, resume: bool = Fal
                  "scenario_direction_deg": push_direction_deg(cfg.scenario)},
         "criterion": CRITERIA[cfg.plant],
         "directions": cfg.directions,
+        "offset_deg": cfg.offset_deg,
         "variants": cfg.variant_names(),
         "tolerance_Ns": cfg.tolerance_Ns,
         "first_probe_Ns": cfg.first_Ns,
