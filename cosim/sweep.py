@@ -177,8 +177,9 @@ def sweep(cfg: SweepConfig, engine: Any, out_dir: str | Path, resume: bool = Fal
     # the next record appended
     runs_path.write_text("".join(json.dumps(r) + "\n" for r in cache.values()))
     wall0 = time.perf_counter()
+    names = cfg.variant_names()
     brackets = [(Bracket(name, d, cfg.first_Ns, cfg.tolerance_Ns), v)
-                for d in directions_deg(cfg.directions, cfg.offset_deg) for v, name in zip(cfg.variants, cfg.variant_names())]
+                for d in directions_deg(cfg.directions, cfg.offset_deg) for v, name in zip(cfg.variants, names)]
     bar = _bar(brackets, cfg, progress)
     counts = {"executed": 0, "resumed": 0, "retried": 0}
     failed: list[dict[str, Any]] = []

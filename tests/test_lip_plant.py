@@ -63,7 +63,8 @@ def test_a_push_is_a_velocity_change_f_delta_over_m_per_sample_while_it_lasts(du
 
 
 @pytest.mark.parametrize("bad", [dict(force=[1.0, np.nan, 0.0], duration=0.1), dict(force=[1.0, 2.0], duration=0.1),
-                                 dict(force=[1.0, 0.0, 0.0], duration=0.0), dict(force=[1.0, 0.0, 0.0], duration=0.004)])
+                                 dict(force=[1.0, 0.0, 0.0], duration=0.0),
+                                 dict(force=[1.0, 0.0, 0.0], duration=0.004)])
 def test_a_push_it_cannot_apply_is_rejected_with_its_name(bad):
     with pytest.raises(ValueError, match="apply_push"):
         LIPPlant().apply_push(**bad)

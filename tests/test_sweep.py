@@ -100,7 +100,8 @@ def test_a_bracket_that_never_fails_stops_at_the_cap():
     assert b.fail is None and b.ok == 4.0 * 2.0**MAX_DOUBLINGS and b.runs == MAX_DOUBLINGS + 1
 
 
-@pytest.mark.parametrize("impulse,tol,expected", [(16.8, 0.5, 16.0), (16.0, 0.5, 16.0), (0.3, 0.5, 0.5), (1.0, 0.4, 0.8)])
+@pytest.mark.parametrize("impulse,tol,expected",
+                         [(16.8, 0.5, 16.0), (16.0, 0.5, 16.0), (0.3, 0.5, 0.5), (1.0, 0.4, 0.8)])
 def test_the_first_probe_is_the_largest_tolerance_power_of_two_not_above_the_push(impulse, tol, expected):
     assert first_probe(impulse, tol) == pytest.approx(expected)
 
@@ -179,7 +180,8 @@ def test_a_4_direction_lip_sweep_brackets_every_envelope_between_runs_that_say_s
     cfg, out, s = lip_sweep
     recs = {r["key"]: r for r in _records(out)}
     assert s["plant"] == "lip" and s["criterion"].startswith("lip:") and s["engine"] == "local"
-    assert s["push"] == {"time": 4.0, "duration": 0.1, "body": "torso", "scenario_impulse_Ns": push_impulse(cfg.scenario),
+    assert s["push"] == {"time": 4.0, "duration": 0.1, "body": "torso",
+                         "scenario_impulse_Ns": push_impulse(cfg.scenario),
                          "scenario_direction_deg": pytest.approx(53.47, abs=0.01)}
     assert len(s["results"]) == 4 and not s["failed_runs"]
     for r in s["results"]:
