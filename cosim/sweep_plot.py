@@ -87,7 +87,7 @@ def envelope_plot(summary: dict[str, Any], scenario: Scenario, path: str | Path)
     inset.set_aspect("equal")
     inset.set_xticks([])
     inset.set_yticks([])
-    inset.set_title("feet at the push (x right)", fontsize=7)
+    inset.set_title("feet at the push (top view, +x to the right)", fontsize=7)
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
