@@ -70,7 +70,7 @@ def envelope_plot(summary: dict[str, Any], scenario: Scenario, path: str | Path)
     ax.legend(loc="lower left", bbox_to_anchor=(-0.12, -0.12), fontsize=8)
 
     stance, sp, op = feet_at(scenario, push["time"])
-    inset = fig.add_axes([0.78, 0.72, 0.2, 0.22])
+    inset = fig.add_axes([0.76, 0.72, 0.2, 0.2])
     p = scenario.ismpc_params()
     L, W = p.foot_length, p.foot_width
     for xy, filled, label in ((sp, True, f"support ({stance})" if stance != "both" else "left"),
@@ -87,7 +87,7 @@ def envelope_plot(summary: dict[str, Any], scenario: Scenario, path: str | Path)
     inset.set_aspect("equal")
     inset.set_xticks([])
     inset.set_yticks([])
-    inset.set_title("feet at the push (top view, +x to the right)", fontsize=7)
+    inset.set_title("feet at the push, top view", fontsize=7)
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
