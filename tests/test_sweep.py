@@ -258,7 +258,7 @@ def test_ctrl_c_stops_cleanly_and_keeps_the_finished_runs(tmp_path):
         from cosim.sweep import SweepConfig, SweepInterrupted, sweep
         from cosim.sweep_engines import LocalEngine
         if __name__ == "__main__":
-            cfg = SweepConfig(load_scenario("push_recovery"), plant="lip", directions=8, fmu_path="unused")
+            cfg = SweepConfig(load_scenario("push_recovery"), plant="lip", directions=16, fmu_path="unused")
             run = functools.partial(sweep_fakes.slow_synthetic_run, {str(pids)!r})
             try:
                 sweep(cfg, LocalEngine(2, run), {str(tmp_path)!r}, progress=False, plot=False)
@@ -268,15 +268,16 @@ def test_ctrl_c_stops_cleanly_and_keeps_the_finished_runs(tmp_path):
     """)
     p = subprocess.Popen([sys.executable, "-c", script], stderr=subprocess.PIPE, text=True, start_new_session=True)
     runs = tmp_path / "runs.jsonl"
-    for _ in range(600):  # wait for the first finished runs (startup under load takes seconds)
-        if runs.exists() and runs.read_text().count("\n") >= 2:
+    for _ in range(600):  # wait for finished runs and a run in flight (startup under load takes seconds)
+        done = runs.read_text().count("\n") if runs.exists() else 0
+        if done >= 2 and len(list(pids.iterdir())) > done:
             break
         subprocess.run(["sleep", "0.1"])
     os.killpg(p.pid, signal.SIGINT)
     _, err = p.communicate(timeout=60)
-    assert p.returncode == 130 and "--resume" in err
+    assert p.returncode == 130 and "--resume" in err, err
     lines = runs.read_text().splitlines()
-    assert 2 <= len(lines) < 8 * 2 * 5 and all(json.loads(x)["recovered"] in (True, False) for x in lines)
+    assert 2 <= len(lines) < 16 * 2 * 6 and all(json.loads(x)["recovered"] in (True, False) for x in lines)
     started = [int(f.name) for f in pids.iterdir()]
     assert len(started) > len(lines), (started, lines)  # some runs were running when it stopped ...
     for pid in started:  # ... and none of them is left
