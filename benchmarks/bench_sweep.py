@@ -4,7 +4,9 @@
                                      [--tolerance 0.5] [--workers 1,2] [--repeat 1] [--at-push-direction]
 
 Each sweep runs with ``--workers`` 1, then 2 (interleaved when repeated), into a fresh folder;
-the parallel efficiency of n workers is ``T_1 / (n T_n)`` (medians). The machine's load
+the parallel efficiency of n workers is ``T_1 / (n T_n)`` (medians). ``runs_cpu_s`` sums the
+runs' own CPU time (``cpu_s`` of each record), the wall time the runs would take on one idle
+core. The machine's load
 averages (``os.getloadavg``) before and after each sweep are reported alongside: on a shared
 VM other tenants' load shows up as a lower efficiency, which the numbers should be read with.
 """
@@ -56,7 +58,8 @@ def main() -> None:
                 s = sweep(cfg, LocalEngine(n), out, progress=False, plot=False)
                 wall = time.perf_counter() - t0
                 walls[n].append(wall)
-                runs[n].append({"wall_s": wall, "runs": s["runs_executed"], "load_before": load0,
+                cpu = sum(json.loads(x).get("cpu_s", 0.0) for x in (Path(out) / "runs.jsonl").read_text().splitlines())
+                runs[n].append({"wall_s": wall, "runs": s["runs_executed"], "runs_cpu_s": cpu, "load_before": load0,
                                 "load_after": os.getloadavg(), "results": s["results"]})
     med = {n: statistics.median(w) for n, w in walls.items()}
     base = counts[0]

@@ -93,7 +93,7 @@ def run_one(spec: RunSpec) -> dict[str, Any]:
 
     if spec.plant not in PLANTS:
         raise ValueError(f"plant: must be one of {PLANTS}, got {spec.plant!r}")
-    wall0 = time.perf_counter()
+    wall0, cpu0 = time.perf_counter(), time.process_time()
     rec: dict[str, Any] = {"key": spec.key(), **spec.inputs(), "pid": os.getpid()}
     factory = None
     if spec.plant == "lip":
@@ -105,7 +105,8 @@ def run_one(spec: RunSpec) -> dict[str, Any]:
         run = run_cosim(spec.run_scenario(), fmu_path=spec.fmu_path, plant_factory=factory, stop_on_fall=True,
                         fall_grace_s=0.0)
     except CosimError as e:
-        rec.update(recovered=False, error=f"run stopped: {e}", wall_s=time.perf_counter() - wall0)
+        rec.update(recovered=False, error=f"run stopped: {e}", wall_s=time.perf_counter() - wall0,
+                   cpu_s=time.process_time() - cpu0)
         return rec
     s = summarize(run)
     t = run.log.array("t")
@@ -120,5 +121,6 @@ def run_one(spec: RunSpec) -> dict[str, Any]:
         first_infeasible_time=s["first_infeasible_time"], steps_taken=s["steps_taken"],
         crossing_steps=s["crossing_steps"], timing_adaptations=s["timing_adaptations"]["count"],
         simulated_s=s["simulated_s"], wall_s=time.perf_counter() - wall0,
+        cpu_s=time.process_time() - cpu0,  # this process's CPU time: what the run costs on an idle core
     )  # fmt: skip
     return rec
