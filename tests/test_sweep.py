@@ -266,7 +266,12 @@ def test_ctrl_c_stops_cleanly_and_keeps_the_finished_runs(tmp_path):
                 print(e, file=sys.stderr)
                 sys.exit(130)
     """)
-    p = subprocess.Popen([sys.executable, "-c", script], stderr=subprocess.PIPE, text=True, start_new_session=True)
+    # SIGINT back to its default in the child: an ignored SIGINT is inherited through exec, and
+    # Python then installs no KeyboardInterrupt handler. In the full suite (not alone) the child
+    # ignored the interrupt twice, so something earlier leaves SIGINT ignored in this process
+    # (not found: not dask's LocalCluster); a user's shell gives the default
+    p = subprocess.Popen([sys.executable, "-c", script], stderr=subprocess.PIPE, text=True, start_new_session=True,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     runs = tmp_path / "runs.jsonl"
     for _ in range(600):  # wait for finished runs and a run in flight (startup under load takes seconds)
         done = runs.read_text().count("\n") if runs.exists() else 0
