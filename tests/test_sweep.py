@@ -267,9 +267,8 @@ def test_ctrl_c_stops_cleanly_and_keeps_the_finished_runs(tmp_path):
                 sys.exit(130)
     """)
     # SIGINT back to its default in the child: an ignored SIGINT is inherited through exec, and
-    # Python then installs no KeyboardInterrupt handler. In the full suite (not alone) the child
-    # ignored the interrupt twice, so something earlier leaves SIGINT ignored in this process
-    # (not found: not dask's LocalCluster); a user's shell gives the default
+    # Python then installs no KeyboardInterrupt handler. A shell ignores SIGINT in the jobs it
+    # starts in the background (`pytest &`), so the suite run that way would not see Ctrl-C
     p = subprocess.Popen([sys.executable, "-c", script], stderr=subprocess.PIPE, text=True, start_new_session=True,
                          preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     runs = tmp_path / "runs.jsonl"
