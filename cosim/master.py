@@ -203,8 +203,8 @@ def run_cosim(
     if zmp_feedback not in ("reference", "measured"):
         raise ValueError(f"zmp_feedback: must be 'reference' or 'measured', got {zmp_feedback!r}")
     sc = scenario.with_mode(mode)
-    if "crossing_swing" not in sc.params:  # the route the DART plant follows (DART_CROSSING_SWING)
-        sc = sc.with_settings(params={"crossing_swing": DART_CROSSING_SWING})
+    if plant_factory is None and "crossing_swing" not in sc.params:  # the route the DART plant follows
+        sc = sc.with_settings(params={"crossing_swing": DART_CROSSING_SWING})  # (another plant: the library's)
     make_plant = plant_factory if plant_factory is not None else HRP4Plant
     fmu_file = ensure_fmu(fmu_path)
     wall0 = time.perf_counter()
