@@ -90,7 +90,7 @@ def bump(s: float, height: float, T_ss: float) -> tuple[float, float]:
 @dataclass
 class SwingPlan:
     """Per-swing memory: the phase at which a crossing's lateral motion may start, and the
-    horizontal acceleration of the reference [m/s^2]."""
+    horizontal acceleration of the reference [m/s^2] (zero while the speed cap holds it back)."""
 
     y_start_phase: float | None = None  # None: not a crossing step
     acc: np.ndarray = field(default_factory=lambda: np.zeros(2))
@@ -144,21 +144,66 @@ def crossing_corner(
             float(stance[1] + side * (foot_width + CROSSING_CLEARANCE)))
 
 
+def _inflated_corners(stance: np.ndarray, foot_length: float, foot_width: float) -> list[tuple[float, float]]:
+    """The four corners of the stance sole inflated by the swing sole and ``CROSSING_CLEARANCE`` [m]."""
+    ex, ey = foot_length + CROSSING_CLEARANCE, foot_width + CROSSING_CLEARANCE
+    return [(float(stance[0] + sx * ex), float(stance[1] + sy * ey)) for sx in (1.0, -1.0) for sy in (1.0, -1.0)]
+
+
+def crossing_route(
+    pos: np.ndarray, target: np.ndarray, stance: np.ndarray, side: float, foot_length: float, foot_width: float,
+) -> tuple[tuple[float, float], ...]:
+    """The corners of the inflated stance sole that the tangent route passes on its way from
+    ``pos`` to ``target``, in order [m]: none while the straight line clears the stance sole;
+    else :func:`crossing_corner` if neither leg through it sweeps the sole (a crossing step from
+    the swing foot's own side); else the shortest route through one, then two adjacent, corners
+    whose legs all clear the sole. The last case is the step after a crossing step: the swing
+    foot starts on the far side of the stance sole (legs crossed) and must go back around its
+    heel or toe; aiming at the crossing corner there would cut across the stance sole."""
+    if not sweeps_stance_sole(pos, target, stance, foot_length, foot_width):
+        return ()
+    corner = crossing_corner(target, stance, side, foot_length, foot_width)
+
+    def clear(a, b) -> bool:
+        return not sweeps_stance_sole(np.asarray(a), np.asarray(b), stance, foot_length, foot_width)
+
+    if clear(pos, corner) and clear(corner, target):
+        return (corner,)
+    p, t = (float(pos[0]), float(pos[1])), (float(target[0]), float(target[1]))
+    corners = _inflated_corners(stance, foot_length, foot_width)
+    routes = [(c,) for c in corners if clear(p, c) and clear(c, t)]
+    if not routes:
+        # adjacent corners share one coordinate: the leg between them runs along the inflated sole's edge
+        routes = [(a, b) for a in corners for b in corners
+                  if a != b and (a[0] == b[0] or a[1] == b[1]) and clear(p, a) and clear(b, t)]
+    if not routes:  # the foot is already over the stance sole: no route clears it
+        return (corner,)
+
+    def length(r) -> float:
+        pts = [p, *r, t]
+        return sum(math.hypot(b[0] - a[0], b[1] - a[1]) for a, b in zip(pts, pts[1:]))
+
+    return min(routes, key=length)
+
+
 def tangent_aim(
     pos: np.ndarray, target: np.ndarray, stance: np.ndarray, side: float, foot_length: float, foot_width: float,
     T: float,
 ) -> tuple[tuple[float, float], float]:
     """Where the tangent route aims now, and in how much time [s] of the ``T`` left: the target in
-    ``T``; or, while the straight line would sweep the stance sole, the corner of the inflated
-    sole on the swing foot's side (toe for a target in front, heel behind) in the share of ``T``
-    that its distance has in the route's length (each leg then runs at the same mean speed), at
-    least ``CORNER_TIME_FLOOR`` of it."""
-    if not sweeps_stance_sole(pos, target, stance, foot_length, foot_width):
+    ``T``; or, while the straight line would sweep the stance sole, the first corner of
+    :func:`crossing_route` in the share of ``T`` that its distance has in the route's length (each
+    leg then runs at the same mean speed), at least ``CORNER_TIME_FLOOR`` of the share of the
+    legs up to the second corner (of ``T`` through a single corner)."""
+    route = crossing_route(pos, target, stance, side, foot_length, foot_width)
+    if not route:
         return (float(target[0]), float(target[1])), T
-    corner = crossing_corner(target, stance, side, foot_length, foot_width)
-    l1 = math.hypot(corner[0] - pos[0], corner[1] - pos[1])
-    l2 = math.hypot(target[0] - corner[0], target[1] - corner[1])
-    return corner, max(T * l1 / max(l1 + l2, 1e-12), CORNER_TIME_FLOOR * T)
+    pts = [(float(pos[0]), float(pos[1])), *route, (float(target[0]), float(target[1]))]
+    legs = [math.hypot(b[0] - a[0], b[1] - a[1]) for a, b in zip(pts, pts[1:])]
+    # the floor is a share of the time for the legs up to the next corner (all of T through one
+    # corner): a short first leg of a two-corner route does not take half of the time left
+    total = max(sum(legs), 1e-12)
+    return route[0], max(T * legs[0] / total, CORNER_TIME_FLOOR * T * (legs[0] + legs[1]) / total)
 
 
 def swing_step(
@@ -191,6 +236,13 @@ def swing_step(
         new_p[:2], new_v[:2] = pos[:2], 0.0
         return new_p, new_v
     s_end = H_END if s < H_END - 1e-12 else 1.0  # a target still moving late is reached by touch-down
+    if (route == "tangent" and s_end == H_END and (H_END - s) * T_ss <= dt + 1e-12
+            and ((not plan.acc.any() and float(np.hypot(*vel[:2])) > 0.0)  # the cap held it back
+                 or float(np.hypot(*(target[:2] - pos[:2]))) > speed_cap * dt)):
+        # held back by the speed cap, the foot is not at rest on the target when the window closes:
+        # it goes on to touch-down rather than stopping dead (a velocity step of the speed cap in
+        # one sample, 200-300 m/s^2, on the step after a crossing step)
+        s_end = 1.0
     if route not in ("around", "tangent", "direct"):
         raise ValueError(f"route: must be 'around', 'tangent' or 'direct', got {route!r}")
     if plan.y_start_phase is None and route == "around" and needs_crossing(pos, target, stance, side, foot_length, foot_width):
@@ -251,13 +303,13 @@ def route_time(
 ) -> float:
     """Horizontal time [s] the swing foot needs from ``pos`` to ``target`` at a mean speed of
     ``max_speed`` per axis (the model of :func:`reach_box`), along its ``route``: one straight leg,
-    or for a crossing step routed around the stance sole two legs through the corner that
-    :func:`tangent_aim` aims at (the soles must clear each other first: the legs follow each
+    or for a crossing step routed around the stance sole the legs through the corners of
+    :func:`crossing_route`, which :func:`tangent_aim` follows (the soles must clear each other first: the legs follow each
     other)."""
-    legs = [(pos, target)]
-    if route != "direct" and sweeps_stance_sole(pos, target, stance, foot_length, foot_width):
-        corner = np.array(crossing_corner(target, stance, side, foot_length, foot_width))
-        legs = [(pos, corner), (corner, target)]
+    pts = [pos, target]
+    if route != "direct":
+        pts = [pos, *crossing_route(pos, target, stance, side, foot_length, foot_width), target]
+    legs = list(zip(pts, pts[1:]))
     return sum(max(abs(float(b[0] - a[0])), abs(float(b[1] - a[1]))) for a, b in legs) / max_speed
 
 
