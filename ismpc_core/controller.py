@@ -46,7 +46,7 @@ from .plan import FootstepPlan, other_foot
 from .qp import AxisQPBuilder, QPSolution, solve_qp
 from .regions import ConvexRegion
 from .selection import select_region
-from .swing import SwingPlan, crossing_corner, crossing_reach_box, reach_box, sweeps_stance_sole, swing_step
+from .swing import SwingPlan, crossing_reach_box, crossing_route, reach_box, sweeps_stance_sole, swing_step
 from .timing_search import StepTimingSearch, adapted_route
 from .iteration import ControllerState, Iteration, MPCOutput  # noqa: F401  (re-exported)
 
@@ -232,7 +232,8 @@ class ISMPC(StepTimingSearch):
     ) -> tuple[float, float, float, float]:
         """The swing-reach box (:func:`ismpc_core.swing.reach_box`) for the swing clock ``clock``;
         with ``region``, of a shortened step: through the stance sole's corner if the tangent
-        route must pass it to get there (:func:`ismpc_core.swing.crossing_reach_box`)."""
+        route must pass it to get there (:func:`ismpc_core.swing.crossing_reach_box`, through the
+        corners of :func:`ismpc_core.swing.crossing_route`)."""
         pr, s = self.params, self.plan.steps[n]
         foot = self.state.feet_pos[s.swing_foot]
         if region is not None and adapted_route(pr.crossing_swing) == "tangent":
@@ -240,9 +241,9 @@ class ISMPC(StepTimingSearch):
             centre = (stance[0] + 0.5 * (x0 + x1), stance[1] + 0.5 * (y0 + y1))
             if sweeps_stance_sole(foot, centre, stance, pr.foot_length, pr.foot_width):
                 side = 1.0 if s.swing_foot == "left" else -1.0
-                corner = crossing_corner(centre, stance, side, pr.foot_length, pr.foot_width)
-                return crossing_reach_box(foot, stance, corner, clock[0], clock[1], pr.swing_max_speed,
-                                          pr.min_region_size)
+                corners = crossing_route(foot, centre, stance, side, pr.foot_length, pr.foot_width)
+                return crossing_reach_box(foot, stance, corners[-1], clock[0], clock[1], pr.swing_max_speed,
+                                          pr.min_region_size, corners[:-1])
         return reach_box(foot, stance, clock[0], clock[1], pr.swing_max_speed, pr.min_region_size)
 
     def _reachable(self, regions: list[ConvexRegion], n: int, t_k: float, stance: np.ndarray) -> list[ConvexRegion]:

@@ -283,18 +283,27 @@ def _keep_soles_apart(
     foot_width: float,
 ) -> None:
     """Where the re-planned quintic would cut the corner (a fast swing leaves the corner with
-    speed), move the foot back out along x to the stance sole's toe (heel) line, and stop its
-    inward x motion: the tangent route's soles never overlap. The target's own overlap, a footstep
-    at K2/K3's edge, is allowed (as in :func:`sweeps_stance_sole`)."""
+    speed), move the foot back out of the stance sole's footprint across its nearest edge (the
+    toe or heel line, or the side), and stop its motion into it: the tangent route's soles never
+    overlap, and the correction is the overlap, a few mm, not a jump across the sole. The target's
+    own overlap, a footstep at K2/K3's edge, is allowed (as in :func:`sweeps_stance_sole`)."""
     dx, dy = float(p[0] - stance[0]), float(p[1] - stance[1])
     tx = float(target[0] - stance[0])
-    edge = min(foot_length, abs(tx)) if abs(float(target[1] - stance[1])) < foot_width else foot_length
-    if abs(dx) < edge - 1e-12 and abs(dy) < foot_width - 1e-12:
-        s = 1.0 if tx >= 0.0 else -1.0
-        p[0] = stance[0] + s * edge
-        if v[0] * s < 0.0:
-            v[0] = 0.0
-            acc[0] = 0.0
+    in_band = abs(float(target[1] - stance[1])) < foot_width
+    edge = min(foot_length, abs(tx)) if in_band else foot_length
+    sx = 1.0 if dx >= 0.0 else -1.0
+    x_edge = edge if (tx >= 0.0) == (sx > 0.0) else foot_length  # the target's overlap is on its side only
+    if not (abs(dx) < x_edge - 1e-12 and abs(dy) < foot_width - 1e-12):
+        return
+    sy = 1.0 if dy >= 0.0 else -1.0
+    if x_edge - abs(dx) <= foot_width - abs(dy):
+        a, sign, bound = 0, sx, x_edge
+    else:
+        a, sign, bound = 1, sy, foot_width
+    p[a] = stance[a] + sign * bound
+    if v[a] * sign < 0.0:
+        v[a] = 0.0
+        acc[a] = 0.0
 
 
 def route_time(
@@ -332,13 +341,20 @@ def reach_box(
 
 def crossing_reach_box(
     pos: np.ndarray, stance: np.ndarray, corner: tuple[float, float], t_ss: float, T_ss: float, max_speed: float,
-    min_size: float,
+    min_size: float, via: tuple[tuple[float, float], ...] = (),
 ) -> tuple[float, float, float, float]:
     """:func:`reach_box` for a crossing step on the tangent route: the foot first reaches the
-    sole's ``corner`` (:func:`crossing_corner`), then covers what time is left, per axis, from
-    there (support frame, yaw 0) [m]."""
+    sole's ``corner`` (the last of :func:`crossing_route`, after the corners ``via``), then covers
+    what time is left, per axis, from there (support frame, yaw 0) [m]."""
     r = max(max_speed * (T_ss - max(t_ss, H_START * T_ss)), 0.0)
-    r -= max(abs(corner[0] - float(pos[0])), abs(corner[1] - float(pos[1])))
+    r -= route_offset(pos, (*via, corner))
     r = max(r, 0.5 * min_size + 1e-9)
     dx, dy = corner[0] - float(stance[0]), corner[1] - float(stance[1])
     return dx - r, dx + r, dy - r, dy + r
+
+
+def route_offset(pos, corners: tuple[tuple[float, float], ...]) -> float:
+    """Per-axis (Chebyshev) length [m] of the route from ``pos`` through ``corners``: what
+    :func:`reach_box`'s model spends before the last corner."""
+    pts = [(float(pos[0]), float(pos[1])), *corners]
+    return sum(max(abs(b[0] - a[0]), abs(b[1] - a[1])) for a, b in zip(pts, pts[1:]))

@@ -163,7 +163,7 @@ def retimed_swing_clock(phase: float, time_left: float) -> tuple[float, float]:
 class Reach:
     """The swing's reach box at time left ``L`` (support frame) [m]: ``centre +- r(L)``, with
     ``r = max(slope L - offset, floor)`` (:func:`ismpc_core.swing.reach_box` on the re-timed
-    clock; through the stance sole's corner for a crossing step, ``offset`` its first leg)."""
+    clock; through the stance sole's corner for a crossing step, ``offset`` its legs up to the last corner)."""
 
     centre: tuple[float, float]
     slope: float  # [m/s]

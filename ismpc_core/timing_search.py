@@ -17,7 +17,7 @@ from .decomposition import Obstacle
 from .feasibility import AxisFeasibility, feasibility_region
 from .iteration import Iteration
 from .regions import ConvexRegion
-from .swing import H_START, crossing_corner, route_time, sweeps_stance_sole
+from .swing import H_START, crossing_route, route_offset, route_time, sweeps_stance_sole
 from .timing_model import ShiftedFeasibility
 from .timing import Candidate, Exact, Reach, TimingProblem, retimed_swing_clock, shortest_time_left
 
@@ -187,9 +187,10 @@ class StepTimingSearch:
         if route == "tangent":
             mid = (stance[0] + 0.5 * (x0 + x1), stance[1] + 0.5 * (y0 + y1))
             if sweeps_stance_sole(foot, mid, stance, pr.foot_length, pr.foot_width):
-                c = crossing_corner(mid, stance, side, pr.foot_length, pr.foot_width)
+                corners = crossing_route(foot, mid, stance, side, pr.foot_length, pr.foot_width)
+                c = corners[-1]
                 centre = (c[0] - stance[0], c[1] - stance[1])
-                offset = max(abs(c[0] - foot[0]), abs(c[1] - foot[1]))
+                offset = route_offset(foot, corners)
         reach = Reach(centre, pr.swing_max_speed * moving, offset, 0.5 * pr.min_region_size + 1e-9)
         return Candidate(region.priority, region.bounds, t_route / max(moving, 1e-9), reach)
 
