@@ -120,7 +120,7 @@ def sweeps_stance_sole(
     hx, hy = foot_length - 1e-9, foot_width - 1e-9
     tx, ty = p[0] + d[0], p[1] + d[1]
     if abs(tx) < hx and abs(ty) < hy:  # the target overlaps a little (a footstep at K2/K3's edge):
-        hx = abs(tx)  # that much overlap is the footstep's, not the route's
+        hx, hy = abs(tx), abs(ty)  # that much overlap, on either axis, is the footstep's, not the route's
     t0, t1 = 0.0, 1.0
     for a, half in ((0, hx), (1, hy)):
         if d[a] == 0.0:
@@ -288,18 +288,18 @@ def _keep_soles_apart(
     overlap, and the correction is the overlap, a few mm, not a jump across the sole. The target's
     own overlap, a footstep at K2/K3's edge, is allowed (as in :func:`sweeps_stance_sole`)."""
     dx, dy = float(p[0] - stance[0]), float(p[1] - stance[1])
-    tx = float(target[0] - stance[0])
-    in_band = abs(float(target[1] - stance[1])) < foot_width
-    edge = min(foot_length, abs(tx)) if in_band else foot_length
-    sx = 1.0 if dx >= 0.0 else -1.0
-    x_edge = edge if (tx >= 0.0) == (sx > 0.0) else foot_length  # the target's overlap is on its side only
-    if not (abs(dx) < x_edge - 1e-12 and abs(dy) < foot_width - 1e-12):
+    tx, ty = float(target[0] - stance[0]), float(target[1] - stance[1])
+    overlaps = abs(tx) < foot_length and abs(ty) < foot_width
+    sx, sy = (1.0 if dx >= 0.0 else -1.0), (1.0 if dy >= 0.0 else -1.0)
+    # the target's overlap is allowed on its own side only
+    x_edge = abs(tx) if overlaps and (tx >= 0.0) == (sx > 0.0) else foot_length
+    y_edge = abs(ty) if overlaps and (ty >= 0.0) == (sy > 0.0) else foot_width
+    if not (abs(dx) < x_edge - 1e-12 and abs(dy) < y_edge - 1e-12):
         return
-    sy = 1.0 if dy >= 0.0 else -1.0
-    if x_edge - abs(dx) <= foot_width - abs(dy):
+    if x_edge - abs(dx) <= y_edge - abs(dy):
         a, sign, bound = 0, sx, x_edge
     else:
-        a, sign, bound = 1, sy, foot_width
+        a, sign, bound = 1, sy, y_edge
     p[a] = stance[a] + sign * bound
     if v[a] * sign < 0.0:
         v[a] = 0.0

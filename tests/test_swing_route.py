@@ -7,7 +7,7 @@ sole (legs crossed), and for targets at and around the stance band's edge."""
 from __future__ import annotations
 
 import numpy as np
-from hypothesis import given
+from hypothesis import assume, given
 from hypothesis import strategies as st
 
 from ismpc_core import ISMPCParams
@@ -95,3 +95,29 @@ def test_route_time_follows_the_route_s_corners(sx, sy, tx, ty):
     t = route_time(pos, target, np.zeros(2), -1.0, L, W, "tangent", P.swing_max_speed)
     assert abs(t - legs / P.swing_max_speed) < 1e-12
     assert t >= route_time(pos, target, np.zeros(2), -1.0, L, W, "direct", P.swing_max_speed) - 1e-12
+
+
+@given(tx=st.one_of(st.sampled_from([L - 1e-3, L - 0.05]), st.floats(0.15, L)),
+       ty=st.one_of(st.sampled_from([-W + 1e-3, -W + 0.03]), st.floats(-W, -0.09)),
+       ex=st.floats(-2e-3, 2e-3), ey=st.floats(-2e-3, 2e-3), phase=st.sampled_from([0.0, 0.5, 0.9, 0.97]))
+def test_a_target_overlapping_the_stance_sole_is_approached_without_a_detour(tx, ty, ex, ey, phase):
+    """A footstep at the region's edge overlaps the stance sole a little; the foot a few mm from it,
+    no deeper (the MPC nudges the footstep late in the swing), goes straight there: no excursion around the
+    sole's corner, no sample beyond the speed cap, never deeper into the stance sole than the target
+    on either axis."""
+    target = np.array([tx, ty])
+    start = target + [ex, ey]
+    # the foot is no deeper into the stance sole than its target (if the target clears it, not in it)
+    hx, hy = (tx, abs(ty)) if tx < L and abs(ty) < W else (L, W)
+    assume(abs(start[0]) >= hx or abs(start[1]) >= hy)
+    T_ss = 0.5
+    pos, vel, plan = np.array([*start, 0.0]), np.zeros(3), SwingPlan()
+    ps = [pos.copy()]
+    for i in range(int(round(phase * T_ss / DT)), int(round(T_ss / DT))):
+        pos, vel = swing_step(pos, vel, target, np.zeros(2), -1.0, i * DT, T_ss, DT, P.step_height, L, W, plan, CAP,
+                              "tangent")
+        ps.append(pos.copy())
+    ps = np.array(ps)
+    assert np.hypot(*(ps[:, :2] - target).T).max() <= np.hypot(ex, ey) + 1e-3 + 1e-9
+    deeper = (np.abs(ps[:, 0]) < abs(tx) - 1e-9) & (np.abs(ps[:, 1]) < abs(ty) - 1e-9)
+    assert not deeper[1:].any(), ps[1:][deeper[1:]][:3]
