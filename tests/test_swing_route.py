@@ -12,16 +12,20 @@ from hypothesis import strategies as st
 
 from ismpc_core import ISMPCParams
 from ismpc_core.controller import SPEED_CAP_FACTOR
-from ismpc_core.swing import SwingPlan, crossing_route, route_time, swing_step
+from ismpc_core.swing import H_START, SwingPlan, crossing_route, route_time, swing_step
 
 P = ISMPCParams()
 DT = P.sampling_time
 L, W = P.foot_length, P.foot_width
 CAP = SPEED_CAP_FACTOR * P.swing_max_speed  # the controller's speed cap [m/s]
-#: the route's acceleration bound [m/s^2]: stopping from the speed cap in one sample is CAP / DT
-#: (375 m/s^2); the tangent route's re-planned quintic stays under 1.5 times that at 0.3 s single
-#: supports (the around route measured in DART: up to 376 m/s^2)
-ACC_BOUND = 1.5 * CAP / DT
+#: the route's acceleration bound [m/s^2]: the velocity never reverses at the speed cap in one
+#: sample (2 CAP / DT). Stopping from the cap in one sample is CAP / DT (375 m/s^2); the sharpest
+#: the tangent route turns at a corner while capped, at 0.3-0.45 s single supports, measured 602
+#: m/s^2 in 9000 random swings of these families (the around route in DART: up to 376 m/s^2).
+ACC_BOUND = 1.75 * CAP / DT
+#: with the time the timing model gives it (route_time), the route is not capped: measured up to
+#: 148 m/s^2 in 3000 swings
+ACC_BOUND_ROUTE_TIME = 0.5 * CAP / DT
 
 
 def _fly(start, target, T_ss, side=-1.0):
@@ -37,7 +41,7 @@ def _fly(start, target, T_ss, side=-1.0):
     return np.array(ps), np.array(vs)
 
 
-def _check(start, target, T_ss):
+def _check(start, target, T_ss, acc_bound=ACC_BOUND):
     ps, vs = _fly(start, target, T_ss)
     overlap = (np.abs(ps[:, 0]) < L - 1e-9) & (np.abs(ps[:, 1]) < W - 1e-9)
     assert not overlap.any(), ps[overlap][:3]
@@ -45,7 +49,7 @@ def _check(start, target, T_ss):
     assert steps.max() <= CAP * DT + 1e-9, steps.max()
     assert np.hypot(*vs[:, :2].T).max() <= CAP + 1e-9
     acc = np.hypot(*np.diff(vs[:, :2], axis=0).T) / DT
-    assert acc.max() <= ACC_BOUND, acc.max()
+    assert acc.max() <= acc_bound, acc.max()
     return ps
 
 
@@ -84,17 +88,23 @@ def test_targets_at_the_band_edge_on_either_end(sx, sy, tx, ty, T_ss):
     _check((sx, sy), (tx, ty), T_ss)
 
 
-@given(sx=clear_x, sy=st.floats(-0.02, W), tx=st.floats(-0.35, 0.35), ty=edge_y)
-def test_route_time_follows_the_route_s_corners(sx, sy, tx, ty):
-    """The timing adaptation's shortest step (route_time) is the per-axis length of the legs the
-    tangent route flies, through every corner of crossing_route, never shorter than going straight."""
+@given(sx=clear_x, sy=st.floats(-0.02, W), tx=st.floats(-0.35, 0.35), ty=edge_y, slack=st.sampled_from([1.0, 1.3]))
+def test_a_swing_as_short_as_route_time_lands_on_its_target(sx, sy, tx, ty, slack):
+    """The timing adaptation's shortest step: a swing whose horizontal motion lasts route_time
+    (the single support route_time / (1 - H_START), as the timing search models it) flies the
+    tangent route, through every corner of crossing_route, without being speed-capped (its
+    acceleration stays under ACC_BOUND_ROUTE_TIME), and lands on the target; route_time
+    counts those corners' legs, never less than the straight line."""
     pos, target = np.array([sx, sy]), np.array([tx, ty])
+    t = route_time(pos, target, np.zeros(2), -1.0, L, W, "tangent", P.swing_max_speed)
     corners = crossing_route(pos, target, np.zeros(2), -1.0, L, W)
     pts = [tuple(pos), *corners, tuple(target)]
     legs = sum(max(abs(b[0] - a[0]), abs(b[1] - a[1])) for a, b in zip(pts, pts[1:]))
-    t = route_time(pos, target, np.zeros(2), -1.0, L, W, "tangent", P.swing_max_speed)
     assert abs(t - legs / P.swing_max_speed) < 1e-12
     assert t >= route_time(pos, target, np.zeros(2), -1.0, L, W, "direct", P.swing_max_speed) - 1e-12
+    T_ss = max(DT * np.ceil(slack * t / (1.0 - H_START) / DT), 0.1)
+    ps = _check((sx, sy), (tx, ty), T_ss, ACC_BOUND_ROUTE_TIME)
+    assert np.allclose(ps[-1, :2], target, atol=1e-6)
 
 
 @given(tx=st.one_of(st.sampled_from([L - 1e-3, L - 0.05]), st.floats(0.15, L)),
