@@ -155,11 +155,17 @@ def obstacle_inputs(obstacles: Sequence[ObstacleSpec], n_inputs: int) -> dict[st
 
 
 #: the crossing swing the DART HRP-4 is driven with unless a scenario's [params] sets
-#: ``crossing_swing``: the library's own ("around"), the route the LIP and the FMU assume and one
-#: that keeps the soles apart. "direct" (straight over the stance sole's footprint) is executable
-#: in DART only because DART does not collide the robot with itself: a real HRP-4's legs would
-#: collide, so it is an option to compare with (README: Results), never the default.
-DART_CROSSING_SWING = "around"
+#: ``crossing_swing``: "tangent", the shortest route around the stance sole that keeps the soles
+#: apart (ismpc_core.swing.crossing_route; the route a shortened step already takes). Measured on
+#: push_recovery (tools/fidelity_probe.py, DART torque plant), tangent vs the library's "around":
+#: nonconvex completes 0.78x and 0.80x with every QP optimal with both, with half the fidelity
+#: metric (max per-single-support |dcm_err| sum 20 / 32 mm vs 50 / 57 mm), and falls from 0.85x
+#: with both (7.70 s vs 6.64 s at 0.85x); standard completes 0.78-0.87x on fallback QPs (79-518
+#: fallback samples) where around completes 0.78x only (778) and falls from 0.80x. "direct"
+#: (straight over the stance sole's footprint) is executable in DART only because DART does not
+#: collide the robot with itself: a real HRP-4's legs would collide, so it is an option to compare
+#: with (README: Results), never the default.
+DART_CROSSING_SWING = "tangent"
 
 
 def references(out: dict[str, float], eta: float = 0.0) -> TaskReferences:
