@@ -46,7 +46,7 @@ from .plan import FootstepPlan, other_foot
 from .qp import AxisQPBuilder, QPSolution, solve_qp
 from .regions import ConvexRegion
 from .selection import select_region
-from .swing import SwingPlan, crossing_reach_box, crossing_route, reach_box, sweeps_stance_sole, swing_step
+from .swing import SwingPlan, crossing_reach_box, crossing_route, reach_box, swing_step
 from .timing_search import StepTimingSearch, adapted_route
 from .iteration import ControllerState, Iteration, MPCOutput  # noqa: F401  (re-exported)
 
@@ -239,9 +239,9 @@ class ISMPC(StepTimingSearch):
         if region is not None and adapted_route(pr.crossing_swing) == "tangent":
             x0, x1, y0, y1 = region.bounds
             centre = (stance[0] + 0.5 * (x0 + x1), stance[1] + 0.5 * (y0 + y1))
-            if sweeps_stance_sole(foot, centre, stance, pr.foot_length, pr.foot_width):
-                side = 1.0 if s.swing_foot == "left" else -1.0
-                corners = crossing_route(foot, centre, stance, side, pr.foot_length, pr.foot_width)
+            side = 1.0 if s.swing_foot == "left" else -1.0
+            corners = crossing_route(foot, centre, stance, side, pr.foot_length, pr.foot_width)
+            if corners:  # the route must pass the stance sole's corners
                 return crossing_reach_box(foot, stance, corners[-1], clock[0], clock[1], pr.swing_max_speed,
                                           pr.min_region_size, corners[:-1])
         return reach_box(foot, stance, clock[0], clock[1], pr.swing_max_speed, pr.min_region_size)

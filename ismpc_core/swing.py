@@ -154,13 +154,18 @@ def crossing_route(
     pos: np.ndarray, target: np.ndarray, stance: np.ndarray, side: float, foot_length: float, foot_width: float,
 ) -> tuple[tuple[float, float], ...]:
     """The corners of the inflated stance sole that the tangent route passes on its way from
-    ``pos`` to ``target``, in order [m]: none while the straight line clears the stance sole;
+    ``pos`` to ``target``, in order [m]: none while the straight line clears the stance sole, or
+    the target is at most ``CROSSING_CLEARANCE`` away;
     else :func:`crossing_corner` if neither leg through it sweeps the sole (a crossing step from
     the swing foot's own side); else the shortest route through one, then two adjacent, corners
     whose legs all clear the sole. The last case is the step after a crossing step: the swing
     foot starts on the far side of the stance sole (legs crossed) and must go back around its
     heel or toe; aiming at the crossing corner there would cut across the stance sole."""
     if not sweeps_stance_sole(pos, target, stance, foot_length, foot_width):
+        return ()
+    if math.hypot(float(target[0] - pos[0]), float(target[1] - pos[1])) <= CROSSING_CLEARANCE:
+        # a few mm to a target at the sole's edge: straight on, _keep_soles_apart keeps it out of the
+        # sole; a detour to a corner would be longer than the way
         return ()
     corner = crossing_corner(target, stance, side, foot_length, foot_width)
 
@@ -176,8 +181,26 @@ def crossing_route(
         # adjacent corners share one coordinate: the leg between them runs along the inflated sole's edge
         routes = [(a, b) for a in corners for b in corners
                   if a != b and (a[0] == b[0] or a[1] == b[1]) and clear(p, a) and clear(b, t)]
-    if not routes:  # the foot is already over the stance sole: no route clears it
-        return (corner,)
+    if not routes:
+        # the foot is already over the stance sole (its target moved out under it by a fraction of
+        # a mm, or it lifted off overlapping): route from where it leaves across an edge (the
+        # nearest that clears the way to the target; _keep_soles_apart moves it out), rather than
+        # detour to a corner and back
+        exits = []
+        for a, c in _sole_exits(p, t, stance, foot_length, foot_width):
+            q = [p[0], p[1]]
+            q[a] = c
+            exits.append((q[0], q[1]))
+        for q in exits:  # straight on where that clears the sole
+            if clear(q, t):
+                return ()
+        for q in exits:
+            routes = [(c,) for c in corners if clear(q, c) and clear(c, t)]
+            if routes:
+                p = q
+                break
+        else:
+            return (corner,)
 
     def length(r) -> float:
         pts = [p, *r, t]
@@ -278,30 +301,41 @@ def swing_step(
     return new_p, new_v
 
 
+def _sole_exits(
+    p, target: np.ndarray, stance: np.ndarray, foot_length: float, foot_width: float,
+) -> list[tuple[int, float]]:
+    """Where the swing sole at ``p`` overlaps the stance sole more than its ``target`` does (the
+    target's own overlap, a footstep at K2/K3's edge, is allowed on its side, as in
+    :func:`sweeps_stance_sole`): the edges it can leave across (the toe or heel line, and the
+    side), as (axis, coordinate [m]), the nearest first; none where it does not overlap."""
+    dx, dy = float(p[0] - stance[0]), float(p[1] - stance[1])
+    tx, ty = float(target[0] - stance[0]), float(target[1] - stance[1])
+    overlaps = abs(tx) < foot_length and abs(ty) < foot_width
+    sx, sy = (1.0 if dx >= 0.0 else -1.0), (1.0 if dy >= 0.0 else -1.0)
+    x_edge = abs(tx) if overlaps and (tx >= 0.0) == (sx > 0.0) else foot_length
+    y_edge = abs(ty) if overlaps and (ty >= 0.0) == (sy > 0.0) else foot_width
+    if not (abs(dx) < x_edge - 1e-12 and abs(dy) < y_edge - 1e-12):
+        return []
+    exits = [(x_edge - abs(dx), 0, float(stance[0] + sx * x_edge)), (y_edge - abs(dy), 1, float(stance[1] + sy * y_edge))]
+    return [(a, c) for _, a, c in sorted(exits)]
+
+
 def _keep_soles_apart(
     p: np.ndarray, v: np.ndarray, acc: np.ndarray, target: np.ndarray, stance: np.ndarray, foot_length: float,
     foot_width: float,
 ) -> None:
     """Where the re-planned quintic would cut the corner (a fast swing leaves the corner with
-    speed), move the foot back out of the stance sole's footprint across its nearest edge (the
-    toe or heel line, or the side), and stop its motion into it: the tangent route's soles never
-    overlap, and the correction is the overlap, a few mm, not a jump across the sole. The target's
-    own overlap, a footstep at K2/K3's edge, is allowed (as in :func:`sweeps_stance_sole`)."""
-    dx, dy = float(p[0] - stance[0]), float(p[1] - stance[1])
-    tx, ty = float(target[0] - stance[0]), float(target[1] - stance[1])
-    overlaps = abs(tx) < foot_length and abs(ty) < foot_width
-    sx, sy = (1.0 if dx >= 0.0 else -1.0), (1.0 if dy >= 0.0 else -1.0)
-    # the target's overlap is allowed on its own side only
-    x_edge = abs(tx) if overlaps and (tx >= 0.0) == (sx > 0.0) else foot_length
-    y_edge = abs(ty) if overlaps and (ty >= 0.0) == (sy > 0.0) else foot_width
-    if not (abs(dx) < x_edge - 1e-12 and abs(dy) < y_edge - 1e-12):
+    speed), move the foot back out of the stance sole's footprint across its nearest edge
+    (:func:`_sole_exits`), and stop its motion into it: the tangent route's soles never overlap
+    more than the target's, and the correction is the overlap, a few mm, not a jump across the
+    sole."""
+    exits = _sole_exits(p, target, stance, foot_length, foot_width)
+    if not exits:
         return
-    if x_edge - abs(dx) <= y_edge - abs(dy):
-        a, sign, bound = 0, sx, x_edge
-    else:
-        a, sign, bound = 1, sy, y_edge
-    p[a] = stance[a] + sign * bound
-    if v[a] * sign < 0.0:
+    a, bound = exits[0]
+    outward = -1.0 if bound < stance[a] else 1.0
+    p[a] = bound
+    if v[a] * outward < 0.0:
         v[a] = 0.0
         acc[a] = 0.0
 

@@ -17,7 +17,7 @@ from .decomposition import Obstacle
 from .feasibility import AxisFeasibility, feasibility_region
 from .iteration import Iteration
 from .regions import ConvexRegion
-from .swing import H_START, crossing_route, route_offset, route_time, sweeps_stance_sole
+from .swing import H_START, crossing_route, route_offset, route_time
 from .timing_model import ShiftedFeasibility
 from .timing import Candidate, Exact, Reach, TimingProblem, retimed_swing_clock, shortest_time_left
 
@@ -186,8 +186,8 @@ class StepTimingSearch:
         centre, offset = (foot[0] - stance[0], foot[1] - stance[1]), 0.0
         if route == "tangent":
             mid = (stance[0] + 0.5 * (x0 + x1), stance[1] + 0.5 * (y0 + y1))
-            if sweeps_stance_sole(foot, mid, stance, pr.foot_length, pr.foot_width):
-                corners = crossing_route(foot, mid, stance, side, pr.foot_length, pr.foot_width)
+            corners = crossing_route(foot, mid, stance, side, pr.foot_length, pr.foot_width)
+            if corners:  # the route must pass the stance sole's corners
                 c = corners[-1]
                 centre = (c[0] - stance[0], c[1] - stance[1])
                 offset = route_offset(foot, corners)

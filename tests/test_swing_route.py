@@ -7,7 +7,7 @@ sole (legs crossed), and for targets at and around the stance band's edge."""
 from __future__ import annotations
 
 import numpy as np
-from hypothesis import assume, given
+from hypothesis import given
 from hypothesis import strategies as st
 
 from ismpc_core import ISMPCParams
@@ -112,14 +112,12 @@ def test_a_swing_as_short_as_route_time_lands_on_its_target(sx, sy, tx, ty, slac
        ex=st.floats(-2e-3, 2e-3), ey=st.floats(-2e-3, 2e-3), phase=st.sampled_from([0.0, 0.5, 0.9, 0.97]))
 def test_a_target_overlapping_the_stance_sole_is_approached_without_a_detour(tx, ty, ex, ey, phase):
     """A footstep at the region's edge overlaps the stance sole a little; the foot a few mm from it,
-    no deeper (the MPC nudges the footstep late in the swing), goes straight there: no excursion around the
-    sole's corner, no sample beyond the speed cap, never deeper into the stance sole than the target
-    on either axis."""
+    on either side (the MPC nudges the footstep late in the swing, outwards too: the foot is then
+    deeper in the stance sole than its target), goes straight there: no excursion around the
+    sole's corner (DART, standard 0.85x: 4.6 cm and back at the speed cap), and once it moves
+    horizontally never deeper into the stance sole than the target on either axis."""
     target = np.array([tx, ty])
     start = target + [ex, ey]
-    # the foot is no deeper into the stance sole than its target (if the target clears it, not in it)
-    hx, hy = (tx, abs(ty)) if tx < L and abs(ty) < W else (L, W)
-    assume(abs(start[0]) >= hx or abs(start[1]) >= hy)
     T_ss = 0.5
     pos, vel, plan = np.array([*start, 0.0]), np.zeros(3), SwingPlan()
     ps = [pos.copy()]
@@ -130,4 +128,8 @@ def test_a_target_overlapping_the_stance_sole_is_approached_without_a_detour(tx,
     ps = np.array(ps)
     assert np.hypot(*(ps[:, :2] - target).T).max() <= np.hypot(ex, ey) + 1e-3 + 1e-9
     deeper = (np.abs(ps[:, 0]) < abs(tx) - 1e-9) & (np.abs(ps[:, 1]) < abs(ty) - 1e-9)
-    assert not deeper[1:].any(), ps[1:][deeper[1:]][:3]
+    i0 = int(round(phase * T_ss / DT))
+    # it lifts in place until H_START; ps[j] is the position after sample i0 + j - 1 (ps[0]: the start)
+    moving = (i0 + np.arange(len(ps))) * DT > H_START * T_ss + 0.5 * DT
+    moving[0] = False
+    assert not (deeper & moving).any(), ps[deeper & moving][:3]
