@@ -24,12 +24,13 @@ but a simulator without self-collision (DART's default) does; it halves the
 path and its accelerations, and is what a swing planner unaware of crossing
 steps does. ``"tangent"`` takes the shortest route that keeps the soles apart:
 while the straight line to the target would sweep the swing sole over the
-stance sole, the lateral motion aims at the nearer corner (toe for a target in
-front, heel behind) of the stance sole inflated by the swing sole and
-``CROSSING_CLEARANCE``, the longitudinal one at the target; once the line clears
-the sole, both aim at the target. Both axes move from the start, so the route is
-about as short as the direct one; it is what a shortened crossing step uses
-(:mod:`ismpc_core.timing`). Distances are in the stance foot's
+stance sole, the foot aims at the next corner of :func:`crossing_route` (of the
+stance sole inflated by the swing sole and ``CROSSING_CLEARANCE``: the nearer
+toe or heel corner on its own side, or, starting on the far side after a
+crossing step, back around the heel or toe through one or two corners); once the
+line clears the sole, at the target. Both axes move from the start, so the route
+is about as short as the direct one; it is what a shortened crossing step uses
+(:mod:`ismpc_core.timing`), and what the DART plant is driven with. Distances are in the stance foot's
 frame (yaw 0), ``side`` = +1 if the swing foot is the left one.
 """
 
