@@ -160,7 +160,7 @@ def obstacle_inputs(obstacles: Sequence[ObstacleSpec], n_inputs: int) -> dict[st
 #: push_recovery (tools/fidelity_probe.py, DART torque plant), tangent vs the library's "around":
 #: nonconvex completes 0.78x and 0.80x with every QP optimal with both, with half the fidelity
 #: metric (max per-single-support |dcm_err| sum 20 / 32 mm vs 50 / 57 mm), and falls from 0.85x
-#: with both (7.70 s vs 6.64 s at 0.85x); standard completes 0.78-0.87x on fallback QPs (79-518
+#: with both (7.70 s vs 6.64 s at 0.85x); standard completes 0.78-0.87x on fallback QPs (79-429
 #: fallback samples) where around completes 0.78x only (778) and falls from 0.80x. "direct"
 #: (straight over the stance sole's footprint) is executable in DART only because DART does not
 #: collide the robot with itself: a real HRP-4's legs would collide, so it is an option to compare
