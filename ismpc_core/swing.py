@@ -24,12 +24,13 @@ but a simulator without self-collision (DART's default) does; it halves the
 path and its accelerations, and is what a swing planner unaware of crossing
 steps does. ``"tangent"`` takes the shortest route that keeps the soles apart:
 while the straight line to the target would sweep the swing sole over the
-stance sole, the lateral motion aims at the nearer corner (toe for a target in
-front, heel behind) of the stance sole inflated by the swing sole and
-``CROSSING_CLEARANCE``, the longitudinal one at the target; once the line clears
-the sole, both aim at the target. Both axes move from the start, so the route is
-about as short as the direct one; it is what a shortened crossing step uses
-(:mod:`ismpc_core.timing`). Distances are in the stance foot's
+stance sole, the foot aims at the next corner of :func:`crossing_route` (of the
+stance sole inflated by the swing sole and ``CROSSING_CLEARANCE``: the nearer
+toe or heel corner on its own side, or, starting on the far side after a
+crossing step, back around the heel or toe through one or two corners); once the
+line clears the sole, at the target. Both axes move from the start, so the route
+is about as short as the direct one; it is what a shortened crossing step uses
+(:mod:`ismpc_core.timing`), and what the DART plant is driven with. Distances are in the stance foot's
 frame (yaw 0), ``side`` = +1 if the swing foot is the left one.
 """
 
@@ -90,7 +91,7 @@ def bump(s: float, height: float, T_ss: float) -> tuple[float, float]:
 @dataclass
 class SwingPlan:
     """Per-swing memory: the phase at which a crossing's lateral motion may start, and the
-    horizontal acceleration of the reference [m/s^2]."""
+    horizontal acceleration of the reference [m/s^2] (zero while the speed cap holds it back)."""
 
     y_start_phase: float | None = None  # None: not a crossing step
     acc: np.ndarray = field(default_factory=lambda: np.zeros(2))
@@ -120,7 +121,7 @@ def sweeps_stance_sole(
     hx, hy = foot_length - 1e-9, foot_width - 1e-9
     tx, ty = p[0] + d[0], p[1] + d[1]
     if abs(tx) < hx and abs(ty) < hy:  # the target overlaps a little (a footstep at K2/K3's edge):
-        hx = abs(tx)  # that much overlap is the footstep's, not the route's
+        hx, hy = abs(tx), abs(ty)  # that much overlap, on either axis, is the footstep's, not the route's
     t0, t1 = 0.0, 1.0
     for a, half in ((0, hx), (1, hy)):
         if d[a] == 0.0:
@@ -144,21 +145,89 @@ def crossing_corner(
             float(stance[1] + side * (foot_width + CROSSING_CLEARANCE)))
 
 
+def _inflated_corners(stance: np.ndarray, foot_length: float, foot_width: float) -> list[tuple[float, float]]:
+    """The four corners of the stance sole inflated by the swing sole and ``CROSSING_CLEARANCE`` [m]."""
+    ex, ey = foot_length + CROSSING_CLEARANCE, foot_width + CROSSING_CLEARANCE
+    return [(float(stance[0] + sx * ex), float(stance[1] + sy * ey)) for sx in (1.0, -1.0) for sy in (1.0, -1.0)]
+
+
+def crossing_route(
+    pos: np.ndarray, target: np.ndarray, stance: np.ndarray, side: float, foot_length: float, foot_width: float,
+) -> tuple[tuple[float, float], ...]:
+    """The corners of the inflated stance sole that the tangent route passes on its way from
+    ``pos`` to ``target``, in order [m]: none while the straight line clears the stance sole, or
+    the target is at most ``CROSSING_CLEARANCE`` away;
+    else :func:`crossing_corner` if neither leg through it sweeps the sole (a crossing step from
+    the swing foot's own side); else the shortest route through one, then two adjacent, corners
+    whose legs all clear the sole. The last case is the step after a crossing step: the swing
+    foot starts on the far side of the stance sole (legs crossed) and must go back around its
+    heel or toe; aiming at the crossing corner there would cut across the stance sole."""
+    if not sweeps_stance_sole(pos, target, stance, foot_length, foot_width):
+        return ()
+    if math.hypot(float(target[0] - pos[0]), float(target[1] - pos[1])) <= CROSSING_CLEARANCE:
+        # a few mm to a target at the sole's edge: straight on, _keep_soles_apart keeps it out of the
+        # sole; a detour to a corner would be longer than the way
+        return ()
+    corner = crossing_corner(target, stance, side, foot_length, foot_width)
+
+    def clear(a, b) -> bool:
+        return not sweeps_stance_sole(np.asarray(a), np.asarray(b), stance, foot_length, foot_width)
+
+    if clear(pos, corner) and clear(corner, target):
+        return (corner,)
+    p, t = (float(pos[0]), float(pos[1])), (float(target[0]), float(target[1]))
+    corners = _inflated_corners(stance, foot_length, foot_width)
+    routes = [(c,) for c in corners if clear(p, c) and clear(c, t)]
+    if not routes:
+        # adjacent corners share one coordinate: the leg between them runs along the inflated sole's edge
+        routes = [(a, b) for a in corners for b in corners
+                  if a != b and (a[0] == b[0] or a[1] == b[1]) and clear(p, a) and clear(b, t)]
+    if not routes:
+        # the foot is already over the stance sole (its target moved out under it by a fraction of
+        # a mm, or it lifted off overlapping): route from where it leaves across an edge (the
+        # nearest that clears the way to the target; _keep_soles_apart moves it out), rather than
+        # detour to a corner and back
+        exits = []
+        for a, c in _sole_exits(p, t, stance, foot_length, foot_width):
+            q = [p[0], p[1]]
+            q[a] = c
+            exits.append((q[0], q[1]))
+        for q in exits:  # straight on where that clears the sole
+            if clear(q, t):
+                return ()
+        for q in exits:
+            routes = [(c,) for c in corners if clear(q, c) and clear(c, t)]
+            if routes:
+                p = q
+                break
+        else:
+            return (corner,)
+
+    def length(r) -> float:
+        pts = [p, *r, t]
+        return sum(math.hypot(b[0] - a[0], b[1] - a[1]) for a, b in zip(pts, pts[1:]))
+
+    return min(routes, key=length)
+
+
 def tangent_aim(
     pos: np.ndarray, target: np.ndarray, stance: np.ndarray, side: float, foot_length: float, foot_width: float,
     T: float,
 ) -> tuple[tuple[float, float], float]:
     """Where the tangent route aims now, and in how much time [s] of the ``T`` left: the target in
-    ``T``; or, while the straight line would sweep the stance sole, the corner of the inflated
-    sole on the swing foot's side (toe for a target in front, heel behind) in the share of ``T``
-    that its distance has in the route's length (each leg then runs at the same mean speed), at
-    least ``CORNER_TIME_FLOOR`` of it."""
-    if not sweeps_stance_sole(pos, target, stance, foot_length, foot_width):
+    ``T``; or, while the straight line would sweep the stance sole, the first corner of
+    :func:`crossing_route` in the share of ``T`` that its distance has in the route's length (each
+    leg then runs at the same mean speed), at least ``CORNER_TIME_FLOOR`` of the share of the
+    legs up to the second corner (of ``T`` through a single corner)."""
+    route = crossing_route(pos, target, stance, side, foot_length, foot_width)
+    if not route:
         return (float(target[0]), float(target[1])), T
-    corner = crossing_corner(target, stance, side, foot_length, foot_width)
-    l1 = math.hypot(corner[0] - pos[0], corner[1] - pos[1])
-    l2 = math.hypot(target[0] - corner[0], target[1] - corner[1])
-    return corner, max(T * l1 / max(l1 + l2, 1e-12), CORNER_TIME_FLOOR * T)
+    pts = [(float(pos[0]), float(pos[1])), *route, (float(target[0]), float(target[1]))]
+    legs = [math.hypot(b[0] - a[0], b[1] - a[1]) for a, b in zip(pts, pts[1:])]
+    # the floor is a share of the time for the legs up to the next corner (all of T through one
+    # corner): a short first leg of a two-corner route does not take half of the time left
+    total = max(sum(legs), 1e-12)
+    return route[0], max(T * legs[0] / total, CORNER_TIME_FLOOR * T * (legs[0] + legs[1]) / total)
 
 
 def swing_step(
@@ -191,6 +260,13 @@ def swing_step(
         new_p[:2], new_v[:2] = pos[:2], 0.0
         return new_p, new_v
     s_end = H_END if s < H_END - 1e-12 else 1.0  # a target still moving late is reached by touch-down
+    if (route == "tangent" and s_end == H_END and (H_END - s) * T_ss <= dt + 1e-12
+            and ((not plan.acc.any() and float(np.hypot(*vel[:2])) > 0.0)  # the cap held it back
+                 or float(np.hypot(*(target[:2] - pos[:2]))) > speed_cap * dt)):
+        # held back by the speed cap, the foot is not at rest on the target when the window closes:
+        # it goes on to touch-down rather than stopping dead (a velocity step of the speed cap in
+        # one sample, 200-300 m/s^2, on the step after a crossing step)
+        s_end = 1.0
     if route not in ("around", "tangent", "direct"):
         raise ValueError(f"route: must be 'around', 'tangent' or 'direct', got {route!r}")
     if plan.y_start_phase is None and route == "around" and needs_crossing(pos, target, stance, side, foot_length, foot_width):
@@ -226,23 +302,43 @@ def swing_step(
     return new_p, new_v
 
 
+def _sole_exits(
+    p, target: np.ndarray, stance: np.ndarray, foot_length: float, foot_width: float,
+) -> list[tuple[int, float]]:
+    """Where the swing sole at ``p`` overlaps the stance sole more than its ``target`` does (the
+    target's own overlap, a footstep at K2/K3's edge, is allowed on its side, as in
+    :func:`sweeps_stance_sole`): the edges it can leave across (the toe or heel line, and the
+    side), as (axis, coordinate [m]), the nearest first; none where it does not overlap."""
+    dx, dy = float(p[0] - stance[0]), float(p[1] - stance[1])
+    tx, ty = float(target[0] - stance[0]), float(target[1] - stance[1])
+    overlaps = abs(tx) < foot_length and abs(ty) < foot_width
+    sx, sy = (1.0 if dx >= 0.0 else -1.0), (1.0 if dy >= 0.0 else -1.0)
+    x_edge = abs(tx) if overlaps and (tx >= 0.0) == (sx > 0.0) else foot_length
+    y_edge = abs(ty) if overlaps and (ty >= 0.0) == (sy > 0.0) else foot_width
+    if not (abs(dx) < x_edge - 1e-12 and abs(dy) < y_edge - 1e-12):
+        return []
+    exits = [(x_edge - abs(dx), 0, float(stance[0] + sx * x_edge)), (y_edge - abs(dy), 1, float(stance[1] + sy * y_edge))]
+    return [(a, c) for _, a, c in sorted(exits)]
+
+
 def _keep_soles_apart(
     p: np.ndarray, v: np.ndarray, acc: np.ndarray, target: np.ndarray, stance: np.ndarray, foot_length: float,
     foot_width: float,
 ) -> None:
     """Where the re-planned quintic would cut the corner (a fast swing leaves the corner with
-    speed), move the foot back out along x to the stance sole's toe (heel) line, and stop its
-    inward x motion: the tangent route's soles never overlap. The target's own overlap, a footstep
-    at K2/K3's edge, is allowed (as in :func:`sweeps_stance_sole`)."""
-    dx, dy = float(p[0] - stance[0]), float(p[1] - stance[1])
-    tx = float(target[0] - stance[0])
-    edge = min(foot_length, abs(tx)) if abs(float(target[1] - stance[1])) < foot_width else foot_length
-    if abs(dx) < edge - 1e-12 and abs(dy) < foot_width - 1e-12:
-        s = 1.0 if tx >= 0.0 else -1.0
-        p[0] = stance[0] + s * edge
-        if v[0] * s < 0.0:
-            v[0] = 0.0
-            acc[0] = 0.0
+    speed), move the foot back out of the stance sole's footprint across its nearest edge
+    (:func:`_sole_exits`), and stop its motion into it: the tangent route's soles never overlap
+    more than the target's, and the correction is the overlap, a few mm, not a jump across the
+    sole."""
+    exits = _sole_exits(p, target, stance, foot_length, foot_width)
+    if not exits:
+        return
+    a, bound = exits[0]
+    outward = -1.0 if bound < stance[a] else 1.0
+    p[a] = bound
+    if v[a] * outward < 0.0:
+        v[a] = 0.0
+        acc[a] = 0.0
 
 
 def route_time(
@@ -251,13 +347,13 @@ def route_time(
 ) -> float:
     """Horizontal time [s] the swing foot needs from ``pos`` to ``target`` at a mean speed of
     ``max_speed`` per axis (the model of :func:`reach_box`), along its ``route``: one straight leg,
-    or for a crossing step routed around the stance sole two legs through the corner that
-    :func:`tangent_aim` aims at (the soles must clear each other first: the legs follow each
+    or for a crossing step routed around the stance sole the legs through the corners of
+    :func:`crossing_route`, which :func:`tangent_aim` follows (the soles must clear each other first: the legs follow each
     other)."""
-    legs = [(pos, target)]
-    if route != "direct" and sweeps_stance_sole(pos, target, stance, foot_length, foot_width):
-        corner = np.array(crossing_corner(target, stance, side, foot_length, foot_width))
-        legs = [(pos, corner), (corner, target)]
+    pts = [pos, target]
+    if route != "direct":
+        pts = [pos, *crossing_route(pos, target, stance, side, foot_length, foot_width), target]
+    legs = list(zip(pts, pts[1:]))
     return sum(max(abs(float(b[0] - a[0])), abs(float(b[1] - a[1]))) for a, b in legs) / max_speed
 
 
@@ -280,13 +376,20 @@ def reach_box(
 
 def crossing_reach_box(
     pos: np.ndarray, stance: np.ndarray, corner: tuple[float, float], t_ss: float, T_ss: float, max_speed: float,
-    min_size: float,
+    min_size: float, via: tuple[tuple[float, float], ...] = (),
 ) -> tuple[float, float, float, float]:
     """:func:`reach_box` for a crossing step on the tangent route: the foot first reaches the
-    sole's ``corner`` (:func:`crossing_corner`), then covers what time is left, per axis, from
-    there (support frame, yaw 0) [m]."""
+    sole's ``corner`` (the last of :func:`crossing_route`, after the corners ``via``), then covers
+    what time is left, per axis, from there (support frame, yaw 0) [m]."""
     r = max(max_speed * (T_ss - max(t_ss, H_START * T_ss)), 0.0)
-    r -= max(abs(corner[0] - float(pos[0])), abs(corner[1] - float(pos[1])))
+    r -= route_offset(pos, (*via, corner))
     r = max(r, 0.5 * min_size + 1e-9)
     dx, dy = corner[0] - float(stance[0]), corner[1] - float(stance[1])
     return dx - r, dx + r, dy - r, dy + r
+
+
+def route_offset(pos, corners: tuple[tuple[float, float], ...]) -> float:
+    """Per-axis (Chebyshev) length [m] of the route from ``pos`` through ``corners``: what
+    :func:`reach_box`'s model spends before the last corner."""
+    pts = [(float(pos[0]), float(pos[1])), *corners]
+    return sum(max(abs(b[0] - a[0]), abs(b[1] - a[1])) for a, b in zip(pts, pts[1:]))
