@@ -203,7 +203,8 @@ def run_cosim(
     ``progress(t, duration)`` is called every sample. After a fall the run goes on for
     ``fall_grace_s`` (to show it) and stops if ``stop_on_fall``. ``plant_factory(config,
     obstacles)`` builds the plant (default: :class:`HRP4Plant`); ``observers`` get
-    ``step_finished(t, plant, measurement, outputs)`` every sample after the built-in ones, and
+    ``step_finished(t, plant, measurement, outputs)`` every sample after the built-in ones (one
+    that returns True ends the run after that sample: the run is then not ``completed``), and
     ``finished(run)`` at the end if they have it (:mod:`cosim.observers`).
     """
     if zmp_feedback not in ("reference", "measured"):
@@ -280,11 +281,14 @@ def _loop(rs: ResolvedScenario, settings: LoopSettings, plant: Any, fmu: FMUComp
             raise
         plant_s += time.perf_counter() - t1
         fmu_s += t1 - t0
-        for ob in observers:
-            ob.step_finished(t + h, plant, m, out)
+        # an observer returns True when the run has answered its question (e.g. a sweep's LIP run
+        # at its first fallback sample after the push): the loop ends after this sample
+        answered = [ob.step_finished(t + h, plant, m, out) is True for ob in observers]
         prev = out
         if progress is not None:
             progress(t + h, settings.duration_s)
+        if any(answered):
+            break
         if plant.fallen and fall_time is None:
             fall_time = next((e.time for e in plant.events if e.kind == "fall"), t + h)
             if settings.stop_on_fall:

@@ -26,6 +26,8 @@ from typing import Any
 
 import numpy as np
 
+from fmu_src.nonconvex_ismpc_fmu_ports import QPStatus
+
 from .scenario import Push, Scenario
 
 PLANTS = ("lip", "dart")
@@ -81,6 +83,20 @@ def run_key(variant: str, direction_deg: float, impulse_Ns: float) -> str:
     return f"{variant}|{direction_deg:.6f}|{impulse_Ns:.9f}"
 
 
+class FallbackAfter:
+    """Loop observer that ends a LIP run at its first sample starting at ``push_time_s`` or later
+    whose QP was not optimal: the LIP criterion (every QP optimal from the push on) is then
+    decided, and the rest of the run would only cost time (a diverging LIP runs on until its CoM
+    passes the fall speed). ``sampling_time_s``: the loop's step [s] (``t`` is a sample's end)."""
+
+    def __init__(self, push_time_s: float, sampling_time_s: float) -> None:
+        self.push_time_s, self.sampling_time_s = push_time_s, sampling_time_s
+
+    def step_finished(self, t: float, plant: Any, measurement: Any, outputs: dict[str, float]) -> bool:
+        started = t - self.sampling_time_s
+        return started >= self.push_time_s - 1e-9 and int(outputs["qp_status"]) != QPStatus.optimal
+
+
 def run_one(spec: RunSpec) -> dict[str, Any]:
     """Co-simulate ``spec`` and return its record (inputs, summary fields, ``recovered``).
 
@@ -100,10 +116,14 @@ def run_one(spec: RunSpec) -> dict[str, Any]:
         from .lip_plant import LIPPlant
 
         factory = LIPPlant
+    push_t = spec.scenario.pushes[0].time
+    # on the LIP the first fallback sample after the push decides "not recovered": stop there
+    run_scenario = spec.run_scenario()
+    observers = (FallbackAfter(push_t, run_scenario.ismpc_params().sampling_time),) if spec.plant == "lip" else ()
     try:
         # a fall ends the run at once: the sweep needs whether, not how
-        run = run_cosim(spec.run_scenario(), fmu_path=spec.fmu_path, plant_factory=factory, stop_on_fall=True,
-                        fall_grace_s=0.0)
+        run = run_cosim(run_scenario, fmu_path=spec.fmu_path, plant_factory=factory, stop_on_fall=True,
+                        fall_grace_s=0.0, observers=observers)
     except CosimError as e:
         rec.update(recovered=False, error=f"run stopped: {e}", wall_s=time.perf_counter() - wall0,
                    cpu_s=time.process_time() - cpu0)
@@ -111,7 +131,6 @@ def run_one(spec: RunSpec) -> dict[str, Any]:
     s = summarize(run)
     t = run.log.array("t")
     status = run.log.array("qp_status")
-    push_t = spec.scenario.pushes[0].time
     after = status[t >= push_t - 1e-9]
     bad_after = int(np.count_nonzero(after != 0))
     recovered = bool(run.completed) if spec.plant == "dart" else (bad_after == 0 and len(t) > 0)

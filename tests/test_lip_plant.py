@@ -79,7 +79,6 @@ def test_it_falls_when_the_com_is_faster_than_the_dart_plants_fall_speed():
     assert p.fallen and [e.kind for e in p.events] == ["fall"]
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("mode,scale", [("standard", 0.9), ("nonconvex", 0.9)])
 def test_through_the_fmu_it_recovers_iff_the_library_lip_run_does(mode, scale):
     """The cross-check of the plant: the FMU + master + LIPPlant against cosim.lip_run (the MPC
@@ -96,3 +95,24 @@ def test_through_the_fmu_it_recovers_iff_the_library_lip_run_does(mode, scale):
     fmu_recovered = run.completed and not np.any(status[t >= sc.pushes[0].time - 1e-9] != 0)
     assert fmu_recovered == lib.recovered
     assert run.extra["controller"] == "lip" and len(run.footsteps) == sc.n_steps
+
+
+def test_an_observer_that_returns_true_ends_the_run_after_that_sample():
+    """run_cosim's observers may answer the run's question early (the sweep's LIP runs stop at
+    their first fallback sample after the push): the loop ends after the sample whose
+    step_finished returned True, and the run is then not completed."""
+    from cosim.master import run_cosim
+    from cosim.scenario import load_scenario
+
+    class StopAt:
+        def __init__(self, n: int) -> None:
+            self.n, self.calls = n, 0
+
+        def step_finished(self, t, plant, measurement, outputs) -> bool:
+            self.calls += 1
+            return self.calls == self.n
+
+    for n in (1, 37):
+        stop = StopAt(n)
+        run = run_cosim(load_scenario("push_recovery"), plant_factory=LIPPlant, observers=(stop,))
+        assert len(run.log) == n == stop.calls and not run.completed and not run.fell

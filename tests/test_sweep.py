@@ -175,7 +175,6 @@ def lip_sweep(scenario, fmu_path, tmp_path_factory):
     return cfg, out, sweep(cfg, LocalEngine(2), out, progress=False)
 
 
-@pytest.mark.slow
 def test_a_4_direction_lip_sweep_brackets_every_envelope_between_runs_that_say_so(lip_sweep):
     cfg, out, s = lip_sweep
     recs = {r["key"]: r for r in _records(out)}
@@ -198,7 +197,6 @@ def test_a_4_direction_lip_sweep_brackets_every_envelope_between_runs_that_say_s
     assert s["ratios"] == {}  # no standard to compare with
 
 
-@pytest.mark.slow
 def test_the_dask_engine_retries_a_task_whose_worker_died_and_gives_the_local_results(lip_sweep, tmp_path):
     distributed = pytest.importorskip("distributed")
     from cosim.sweep_engines import DaskEngine
