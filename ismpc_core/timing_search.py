@@ -177,11 +177,9 @@ class StepTimingSearch:
         f = self.state.feet_pos[s.swing_foot]
         foot, stance = (float(f[0]), float(f[1])), (float(it.stance[0]), float(it.stance[1]))
         x0, x1, y0, y1 = region.bounds
-        near = (min(max(foot[0] - stance[0], x0), x1), min(max(foot[1] - stance[1], y0), y1))
         side = 1.0 if s.swing_foot == "left" else -1.0
         route = adapted_route(pr.crossing_swing)
-        t_route = route_time(foot, (stance[0] + near[0], stance[1] + near[1]), stance, side, pr.foot_length,
-                             pr.foot_width, route, pr.swing_max_speed)
+        t_route = self._route_time(it, region)
         moving = (1.0 - max(phase, H_START)) / max(1.0 - phase, 1e-9)  # horizontal share of the time left
         centre, offset = (foot[0] - stance[0], foot[1] - stance[1]), 0.0
         if route == "tangent":
