@@ -64,3 +64,20 @@ def lp_dcm_range(mpc: ISMPC, it, axis: int, first_bounds) -> tuple[float, float]
             raise AssertionError(r.message)
         out.append(const + sign * r.fun)
     return out[0], out[1]
+
+
+#: the references a step outputs, compared bit for bit where the timing adaptation must change nothing
+REFERENCE_FIELDS = ("com_pos_ref", "com_vel_ref", "zmp_ref", "zmp_vel_ref", "lfoot_pos_ref", "rfoot_pos_ref",
+                    "footsteps")
+
+
+def step_with_and_without_timing(params: ISMPCParams, k: int, off, vel):
+    """The nonconvex MPC at sample ``k`` with the timing adaptation on and off, stepped from the
+    same state: the ZMP box's centre moved by ``off`` [m], CoM velocity ``vel`` [m/s]. Returns
+    (mpc with timing on, its iteration before the step, output on, output off)."""
+    on = mpc_at(params, k, mode="nonconvex")
+    off_ = mpc_at(params.replace(timing_adaptation=False), k, mode="nonconvex")
+    c = box_centre(on)
+    com, v, z = [c[0] + off[0], c[1] + off[1], params.com_height], [vel[0], vel[1], 0.0], c
+    it = on.prepare(com, v, z)
+    return on, it, on.step(com, v, z), off_.step(com, v, z)

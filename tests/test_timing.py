@@ -20,7 +20,7 @@ from ismpc_core.feasibility import feasibility_region
 from ismpc_core.regions import ConvexRegion
 from ismpc_core.timing import MIN_TIME_LEFT, lam, time_left_of
 
-from helpers import box_centre, lp_dcm_range, mpc_at
+from helpers import box_centre, lp_dcm_range, mpc_at, REFERENCE_FIELDS, step_with_and_without_timing
 
 BAND = 1e-4  # m
 P = ISMPCParams(timing_adaptation=True)
@@ -196,15 +196,9 @@ def test_the_touch_down_change_is_minimal_within_the_chosen_priority(k, nu, d_fr
 def test_a_feasible_sub_region_at_the_planned_timing_leaves_the_timing_and_the_choice_unchanged(k, off, vel):
     """Rule 1: when the paper's rule finds a feasible sub-region, the adaptation changes nothing:
     the same outputs as the paper's method, bit for bit, and the touch-down stays planned."""
-    on = mpc_at(P, k, mode="nonconvex")
-    off_ = mpc_at(P.replace(timing_adaptation=False), k, mode="nonconvex")
-    c = box_centre(on)
-    com, v, z = [c[0] + off[0], c[1] + off[1], P.com_height], [vel[0], vel[1], 0.0], c
-    it = on.prepare(com, v, z)
+    on, it, a, b = step_with_and_without_timing(P, k, off, vel)
     assume(it.selection is not None and it.selection.feasible)
-    a, b = on.step(com, v, z), off_.step(com, v, z)
-    for name in ("com_pos_ref", "com_vel_ref", "zmp_ref", "zmp_vel_ref", "lfoot_pos_ref", "rfoot_pos_ref",
-                 "footsteps"):
+    for name in REFERENCE_FIELDS:
         assert np.array_equal(getattr(a, name), getattr(b, name)), name
     assert a.selected_index == b.selected_index and a.touchdown_time == b.touchdown_time
     assert not a.timing_adapted and on.state.clock_shift == 0.0

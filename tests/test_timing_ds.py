@@ -23,7 +23,7 @@ from ismpc_core import ISMPC, FootstepPlan, ISMPCParams
 from ismpc_core.feasibility import feasibility_region
 from ismpc_core.timing import lam, time_left_of
 
-from helpers import box_centre, lp_dcm_range, mpc_at
+from helpers import box_centre, lp_dcm_range, mpc_at, REFERENCE_FIELDS, step_with_and_without_timing
 
 BAND = 1e-4  # m, Proposition 1's numerical band (test_feasibility)
 TOL = 1e-9  # m
@@ -181,15 +181,9 @@ def test_the_double_support_choice_is_feasible_and_found_whenever_one_exists(k, 
 @given(k=ds_sample, off=st.tuples(st.floats(-0.05, 0.05), st.floats(-0.05, 0.05)),
        vel=st.tuples(st.floats(-0.4, 0.4), st.floats(-0.4, 0.4)))
 def test_a_feasible_sub_region_in_double_support_leaves_everything_unchanged(k, off, vel):
-    on = mpc_at(P, k, mode="nonconvex")
-    off_ = mpc_at(P.replace(timing_adaptation=False), k, mode="nonconvex")
-    c = box_centre(on)
-    com, v, z = [c[0] + off[0], c[1] + off[1], P.com_height], [vel[0], vel[1], 0.0], c
-    it = on.prepare(com, v, z)
+    on, it, a, b = step_with_and_without_timing(P, k, off, vel)
     assume(it.selection is not None and it.selection.feasible)
-    a, b = on.step(com, v, z), off_.step(com, v, z)
-    for name in ("com_pos_ref", "com_vel_ref", "zmp_ref", "zmp_vel_ref", "lfoot_pos_ref", "rfoot_pos_ref",
-                 "footsteps"):
+    for name in REFERENCE_FIELDS:
         assert np.array_equal(getattr(a, name), getattr(b, name)), name
     assert a.touchdown_time == b.touchdown_time and not a.timing_adapted and on.state.ds_shift == 0.0
 
