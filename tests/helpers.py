@@ -81,3 +81,21 @@ def step_with_and_without_timing(params: ISMPCParams, k: int, off, vel):
     com, v, z = [c[0] + off[0], c[1] + off[1], params.com_height], [vel[0], vel[1], 0.0], c
     it = on.prepare(com, v, z)
     return on, it, on.step(com, v, z), off_.step(com, v, z)
+
+
+def shortening_grid(prob, n: int) -> list[float]:
+    """The shortenings [s] of ``n`` lambda values, evenly spaced from the planned to the shortest
+    timing of a timing problem ``prob`` (lambda = exp(-eta time_left))."""
+    from ismpc_core.timing import lam, time_left_of
+
+    lams = np.linspace(lam(prob.eta, prob.time_left), lam(prob.eta, prob.shortest), n)
+    return [max(0.0, prob.time_left - time_left_of(prob.eta, float(v))) for v in lams]
+
+
+def assert_fk_is_the_lp_range(m, it, region, fk, tol: float = 1e-7) -> None:
+    """F^k bounds ``fk`` = (xu_min, xu_max, yu_min, yu_max) [m] are the extremes of x_u over the
+    QP's constraint set with the first footstep in ``region`` (an LP per axis and direction)."""
+    x0, x1, y0, y1 = region.bounds
+    for axis, first in ((0, (x0, x1)), (1, (y0, y1))):
+        lo, hi = lp_dcm_range(m, it, axis, first)
+        assert abs(lo - fk[2 * axis]) < tol and abs(hi - fk[2 * axis + 1]) < tol

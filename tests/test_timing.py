@@ -20,7 +20,7 @@ from ismpc_core.feasibility import feasibility_region
 from ismpc_core.regions import ConvexRegion
 from ismpc_core.timing import MIN_TIME_LEFT, lam, time_left_of
 
-from helpers import box_centre, lp_dcm_range, mpc_at, REFERENCE_FIELDS, step_with_and_without_timing
+from helpers import box_centre, mpc_at, REFERENCE_FIELDS, assert_fk_is_the_lp_range, shortening_grid, step_with_and_without_timing
 
 BAND = 1e-4  # m
 P = ISMPCParams(timing_adaptation=True)
@@ -114,16 +114,12 @@ def test_extended_fk_bounds_equal_lp_extremes(k, nu, d_frac):
     kind = mpc._first_step_regions(it.stance, it.stance_foot, ())[nu].kind
     _, _, m, it2, idx = _solve_at(mpc, it, d, kind)
     fk = _fk(ex)
-    x0, x1, y0, y1 = it2.regions[idx].bounds
-    for axis, first in ((0, (x0, x1)), (1, (y0, y1))):
-        lo, hi = lp_dcm_range(m, it2, axis, first)
-        assert abs(lo - fk[2 * axis]) < 1e-7 and abs(hi - fk[2 * axis + 1]) < 1e-7
+    assert_fk_is_the_lp_range(m, it2, it2.regions[idx], fk)
 
 
 def _grid(prob):
     """The shortenings [s] of GRID lambda values from the planned to the shortest timing."""
-    lams = np.linspace(lam(prob.eta, prob.time_left), lam(prob.eta, prob.shortest), GRID)
-    return [max(0.0, prob.time_left - time_left_of(prob.eta, float(v))) for v in lams]
+    return shortening_grid(prob, GRID)
 
 
 def _feasible_pairs(prob, grid):

@@ -23,7 +23,7 @@ from ismpc_core import ISMPC, FootstepPlan, ISMPCParams
 from ismpc_core.feasibility import feasibility_region
 from ismpc_core.timing import lam, time_left_of
 
-from helpers import box_centre, lp_dcm_range, mpc_at, REFERENCE_FIELDS, step_with_and_without_timing
+from helpers import box_centre, mpc_at, REFERENCE_FIELDS, assert_fk_is_the_lp_range, shortening_grid, step_with_and_without_timing
 
 BAND = 1e-4  # m, Proposition 1's numerical band (test_feasibility)
 TOL = 1e-9  # m
@@ -134,15 +134,11 @@ def test_proposition_1_holds_in_double_support_at_every_timing(k, nu, d_frac, bo
     event(f"inside={margin > 0}")
     assert (vx is not None) == (margin > 0), f"margin {margin:.2e} m at shortening {d:.3f} s"
     fk = it2.region_feasibility[idx].bounds
-    x0, x1, y0, y1 = it2.regions[idx].bounds
-    for axis, first in ((0, (x0, x1)), (1, (y0, y1))):
-        lo, hi = lp_dcm_range(m, it2, axis, first)
-        assert abs(lo - fk[2 * axis]) < 1e-7 and abs(hi - fk[2 * axis + 1]) < 1e-7
+    assert_fk_is_the_lp_range(m, it2, it2.regions[idx], fk)
 
 
 def _grid_pairs(prob):
-    lams = np.linspace(lam(prob.eta, prob.time_left), lam(prob.eta, prob.shortest), GRID)
-    grid = [max(0.0, prob.time_left - time_left_of(prob.eta, float(v))) for v in lams]
+    grid = shortening_grid(prob, GRID)
     out = []
     for nu in range(len(prob.regions)):
         bound = prob.shortening_bound(nu)
