@@ -99,3 +99,15 @@ def assert_fk_is_the_lp_range(m, it, region, fk, tol: float = 1e-7) -> None:
     for axis, first in ((0, (x0, x1)), (1, (y0, y1))):
         lo, hi = lp_dcm_range(m, it, axis, first)
         assert abs(lo - fk[2 * axis]) < tol and abs(hi - fk[2 * axis + 1]) < tol
+
+
+def dcm_at_bound(fk, bound: int, eps: float, other: float) -> list[float]:
+    """A DCM [m] at bound ``bound`` (0..3: x_min, x_max, y_min, y_max) of F^k bounds ``fk``,
+    moved ``eps`` outwards (negative: inwards); the other coordinate at the fraction ``other``
+    of its range: where a property about F^k's boundary can fail."""
+    axis, side = divmod(bound, 2)
+    u = [0.0, 0.0]
+    u[axis] = fk[bound] + (eps if side else -eps)
+    o = 1 - axis
+    u[o] = fk[2 * o] + other * (fk[2 * o + 1] - fk[2 * o])
+    return u

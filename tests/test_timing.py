@@ -20,7 +20,7 @@ from ismpc_core.feasibility import feasibility_region
 from ismpc_core.regions import ConvexRegion
 from ismpc_core.timing import MIN_TIME_LEFT, lam, time_left_of
 
-from helpers import box_centre, mpc_at, REFERENCE_FIELDS, assert_fk_is_the_lp_range, shortening_grid, step_with_and_without_timing
+from helpers import box_centre, mpc_at, REFERENCE_FIELDS, assert_fk_is_the_lp_range, dcm_at_bound, shortening_grid, step_with_and_without_timing
 
 BAND = 1e-4  # m
 P = ISMPCParams(timing_adaptation=True)
@@ -64,12 +64,7 @@ def _place(k, nu, d_frac, bound, eps, other):
     ex = prob.exact(nu, d)
     assume(ex.margin is not None)
     b = _fk(ex)
-    axis, side = divmod(bound, 2)
-    u = [0.0, 0.0]
-    u[axis] = b[bound] + (eps if side else -eps)
-    o = 1 - axis
-    u[o] = b[2 * o] + other * (b[2 * o + 1] - b[2 * o])
-    mpc, it, prob = _problem(k, u)
+    mpc, it, prob = _problem(k, dcm_at_bound(b, bound, eps, other))
     return mpc, it, prob, nu, d
 
 
