@@ -92,6 +92,18 @@ class PlantConfig:
             1 cm outward of their frames (left y in [-0.055, 0.075] m): centred on
             the frame, the generator's sole fallback reached 1 cm beyond the inner
             edge and its nominal box came within 1.5 cm of it.
+        touchdown_press: torque controller: a foot whose reference has come to
+            rest (touch-down planned) but which DART does not report on the ground
+            is aimed this far below its reference [m], so that it lands and takes
+            load at the planned instant (issue #17). 0 = track the reference: the
+            swing PD then leaves the foot hovering 0.4 mm above the ground,
+            unloaded, for 0.12-0.13 s of the 0.3 s double support (measured,
+            plain walk), while the MPC moves the ZMP onto it. Measured on
+            push_recovery (nonconvex, tools/fidelity_probe.py): 0.003 m lands
+            within one period and completes the 0.85x push with every QP optimal
+            (0: falls at 7.70 s on 264 fallback samples); 0.001 / 0.002 / 0.004 /
+            0.006 m fall, or complete on 12 fallback samples: the 0.85x push is at
+            the edge of what the plant recovers.
     """
 
     urdf_path: str | Path | None = None
@@ -118,6 +130,7 @@ class PlantConfig:
     ankle_cop_margin: float = 1.0
     com_jerk_feedforward: bool = True
     feet_at_sole_centre: bool = True
+    touchdown_press: float = 0.003
 
     def __post_init__(self) -> None:
         if self.controller not in CONTROLLERS:
@@ -130,6 +143,9 @@ class PlantConfig:
             "control_period internal_dt fall_base_height fall_tilt_deg fall_com_speed contact_threshold "
             "max_reference_offset max_reference_velocity max_reference_acceleration ground_size"
         ).split()
+        if isinstance(self.touchdown_press, bool) or not isinstance(self.touchdown_press, (int, float)) or not (
+                0.0 <= self.touchdown_press <= 0.02):
+            raise ValueError(f"PlantConfig.touchdown_press: must be in [0, 0.02] m, got {self.touchdown_press!r}")
         if not isinstance(self.contact_event_gap, (int, float)) or not self.contact_event_gap >= 0.0:
             raise ValueError(f"PlantConfig.contact_event_gap: must be >= 0, got {self.contact_event_gap!r}")
         for name in positive + ["friction"]:

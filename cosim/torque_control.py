@@ -28,7 +28,9 @@ qp_every dt that the QP's torques are held, issue #17; the feet on a constant ac
 current time, are the controller's memory).  The feet references are the centres of the soles'
 bottom faces (``PlantConfig.feet_at_sole_centre``), converted to the sole frames here.  A foot is a
 contact of the QP while its reference velocity is zero and DART reports a contact on its sole in
-the last DART step (any force: a stance sole the QP happens to unload stays a support).
+the last DART step (any force: a stance sole the QP happens to unload stays a support); a foot at
+rest that DART does not report on the ground yet is aimed ``PlantConfig.touchdown_press`` below its
+reference, so that it lands when the generator's double support starts.
 ``enabled = False`` switches the joints back to ``VELOCITY`` actuators with zero command (the
 stiff robot of the velocity plant).  The default DART step is 5 ms (``DEFAULT_INTERNAL_DT``):
 contact is stable with it, and 2 ms neither improved the walk nor the push recovery (measured on
@@ -132,6 +134,7 @@ class TorqueController:
         # CoM jerk over the period (PlantConfig.com_jerk_feedforward): the acceleration at the start
         # of the period is a_ref - T j, not a_ref
         jerk = r["com_jerk"] if cfg.com_jerk_feedforward else [0.0] * 3
+        press = cfg.touchdown_press
         tau = np.zeros(w.skeleton.getNumDofs())
         # per foot: position and velocity references, feed-forward acceleration (list and array), angular velocity
         ff = acc_f[0] + [0.0, 0.0, rate[0]] + acc_f[1] + [0.0, 0.0, rate[1]]
@@ -155,6 +158,11 @@ class TorqueController:
                 flat[6:9] = [x + 0.5 * every * dt * y for x, y in zip(flat[6:9], jerk)]
                 for p, v, af, _, _ in feet_refs:
                     flat += _shifted(p, v, af, s, h)
+                for k in (0, 1):
+                    if still[k] and not touching[k]:
+                        # landed on the plan but not on the ground: aim below it (touchdown_press), or the
+                        # foot hovers a fraction of a mm above it, unloaded, for ~0.13 s of the double support
+                        flat[11 + 6 * k] -= press
                 com_p, com_v, com_a, lfoot_p, lfoot_v, rfoot_p, rfoot_v = np.array(flat).reshape(7, 3)
                 lfoot_r, rfoot_r, torso_r = rotz_stack([yaws[j] - s * rate[j] for j in range(3)])
                 (_, _, _, lfoot_a, lfoot_w), (_, _, _, rfoot_a, rfoot_w) = feet_refs

@@ -18,7 +18,7 @@ from cosim.cli import main as cli_main
 from cosim.master import run_cosim
 from cosim.scenario import load_scenario
 from cosim.summary import summarize
-from fmu_src.nonconvex_ismpc_fmu_ports import FallbackQP
+from fmu_src.nonconvex_ismpc_fmu_ports import FallbackQP, Foot, Phase
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -43,7 +43,8 @@ def _summary(fmu: Path, scenario: str, mode: str, push_scale: float = 1.0, contr
             sc = sc.with_settings(plant={"controller": controller})
         run = run_cosim(sc, mode=mode, fmu_path=fmu)
         _runs[key] = summarize(run)
-        _logs[key] = {c: run.log.array(c) for c in ("t", "dcm_err_x", "dcm_err_y")}
+        _logs[key] = {c: run.log.array(c) for c in ("t", "dcm_err_x", "dcm_err_y", "phase", "support_foot",
+                                                    "contact_left", "contact_right")}
         _logs[key].update(eta=run.params.eta, mass=run.extra["mass"])
     return _runs[key]
 
@@ -445,3 +446,21 @@ def test_plain_walk_drifts_from_the_lip_by_less_than_2_mm_per_step_on_average(fm
     "does not follow it), 0.1-0.6 mm per sample: those single supports sum to about 3 mm"))
 def test_plain_walk_drifts_from_the_lip_by_less_than_2_mm_in_every_step(fmu):
     assert _plain_walk(fmu)["max_m"] < PLAIN_WALK_FIDELITY
+
+
+def test_plain_walk_swing_foot_takes_the_load_at_the_planned_touch_down(fmu):
+    """Issue #17, touch-down handling: when the generator's double support starts, the landing foot
+    is on the ground within two control periods (DART reports a contact on its sole), so the ZMP
+    can move onto it as the MPC plans. Without PlantConfig.touchdown_press the swing foot's PD left
+    it hovering a fraction of a mm above the ground, unloaded, for 0.12-0.13 s of the 0.3 s double
+    support."""
+    _summary(fmu, "push_recovery", "nonconvex", 0.0, "torque")
+    log = _logs[("push_recovery", "nonconvex", 0.0, "torque")]
+    t, phase, support = log["t"], log["phase"], log["support_foot"]
+    dt = float(t[1] - t[0])
+    touch_downs = [i for i in range(1, len(t)) if phase[i - 1] == Phase.single and phase[i] == Phase.double]
+    assert len(touch_downs) >= 9
+    for i in touch_downs:
+        landing = "contact_right" if support[i - 1] == Foot.left else "contact_left"
+        first = next(j for j in range(i - 1, len(t)) if log[landing][j])
+        assert (first - i) * dt <= 2 * dt + 1e-9, f"touch-down planned at {t[i]:.2f} s, contact at {t[first]:.2f} s"

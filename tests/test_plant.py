@@ -338,6 +338,10 @@ def test_config_validation():
         PlantConfig(control_period=0.01, internal_dt=0.003)
     with pytest.raises(ValueError, match="fall_tilt_deg"):
         PlantConfig(fall_tilt_deg=-1.0)
+    for bad in (-1e-6, 0.0201, math.nan, True):
+        with pytest.raises(ValueError, match="touchdown_press"):
+            PlantConfig(touchdown_press=bad)
+    assert PlantConfig(touchdown_press=0.0).touchdown_press == 0.0 and PlantConfig(touchdown_press=0.02)
     with pytest.raises(ValueError, match="k_com"):
         WBCGains(k_com=math.nan)
     with pytest.raises(ValueError, match="urdf_path"):
