@@ -278,7 +278,7 @@ def test_plant_fidelity_leaves_the_push_out_and_counts_each_single_support(fmu):
 
 # The mixed scenario's claim (Sect. V-C) at reduced pushes: with both pushes scaled by 0.60-0.70 (a
 # scan, README: Results) the non-convex scheme completes without an obstacle contact or an
-# infeasible QP, while the standard one steps on the obstacle and falls after the pushes. 0.65: the
+# infeasible QP, while the standard one steps on the obstacle (and ends as on the ideal LIP). 0.65: the
 # middle of that band (at 0.70 it also takes a K2 crossing step; from 0.72 it falls).
 MIXED_MECHANISM_SCALE = 0.65
 
@@ -291,14 +291,19 @@ def test_reduced_pushes_mixed_nonconvex_completes_without_touching_the_obstacle(
     assert "K1b" in [f["region_kind"] for f in s["footsteps"]]
 
 
-def test_reduced_pushes_mixed_standard_steps_on_the_obstacle_and_falls_or_needs_the_fallback(fmu):
-    """Since the plant follows the LIP more closely (issue #17: the whole sole, the feet at the soles'
-    centres, the CoM jerk feed-forward) the standard scheme no longer falls here: it steps on the
-    obstacle and survives the pushes on the fallback QPs (measured: 300 infeasible samples)."""
+def test_reduced_pushes_mixed_standard_steps_on_the_obstacle_and_ends_as_on_the_lip(fmu):
+    """The standard scheme ignores the obstacle: it steps on it. At these reduced pushes the ideal LIP
+    recovers with the standard scheme too, and so does DART, with the same QPs needing a fallback:
+    the plant now does what the LIP promises here (issue #17). Before the touch-down press
+    (PlantConfig.touchdown_press) DART needed 300 fallback samples, before the whole sole and the
+    CoM jerk feed-forward it fell."""
+    from cosim.lip_run import run_scenario_lip
+
     s = _summary(fmu, "mixed", "standard", MIXED_MECHANISM_SCALE, "torque")
+    lip = run_scenario_lip(load_scenario("mixed").with_pushes_scaled(MIXED_MECHANISM_SCALE), "standard")
     assert s["obstacle_contacts"] > 0
-    assert (s["fell"] and s["fall_time"] > 6.0) or (  # after the pushes (they start in the 6th step)
-        s["qp_infeasible_count"] > 0 and s["first_infeasible_time"] > 6.0)
+    assert s["completed"] == lip.standing
+    assert (s["qp_infeasible_count"] > 0) == (lip.infeasible_samples > 0)
 
 
 def test_mixed_nonconvex_avoids_the_obstacle_before_the_pushes(fmu):
