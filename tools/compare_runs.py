@@ -12,6 +12,16 @@ column and the summary's wall-clock fields (``mpc_ms``, ``fmu_step_ms``, ``plant
 with the renamings listed in ``RENAMED_VALUES`` and ``ADDED_LOG_COLUMNS``. Exit 0 when all are identical,
 1 otherwise (with the first differing values). A redesign that claims "behaviour unchanged" is
 checked this way against the commit it started from.
+
+``python tools/compare_runs.py record-lip DIR [--root TREE]`` runs, with the code of ``TREE``
+(default this checkout; any tree that has ``cosim.lip_run.run_scenario_lip``, e.g. ``git
+archive`` of the base commit), the three built-in scenarios on the ideal LIP with the step-timing
+adaptation on, both modes, at the full pushes and at 0.8x (:data:`LIP_RUNS`), and keeps every
+sample's outputs (``MPCOutput``'s references, DCM, predicted footsteps, margin, touch-down; the
+discrete ones: phase, step, status, fallback, sub-region, adapted) as ``lip_timing.json``.
+``compare`` then also reports, per run, "identical" (bit for bit), or the largest difference of a
+real output [m, m/s, s] where the discrete ones are all the same, or the first discrete one
+that differs (a different choice).
 """
 
 from __future__ import annotations
@@ -27,6 +37,9 @@ from typing import Any
 
 #: (scenario, mode): the runs a refactor must leave unchanged
 RUNS = [(sc, mode) for sc in ("push_recovery", "obstacle", "mixed") for mode in ("nonconvex", "standard")]
+#: (scenario, mode, push scale) of the LIP runs with the step-timing adaptation on (record-lip)
+LIP_RUNS = [(sc, mode, scale) for sc in ("push_recovery", "obstacle", "mixed") for mode in ("nonconvex", "standard")
+            for scale in (1.0, 0.8)]
 #: columns and fields that measure the machine (wall-clock), not the behaviour
 LOG_TIMING_COLUMNS = {"solve_time"}
 #: (and where its files were written: the FMU's path, the demo's plot path)
@@ -58,6 +71,73 @@ def record(out: Path) -> None:
     demo.mkdir(exist_ok=True)
     _run("ismpc_core.demo", "--out", str(demo))
     print(f"recorded {demo}")
+
+
+#: what record-lip runs in the recorded tree (python -c from its root, so that its packages are imported)
+_LIP_SNIPPET = """
+import json, sys
+import numpy as np
+from cosim.lip_run import run_scenario_lip
+from cosim.scenario import load_scenario
+REAL = ("com_pos_ref", "com_vel_ref", "com_acc_ref", "zmp_ref", "zmp_vel_ref", "lfoot_pos_ref", "lfoot_vel_ref",
+        "rfoot_pos_ref", "rfoot_vel_ref", "dcm", "footsteps", "stance", "zmp_box_growth", "margin", "touchdown_time")
+DISCRETE = ("support_foot", "phase", "step_index", "status", "fallback", "selected_index", "used_index",
+            "feasible_count", "timing_adapted")
+runs = {}
+for sc, mode, scale in json.loads(sys.argv[1]):
+    r = run_scenario_lip(load_scenario(sc).with_pushes_scaled(scale), mode, {"timing_adaptation": True})
+    runs[f"{sc}_{mode}_x{scale}"] = [
+        {"real": {k: np.asarray(getattr(o, k), dtype=float).ravel().tolist() for k in REAL},
+         "discrete": {k: (v.item() if hasattr(v, "item") else v) for k in DISCRETE for v in [getattr(o, k)]}}
+        for o in r.run.outputs]
+import ismpc_core
+print(f"(code of {ismpc_core.__file__})")
+json.dump(runs, open(sys.argv[2], "w"))
+"""
+
+
+def record_lip(out: Path, root: Path) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    out, root = out.resolve(), root.resolve()
+    commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, cwd=root).stdout.strip()
+    (out / "commit.txt").write_text((commit or f"(tree {root}, not a git checkout)") + "\n")
+    subprocess.run([sys.executable, "-c", _LIP_SNIPPET, json.dumps(LIP_RUNS), str(out / "lip_timing.json")],
+                   check=True, cwd=root)
+    print(f"recorded {out / 'lip_timing.json'} ({len(LIP_RUNS)} LIP runs, timing adaptation on, code of {root})")
+
+
+def compare_lip(base: Path, new: Path) -> int:
+    """Run by run: identical, the largest real difference (same discrete outputs), or the first
+    discrete difference. 0 when every run has the same discrete outputs (real ones may differ by
+    rounding: the caller reads the largest difference)."""
+    a, b = json.loads(base.read_text()), json.loads(new.read_text())
+    bad = 0
+    for name in sorted(a):
+        if name not in b or len(a[name]) != len(b[name]):
+            print(f"{name:34s} DIFFERENT: {'missing' if name not in b else 'another number of samples'}")
+            bad += 1
+            continue
+        worst, where, first = 0.0, "", None
+        for k, (x, y) in enumerate(zip(a[name], b[name])):
+            if x["discrete"] != y["discrete"] and first is None:
+                first = f"sample {k}: {x['discrete']} vs {y['discrete']}"
+            for key, xs in x["real"].items():
+                ys = y["real"][key]
+                if len(xs) != len(ys):
+                    first = first or f"sample {k}: {key} has {len(xs)} vs {len(ys)} entries"
+                    continue
+                for u, v in zip(xs, ys):
+                    d = abs(u - v) if not (math.isnan(u) and math.isnan(v)) else 0.0
+                    if d > worst or (math.isnan(d) and not math.isnan(worst)):
+                        worst, where = d, f"{key} at sample {k}"
+        if first is not None:
+            bad += 1
+            print(f"{name:34s} DIFFERENT choice: {first}")
+        elif worst == 0.0:
+            print(f"{name:34s} identical")
+        else:
+            print(f"{name:34s} same choices; largest real difference {worst:.3e} ({where})")
+    return 1 if bad else 0
 
 
 #: renamed values, base -> new, by the summary key they sit under (narrow: only this key, only this value):
@@ -134,11 +214,22 @@ def main(argv: list[str] | None = None) -> int:
     c = sub.add_parser("compare")
     c.add_argument("base", type=Path)
     c.add_argument("new", type=Path)
+    rl = sub.add_parser("record-lip", help="the LIP runs with the step-timing adaptation on (LIP_RUNS)")
+    rl.add_argument("out", type=Path)
+    rl.add_argument("--root", type=Path, default=ROOT, help="the tree whose code runs (default: this checkout)")
     args = ap.parse_args(argv)
     if args.cmd == "record":
         record(args.out)
         return 0
-    return compare(args.base, args.new)
+    if args.cmd == "record-lip":
+        record_lip(args.out, args.root)
+        return 0
+    rc = 0
+    if any(p.is_dir() for p in args.base.iterdir()):
+        rc = compare(args.base, args.new)
+    if (args.base / "lip_timing.json").exists():
+        rc = max(rc, compare_lip(args.base / "lip_timing.json", args.new / "lip_timing.json"))
+    return rc
 
 
 if __name__ == "__main__":
