@@ -57,6 +57,8 @@ PREDICTION_POINTS = 100
 MAX_CHECKS = 4
 BACK_OFFS = 4
 BISECTIONS = 5
+#: the exact rejections of the timing search allow this much for the rounding of their bounds [m]
+ROUNDING = 1.0e-9
 #: 1..PREDICTION_POINTS: the prediction grid is this times t_cap / PREDICTION_POINTS
 _GRID = np.arange(1, PREDICTION_POINTS + 1, dtype=float)
 
@@ -104,16 +106,40 @@ def best_margin(lines: list[Line], t_hi: float = 1.0) -> tuple[float, float]:
     """``(max over t in [0, t_hi] of min_i line_i(t), the t where it is reached)``: the margin is
     concave piecewise linear in ``t``, so its maximum is at an end or where two lines cross (the
     smallest such ``t`` among equal maxima)."""
-    ts = [0.0, t_hi]
+    return _best_margin(lines, _crossings(lines), t_hi)
+
+
+def _crossings(lines: list[Line]) -> list[tuple[float, float, float]]:
+    """``(t, a, b)`` of every crossing of two lines at ``t > 0``, pair by pair (``a + b t``: one of
+    the two): formed once per sub-region, for the margin's maximum over any ``[0, t_hi]``."""
+    out = []
     for i, (pa, pb) in enumerate(lines):
         for qa, qb in lines[i + 1:]:
             if pb != qb:
                 t = (qa - pa) / (pb - qb)
-                if 0.0 < t < t_hi:
-                    ts.append(t)
+                if t > 0.0:
+                    out.append((t, pa, pb))
+    return out
+
+
+def _best_margin(lines: list[Line], crossings: list[tuple[float, float, float]], t_hi: float) -> tuple[float, float]:
+    """:func:`best_margin` from the lines' :func:`_crossings`, bit for bit: the same candidates
+    (both ends, then the crossings inside, in the same order) and the same ``min`` of the same
+    values, but a candidate is not evaluated when it cannot win: the minimum at a crossing is at
+    most the crossing lines' value there, and each line only lowers it (a candidate wins only
+    with a larger value, or an equal one at a smaller ``t``)."""
+    (a0, b0), *rest = lines
     best_v, best_t = -math.inf, 0.0
-    for t in ts:
-        v = min([a + b * t for a, b in lines])
+    for t, pa, pb in ((0.0, a0, b0), (t_hi, a0, b0), *(c for c in crossings if c[0] < t_hi)):
+        if pa + pb * t < best_v:
+            continue
+        v = a0 + b0 * t
+        for a, b in rest:
+            x = a + b * t
+            if x < v:  # (min()'s own comparison)
+                v = x
+                if v < best_v:
+                    break
         if v > best_v or (v == best_v and t < best_t):
             best_v, best_t = v, t
     return best_v, best_t
@@ -266,6 +292,38 @@ def _cut_binds(cand: Candidate, time_left: float) -> bool:
     return x0 < rc.centre[0] - r or x1 > rc.centre[0] + r or y0 < rc.centre[1] - r or y1 > rc.centre[1] + r
 
 
+def _cut_keeps_below_slack(
+    prob: TimingProblem, cand: Candidate, lines: list[Line], t_cap: float,
+    ax_b: tuple[AxisFeasibility, AxisFeasibility], time_left_at: Callable[[float], float],
+) -> bool:
+    """True if the grid of :func:`_shortening_for` (the margins of K_nu cut to the swing's reach,
+    :func:`_margins`, at ``PREDICTION_POINTS`` timings in ``(0, t_cap]``) stays below
+    ``-PREDICTION_SLACK`` everywhere, shown without evaluating it; False when this bound cannot
+    tell (the grid then decides).
+
+    The cut only shrinks K_nu, so a timing's margin is at most that of the uncut ``lines``: the
+    timings that can reach ``-PREDICTION_SLACK`` lie in ``[t_J, t_cap]``, ``t_J`` where the uncut
+    lines first all reach it (closed form, :func:`first_at_least`; none: the grid stays below).
+    Over that range the time left only falls, and the reach radius with it, so every cut box
+    there lies in the box cut at ``t_J``'s radius, and the margins with that fixed box bound the
+    grid's from above; they are affine in ``t`` (:func:`region_bounds_lines`), and their maximum
+    over ``[t_J, t_cap]`` is closed form (:func:`best_margin`). ``ROUNDING`` covers the different
+    order of the same operations (1e-17 m here)."""
+    t_j = first_at_least(lines, -PREDICTION_SLACK - ROUNDING, t_cap)
+    if t_j is None:
+        return True
+    if cand.reach is None:  # (the grid is then the uncut lines themselves: the grid decides)
+        return False
+    rc = cand.reach
+    r = max(rc.slope * time_left_at(t_j) - rc.offset, rc.floor) + ROUNDING  # Reach.radius, of a float
+    x0, x1, y0, y1 = cand.bounds
+    box = (max(x0, rc.centre[0] - r), min(x1, rc.centre[0] + r), max(y0, rc.centre[1] - r), min(y1, rc.centre[1] + r))
+    if box[0] > box[1] or box[2] > box[3]:
+        return True  # every cut box from t_J on is empty: the grid is -inf there
+    fixed = [Line(a + b * t_j, b) for a, b in region_bounds_lines(prob.axes_now, ax_b, box, box, prob.u)]
+    return best_margin(fixed, t_cap - t_j)[0] < -PREDICTION_SLACK - ROUNDING
+
+
 def _margins(
     prob: TimingProblem, cand: Candidate, t: np.ndarray, ax0: tuple[AxisFeasibility, AxisFeasibility],
     ax1: tuple[AxisFeasibility, AxisFeasibility], time_left: np.ndarray,
@@ -323,7 +381,12 @@ def _shortening_for(
     # shrink K_nu and its timings, so the uncut lines over all timings bound the margin from above
     lines = region_bounds_lines(ax_a, ax_b, bounds, bounds, prob.u)
     # (a line that stays below the slack over [0, 1] decides alone: the margin is the lines' minimum)
-    if any(max(a, a + b) < -PREDICTION_SLACK for a, b in lines) or best_margin(lines)[0] < -PREDICTION_SLACK:
+    for a, b in lines:
+        if max(a, a + b) < -PREDICTION_SLACK:
+            return None
+    crossings = _crossings(lines)  # once: the margin's maximum over [0, 1] and over [0, t_cap]
+    best = _best_margin(lines, crossings, 1.0)[0]
+    if best < -PREDICTION_SLACK:
         return None
     cand = prob.candidate(index)
     own_shortest = max(prob.shortest, cand.min_time_left)
@@ -335,12 +398,20 @@ def _shortening_for(
     def time_left_at(x: float) -> float:
         return time_left_of(eta, lam_a + x * (lam_b - lam_a))
 
-    best = best_margin(lines, t_cap)[0]
+    if t_cap != 1.0:
+        best = _best_margin(lines, crossings, t_cap)[0]
+    if best < -PREDICTION_SLACK - ROUNDING:
+        # no timing within the route's bound reaches a margin of 0 on the uncut lines, so
+        # first_at_least finds none, and the grid below (the cut only lowers the margins) would
+        # stay below -PREDICTION_SLACK: the same None, without the grid
+        return None
     want = max(min(prob.margin, 0.5 * best), 0.0)  # the margin aimed at; accepted from half of it
     t_closed = first_at_least(lines, want, t_cap)
     if t_closed is not None and not _cut_binds(cand, time_left_at(t_closed)):
         tries = [max(t_closed, 1e-6)]  # (t = 0, the planned timing, is infeasible: rule 2 runs)
     else:
+        if _cut_keeps_below_slack(prob, cand, lines, t_cap, ax_b, time_left_at):
+            return None  # what the grid would find, without it
         t = _GRID * (t_cap / PREDICTION_POINTS)  # np.linspace(0, t_cap, PREDICTION_POINTS + 1)[1:], bit for bit
         t[-1] = t_cap
         m = _margins(prob, cand, t, ax_a, ax_b, -np.log(lam_a + t * (lam_b - lam_a)) / eta)
