@@ -89,25 +89,40 @@ def _timing_cost(repeat=3):
     same walk with it off (interleaved runs, median iteration); (b) the search (timing problem +
     rule) at the samples of the paper's full push where it runs, against (a)'s median iteration
     and against the iterations of the same push without it that need a fallback QP (the cost the
-    search adds to the iteration it runs in)."""
+    search adds to the iteration it runs in). Wall clock, and the CPU time of the nominal
+    iteration and of the search (``time.thread_time``: what a shared machine's load inflates less)."""
     from ismpc_core import controller as ctl
 
     from cosim.lip_run import HRP4_COM_HEIGHT, HRP4_LEFT_FOOT, HRP4_MASS, HRP4_RIGHT_FOOT
 
     p = ISMPCParams(com_height=HRP4_COM_HEIGHT)
     plan = FootstepPlan.from_walk(p, 0.2, 0.0, 10, "left", HRP4_LEFT_FOOT, HRP4_RIGHT_FOOT)
-    on, off = [], []
+    on, off, off_cpu = [], [], []
+    step = ctl.ISMPC.step
+
+    def cpu_timed_step(self, *args, **kwargs):  # the iteration's CPU time (the machine may be shared)
+        c0 = time.thread_time()
+        out = step(self, *args, **kwargs)
+        if len(out.footsteps):
+            off_cpu.append(time.thread_time() - c0)
+        return out
+
     for _ in range(repeat):
         for flag, acc in ((False, off), (True, on)):
-            run = simulate_lip(ISMPC(p.replace(timing_adaptation=flag), plan, mode="nonconvex"), plan.end_time)
+            ctl.ISMPC.step = cpu_timed_step if not flag else step
+            try:
+                run = simulate_lip(ISMPC(p.replace(timing_adaptation=flag), plan, mode="nonconvex"), plan.end_time)
+            finally:
+                ctl.ISMPC.step = step
             acc += [o.solve_time_s for o in run.outputs if len(o.footsteps)]
-    search, found, phase = [], [], []
+    search, search_cpu, found, phase = [], [], [], []
     original = ctl.ISMPC._timing_search
 
     def timed(self, it, obstacles):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         d = original(self, it, obstacles)
         search.append(time.perf_counter() - t0)
+        search_cpu.append(time.thread_time() - c0)
         found.append(d is not None)
         phase.append(it.phase)
         return d
@@ -136,8 +151,13 @@ def _timing_cost(repeat=3):
         "search_median_ms": round(1e3 * med(search), 4),
         "search_p90_ms": round(1e3 * float(np.percentile(search, 90)), 4),
         "search_over_iteration": round(med(search) / med(off), 4),
+        "iteration_off_cpu_ms": round(1e3 * med(off_cpu), 4),
+        "search_cpu_median_ms": round(1e3 * med(search_cpu), 4),
+        "search_over_iteration_cpu": round(med(search_cpu) / med(off_cpu), 4),
         "fallback_iteration_ms": round(1e3 * med(fallback), 4),
         "search_over_fallback_iteration": round(med(search) / med(fallback), 4),
+        "search_mean_ms": round(1e3 * float(np.mean(search)), 4),
+        "found_search_median_ms": round(1e3 * med([t for t, f in zip(search, found) if f]), 4) if any(found) else None,
         "single_support_searches": len(ss),
         "single_support_search_median_ms": round(1e3 * med(ss), 4) if ss else None,
         "double_support_searches": len(ds),

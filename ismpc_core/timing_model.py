@@ -32,6 +32,8 @@ from .axis_model import Horizon
 from .feasibility import AxisFeasibility
 
 Pair = tuple[AxisFeasibility, AxisFeasibility]
+#: windows of ramps (with their footsteps) a ``windows`` cache keeps before it starts afresh
+WINDOWS_KEPT = 8
 
 
 class ShiftedFeasibility:
@@ -40,21 +42,36 @@ class ShiftedFeasibility:
     ``p``: the footstep vectors (2, n_p) [m] (decision entries ignored); ``z0``, ``stance``,
     ``half_box``: per axis (x, y) [m]; ``decision(t_plan)``: the decision footsteps' indices into
     ``p`` at that plan time; ``kin_boxes(F)``: the (2, F) lower and upper bounds of the later
-    footsteps' displacements (entry 0 unused) when there are ``F`` decision footsteps."""
+    footsteps' displacements (entry 0 unused) when there are ``F`` decision footsteps.
+
+    ``windows``: a cache (one per controller and plan: ``ISMPC``'s) of what does not depend on the
+    sample: the horizon's constants, and per window of ramps and footstep vector the window's
+    columns, their products with the footsteps and the decision sets' data (a decision set
+    fixes its step, hence ``kin_boxes``' bounds), so that consecutive samples of a step do not
+    form them again. The values are those formed afresh, bit for bit."""
 
     def __init__(
         self, horizon: Horizon, t_first: float, t_last: float, p: np.ndarray, z0: tuple[float, float],
         stance: tuple[float, float], half_box: tuple[float, float],
         decision: Callable[[float], np.ndarray], kin_boxes: Callable[[int], tuple[np.ndarray, np.ndarray]],
-        held: int | None = None,
+        held: int | None = None, windows: dict | None = None,
     ) -> None:
         centres, stab = horizon.centres, horizon.stability
         pr = stab.params
-        self._offsets_list = centres.sample_offsets.tolist()  # o_i = i delta, i = 1..C [s]
-        self._w_prefix, self._wo_prefix, self._w_total = horizon.weight_prefix_sums
-        lo, hi = centres.window.active(t_first + float(centres.sample_offsets[0]),
-                                       t_last + float(centres.sample_offsets[-1]))
-        self._tail = pr.tail == "anticipative"
+        constants = windows.get("horizon") if windows is not None else None
+        if constants is None:  # the horizon's own: the same for every sample of the plan
+            tail = pr.tail == "anticipative"
+            W, WO, W_all = horizon.weight_prefix_sums
+            constants = (centres.sample_offsets.tolist(), W, WO, W_all, tail,
+                         W_all + (stab.complete_factor if tail else 0.0),
+                         (pr.eta, pr.control_horizon, pr.preview_horizon, stab.hold_factor,
+                          math.exp(-pr.eta * pr.preview_horizon)),
+                         float(centres.sample_offsets[0]), float(centres.sample_offsets[-1]))
+            if windows is not None:
+                windows["horizon"] = constants
+        (self._offsets_list, self._w_prefix, self._wo_prefix, self._w_total, self._tail, self._S,
+         (self._eta, self._Tc, self._Tp, self._hold, self._e_Tp), o_first, o_last) = constants
+        lo, hi = centres.window.active(t_first + o_first, t_last + o_last)
         if self._tail:
             lo_t, hi_t = stab.window.active(t_first + pr.control_horizon, t_last + pr.preview_horizon)
             lo, hi = min(lo, lo_t), max(hi, hi_t)
@@ -62,43 +79,57 @@ class ShiftedFeasibility:
             lo, hi = min(lo, held), max(hi, held + 1)
         self._held = None if held is None else held - lo  # its position in the window
         self._lo = lo
-        c0, c1, first, steps = centres.terms.blocks(lo, hi)
-        self._starts_list = centres.ramp_starts[lo:hi].tolist()
-        self._durations_list = centres.ramp_durations[lo:hi].tolist()
-        self._S = self._w_total + (stab.complete_factor if self._tail else 0.0)
-        self._eta, self._Tc, self._Tp, self._hold = pr.eta, pr.control_horizon, pr.preview_horizon, stab.hold_factor
-        self._e_Tp = math.exp(-self._eta * self._Tp)
-        self._c0, self._c1 = c0, c1
-        self._first_list, self._steps_list = first.tolist(), steps.tolist()
         self._p = np.asarray(p, dtype=float)
-        pw = self._p[:, c0:c1]  # (2, c1 - c0)
-        self._first_p = (pw @ first).tolist()  # a_lo . p per axis
-        self._steps_p = (steps @ pw.T).tolist()  # (ramps, 2): (a_{m+1} - a_m) . p
+        # what depends only on the window and the footsteps: the same for the samples of a step
+        key = (lo, hi, self._p.tobytes())
+        window = windows.get(key) if windows is not None else None
+        if window is None:
+            c0, c1, first, steps = centres.terms.blocks(lo, hi)
+            pw = self._p[:, c0:c1]  # (2, c1 - c0)
+            window = (c0, c1, centres.ramp_starts[lo:hi].tolist(), centres.ramp_durations[lo:hi].tolist(),
+                      first.tolist(), steps.tolist(),
+                      (pw @ first).tolist(),  # a_lo . p per axis
+                      (steps @ pw.T).tolist(),  # (ramps, 2): (a_{m+1} - a_m) . p
+                      {})  # the decision sets' data (_decision_data)
+            if windows is not None:
+                if len(windows) > WINDOWS_KEPT:
+                    windows.clear()
+                windows[key] = window
+        (self._c0, self._c1, self._starts_list, self._durations_list, self._first_list, self._steps_list,
+         self._first_p, self._steps_p, self._per_decision) = window
         self._w0, self._z0, self._stance, self._half = horizon.w0, z0, stance, half_box
         self._gain = horizon.box_gain
         self._decision, self._kin_boxes = decision, kin_boxes
-        self._per_decision: dict[tuple[int, ...], tuple] = {}
 
     def coefficients(self, t_plan: float, held_shift: float = 0.0) -> list[float]:
         """``coef_m(t_plan)`` of the ramps of the window [-] (see the module docstring), in closed
         form per ramp: the samples before the ramp starts weigh 0, those after it ends ``w_i``,
         those on it ``w_i (t + o_i - s) / D``, summed with the prefix sums of ``w_i`` and ``w_i o_i``
-        (``o_i = i delta``); the tail's integral as in :func:`~ismpc_core.stability.exp_ramp_integrals`."""
+        (``o_i = i delta``); the tail's integral as in :func:`~ismpc_core.stability.exp_ramp_integrals`.
+        (The clips as comparisons: what ``min``/``max`` return, without their calls.)"""
         offsets, W, WO, W_all = self._offsets_list, self._w_prefix, self._wo_prefix, self._w_total
         eta, Tc, Tp, hold, e_Tp, k = self._eta, self._Tc, self._Tp, self._hold, self._e_Tp, 1.0 / self._eta
+        right, left, exp, tail, held = bisect.bisect_right, bisect.bisect_left, math.exp, self._tail, self._held
         coef = []
         for m, (s, D) in enumerate(zip(self._starts_list, self._durations_list)):
-            if m == self._held:
+            if m == held:
                 s = s + held_shift  # started (planned) earlier, held back by what the plan clock runs ahead
             r = s - t_plan  # the ramp's start, relative to t_plan [s]
-            j0 = bisect.bisect_right(offsets, r)  # samples j < j0 have not reached the ramp
-            j1 = max(bisect.bisect_left(offsets, r + D), j0)  # samples j >= j1 are past it
+            j0 = right(offsets, r)  # samples j < j0 have not reached the ramp
+            j1 = left(offsets, r + D)  # samples j >= j1 are past it
+            if j0 > j1:
+                j1 = j0
             c = (-r * (W[j1] - W[j0]) + (WO[j1] - WO[j0])) / D + (W_all - W[j1])
-            if self._tail:
-                lo, hi = min(max(r, Tc), Tp), min(max(r + D, Tc), Tp)
-                e_lo, e_hi = math.exp(-eta * lo), math.exp(-eta * hi)
+            if tail:
+                # min(max(x, Tc), Tp) as min and max choose: max(a, b) = b if b > a else a, min alike
+                lo, hi = (Tc if Tc > r else r), r + D
+                hi = Tc if Tc > hi else hi
+                lo, hi = (Tp if Tp < lo else lo), (Tp if Tp < hi else hi)
+                e_lo, e_hi = exp(-eta * lo), exp(-eta * hi)
                 c += (e_lo * ((lo - r) + k) - e_hi * ((hi - r) + k)) / D + (e_hi - e_Tp)
-                c += hold * min(max((Tp - r) / D, 0.0), 1.0)
+                f = (Tp - r) / D
+                f = 0.0 if 0.0 > f else f
+                c += hold * (1.0 if 1.0 < f else f)
             coef.append(c)
         return coef
 
@@ -127,19 +158,23 @@ class ShiftedFeasibility:
         coef = self.coefficients(t_plan, held_shift)
         S = self._S
         F, first, steps, p_dec, boxes = self._decision_data(self._decision(t_plan))
-        # the decision footsteps' coefficients of x_u (the same on both axes): row[decision]
+        # the decision footsteps' coefficients of x_u (the same on both axes): row[decision], and
+        # row . p per axis, in one pass over the ramps (each sum in the same order as on its own)
         cf = [S * f for f in first]
-        for cm, row in zip(coef, steps):
+        row_x, row_y = S * self._first_p[0], S * self._first_p[1]
+        for cm, row, sp in zip(coef, steps, self._steps_p):
             for j in range(F):
                 cf[j] += cm * row[j]
+            row_x += cm * sp[0]
+            row_y += cm * sp[1]
+        w0, z0, stance, half, gain = self._w0, self._z0, self._stance, self._half, self._gain
         out = []
-        for a in (0, 1):
-            row_p = S * self._first_p[a]
-            for cm, sp in zip(coef, self._steps_p):
-                row_p += cm * sp[a]
+        for a, row_p in ((0, row_x), (1, row_y)):
             # x_u's part from the current ZMP and the fixed footsteps: row . p without the decision ones
-            const = self._w0 * self._z0[a] + row_p - sum(c * v for c, v in zip(cf, p_dec[a]))
-            out.append(_axis(const, cf, self._stance[a], boxes[a], self._half[a], self._gain))
+            fixed = 0
+            for c, v in zip(cf, p_dec[a]):
+                fixed += c * v
+            out.append(_axis(w0 * z0[a] + row_p - fixed, cf, stance[a], boxes[a], half[a], gain))
         return out[0], out[1]
 
 
@@ -149,7 +184,10 @@ def _axis(const: float, cf: list[float], stance: float, boxes: tuple[list[float]
     spread = half_box * gain
     if not cf:
         return AxisFeasibility(const - spread, const + spread, 0.0, gain)
-    const += sum(cf) * stance
+    total = 0
+    for x in cf:
+        total += x
+    const += total * stance
     # coefficient of every displacement: the reverse cumulative sum of the footsteps' coefficients
     c = list(cf)
     for j in range(len(c) - 2, -1, -1):
@@ -157,6 +195,7 @@ def _axis(const: float, cf: list[float], stance: float, boxes: tuple[list[float]
     lo = hi = 0.0
     for cj, kl, kh in zip(c[1:], boxes[0], boxes[1]):
         x0, x1 = cj * kl, cj * kh
-        lo += min(x0, x1)
-        hi += max(x0, x1)
+        # (min(x0, x1) and max(x0, x1), as they choose)
+        lo += x1 if x1 < x0 else x0
+        hi += x1 if x1 > x0 else x0
     return AxisFeasibility(const - spread + lo, const + spread + hi, c[0], gain)

@@ -149,7 +149,8 @@ class StepTimingSearch:
         return ShiftedFeasibility(
             self._horizon, t0, t0 + max(max_shortening, 0.0), st.landed, (float(it.zmp[0]), float(it.zmp[1])),
             (float(it.stance[0]), float(it.stance[1])), (pr.footprint_x / 2, pr.footprint_y / 2),
-            lambda t: self._decision(it.n, t), lambda F: self._kin_boxes(it.n, F), held)
+            lambda t: self._decision(it.n, t), lambda F: self._kin_boxes(it.n, F), held,
+            self.__dict__.setdefault("_timing_windows", {}))  # (a derived cache: see ShiftedFeasibility)
 
     def _axis_feasibility_at(self, it: Iteration, t_plan: float,
                              held: tuple[int, float] | None = None) -> tuple[AxisFeasibility, AxisFeasibility]:
