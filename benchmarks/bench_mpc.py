@@ -84,6 +84,39 @@ def _selection_overhead(obstacles, repeat=3):
     }
 
 
+def _paired_not_needed(p, plan, repeat):
+    """The adaptation on but never needed (a nominal walk), paired: a controller with it off and
+    one with it on take every sample's same measurement one right after the other (in turns,
+    which goes first), so that both iterations of a pair see the same load. Returns the median of
+    the on / off ratio of the pairs' iteration times (``MPCOutput.solve_time_s``) minus 1, and both
+    medians [s]; the outputs are checked equal (the search never runs)."""
+    ratios, t_off, t_on = [], [], []
+    for _ in range(repeat):
+        off = ISMPC(p, plan, mode="nonconvex")
+        on = ISMPC(p.replace(timing_adaptation=True), plan, mode="nonconvex")
+        step_off, turn = off.step, [0]
+
+        def both(*args, **kwargs):
+            turn[0] += 1
+            if turn[0] % 2:
+                a = step_off(*args, **kwargs)
+                b = on.step(*args, **kwargs)
+            else:
+                b = on.step(*args, **kwargs)
+                a = step_off(*args, **kwargs)
+            if not np.array_equal(a.zmp_ref, b.zmp_ref):
+                raise AssertionError("timing adaptation on changed a nominal walk's output")
+            if len(a.footsteps):
+                ratios.append(b.solve_time_s / a.solve_time_s)
+                t_off.append(a.solve_time_s)
+                t_on.append(b.solve_time_s)
+            return a
+
+        off.step = both  # (simulate_lip steps `off`; `on` follows it sample by sample)
+        simulate_lip(off, plan.end_time)
+    return float(np.median(ratios)) - 1.0, float(np.median(t_off)), float(np.median(t_on))
+
+
 def _timing_cost(repeat=3):
     """The step-timing adaptation: (a) on but never needed, a nominal non-convex walk against the
     same walk with it off (interleaved runs, median iteration); (b) the search (timing problem +
@@ -107,15 +140,7 @@ def _timing_cost(repeat=3):
             off_cpu.append(time.thread_time() - c0)
         return out
 
-    for _ in range(repeat):
-        for flag, acc in ((False, off), (True, on)):
-            ctl.ISMPC.step = cpu_timed_step if not flag else step
-            try:
-                run = simulate_lip(ISMPC(p.replace(timing_adaptation=flag), plan, mode="nonconvex"), plan.end_time)
-            finally:
-                ctl.ISMPC.step = step
-            acc += [o.solve_time_s for o in run.outputs if len(o.footsteps)]
-    search, search_cpu, found, phase = [], [], [], []
+    search, search_cpu, found, phase, search_k = [], [], [], [], []
     original = ctl.ISMPC._timing_search
 
     def timed(self, it, obstacles):
@@ -125,19 +150,36 @@ def _timing_cost(repeat=3):
         search_cpu.append(time.thread_time() - c0)
         found.append(d is not None)
         phase.append(it.phase)
+        search_k.append(self.state.k)
         return d
 
     dv = (100.0 * p.sampling_time / HRP4_MASS, 135.0 * p.sampling_time / HRP4_MASS)  # the paper's push
     kicks = [Kick(4.0 + i * p.sampling_time, dv) for i in range(10)]
     fallback = []  # the same push without the adaptation: the iterations that need a fallback QP
+    own = []  # search / the iteration it runs in (which includes it), per search
+    per_repeat = []  # median search / median nominal iteration of each repeat (the load drifts)
+    # one repeat: the nominal walk off and on, then the push without and with the adaptation, so
+    # that each repeat's ratio compares what ran close in time on a shared machine
     for _ in range(repeat):
+        n_off, n_search = len(off), len(search)
+        for flag, acc in ((False, off), (True, on)):
+            ctl.ISMPC.step = cpu_timed_step if not flag else step
+            try:
+                run = simulate_lip(ISMPC(p.replace(timing_adaptation=flag), plan, mode="nonconvex"), plan.end_time)
+            finally:
+                ctl.ISMPC.step = step
+            acc += [o.solve_time_s for o in run.outputs if len(o.footsteps)]
         run = simulate_lip(ISMPC(p, plan, mode="nonconvex"), plan.end_time, kicks)
         fallback += [o.solve_time_s for o in run.outputs if o.status != "optimal"]
         ctl.ISMPC._timing_search = timed
         try:
-            simulate_lip(ISMPC(p.replace(timing_adaptation=True), plan, mode="nonconvex"), plan.end_time, kicks)
+            run = simulate_lip(ISMPC(p.replace(timing_adaptation=True), plan, mode="nonconvex"), plan.end_time, kicks)
         finally:
             ctl.ISMPC._timing_search = original
+        assert all(abs(run.outputs[k].time - k * p.sampling_time) < 1e-9 for k in search_k[n_search:])
+        own += [t / run.outputs[k].solve_time_s for t, k in zip(search[n_search:], search_k[n_search:])]
+        per_repeat.append(float(np.median(search[n_search:]) / np.median(off[n_off:])))
+    paired = _paired_not_needed(p, plan, repeat)
     med = lambda a: float(np.median(a))  # noqa: E731
     # the searches in single support (the push's own step) and in double support (the next ones)
     ss = [t for t, ph in zip(search, phase) if ph == "single"]
@@ -146,11 +188,16 @@ def _timing_cost(repeat=3):
         "iteration_off_ms": round(1e3 * med(off), 4),
         "iteration_on_not_needed_ms": round(1e3 * med(on), 4),
         "not_needed_over_off": round(med(on) / med(off) - 1.0, 4),
+        "not_needed_over_off_paired": round(paired[0], 4),
+        "paired_iteration_off_ms": round(1e3 * paired[1], 4),
+        "paired_iteration_on_ms": round(1e3 * paired[2], 4),
         "searches": len(search),
         "searches_that_found_a_timing": int(sum(found)),
         "search_median_ms": round(1e3 * med(search), 4),
         "search_p90_ms": round(1e3 * float(np.percentile(search, 90)), 4),
         "search_over_iteration": round(med(search) / med(off), 4),
+        "search_over_iteration_per_repeat": [round(r, 4) for r in per_repeat],
+        "search_share_of_its_iteration": round(med(own), 4),
         "iteration_off_cpu_ms": round(1e3 * med(off_cpu), 4),
         "search_cpu_median_ms": round(1e3 * med(search_cpu), 4),
         "search_over_iteration_cpu": round(med(search_cpu) / med(off_cpu), 4),

@@ -64,8 +64,9 @@ _GRID = np.arange(1, PREDICTION_POINTS + 1, dtype=float)
 
 
 class Line(NamedTuple):
-    """``a + b t`` for ``t`` in [0, 1] between two evaluation nodes [m] (a tuple: the search
-    builds a few per sub-region and sample)."""
+    """``a + b t`` for ``t`` in [0, 1] between two evaluation nodes [m]. The functions below take
+    any ``(a, b)`` pairs, and the search's own are plain tuples (it builds a few per sub-region
+    and sample: a named tuple costs more to make)."""
 
     a: float
     b: float
@@ -74,13 +75,17 @@ class Line(NamedTuple):
         return self.a + self.b * t
 
 
+#: ``(a, b)`` of a :class:`Line`, or a Line
+LineAB = tuple[float, float]
+
+
 Bounds = tuple[float, float, float, float]
 
 
 def region_bounds_lines(
     f0: tuple[AxisFeasibility, AxisFeasibility], f1: tuple[AxisFeasibility, AxisFeasibility],
     k0: Bounds, k1: Bounds, u: tuple[float, float],
-) -> list[Line]:
+) -> list[LineAB]:
     """The four margins ``u_x - x_u^m, x_u^M - u_x, u_y - y_u^m, y_u^M - u_y`` of the DCM ``u`` in
     ``F^k(K)`` as lines in ``t`` between node 0 and node 1: the axes' feasibility data ``f0``,
     ``f1`` and ``K``'s box (x0, x1, y0, y1) ``k0``, ``k1`` [m] at the two timings (the box as cut
@@ -90,26 +95,28 @@ def region_bounds_lines(
     ``lambda``, so linear interpolation in ``t = (lambda - lambda_0) / (lambda_1 - lambda_0)``
     (the reach cut moves ``K``'s box about linearly in the time left, close to linear in ``t``
     over a step's range)."""
-    out: list[Line] = []
-    for axis in (0, 1):
-        a, b = f0[axis], f1[axis]
-        ka0, ka1 = k0[2 * axis], k0[2 * axis + 1]
-        kb0, kb1 = k1[2 * axis], k1[2 * axis + 1]
-        lo0, lo1 = a.base_min + min(a.c1 * ka0, a.c1 * ka1), b.base_min + min(b.c1 * kb0, b.c1 * kb1)
-        hi0, hi1 = a.base_max + max(a.c1 * ka0, a.c1 * ka1), b.base_max + max(b.c1 * kb0, b.c1 * kb1)
-        out.append(Line(u[axis] - lo0, lo0 - lo1))
-        out.append(Line(hi0 - u[axis], hi1 - hi0))
-    return out
+    (ax, ay), (bx, by) = f0, f1
+    ux, uy = u
+    xa0, xa1, ya0, ya1 = k0
+    xb0, xb1, yb0, yb1 = k1
+    # min(p, q) and max(p, q) as they choose (q if q < p else p; q if q > p else p), without their calls
+    p, q, r, s = ax.c1 * xa0, ax.c1 * xa1, bx.c1 * xb0, bx.c1 * xb1
+    lo0, lo1 = ax.base_min + (q if q < p else p), bx.base_min + (s if s < r else r)
+    hi0, hi1 = ax.base_max + (q if q > p else p), bx.base_max + (s if s > r else r)
+    p, q, r, s = ay.c1 * ya0, ay.c1 * ya1, by.c1 * yb0, by.c1 * yb1
+    lo0y, lo1y = ay.base_min + (q if q < p else p), by.base_min + (s if s < r else r)
+    hi0y, hi1y = ay.base_max + (q if q > p else p), by.base_max + (s if s > r else r)
+    return [(ux - lo0, lo0 - lo1), (hi0 - ux, hi1 - hi0), (uy - lo0y, lo0y - lo1y), (hi0y - uy, hi1y - hi0y)]
 
 
-def best_margin(lines: list[Line], t_hi: float = 1.0) -> tuple[float, float]:
+def best_margin(lines: list[LineAB], t_hi: float = 1.0) -> tuple[float, float]:
     """``(max over t in [0, t_hi] of min_i line_i(t), the t where it is reached)``: the margin is
     concave piecewise linear in ``t``, so its maximum is at an end or where two lines cross (the
     smallest such ``t`` among equal maxima)."""
     return _best_margin(lines, _crossings(lines), t_hi)
 
 
-def _crossings(lines: list[Line]) -> list[tuple[float, float, float]]:
+def _crossings(lines: list[LineAB]) -> list[tuple[float, float, float]]:
     """``(t, a, b)`` of every crossing of two lines at ``t > 0``, pair by pair (``a + b t``: one of
     the two): formed once per sub-region, for the margin's maximum over any ``[0, t_hi]``."""
     out = []
@@ -122,7 +129,7 @@ def _crossings(lines: list[Line]) -> list[tuple[float, float, float]]:
     return out
 
 
-def _best_margin(lines: list[Line], crossings: list[tuple[float, float, float]], t_hi: float) -> tuple[float, float]:
+def _best_margin(lines: list[LineAB], crossings: list[tuple[float, float, float]], t_hi: float) -> tuple[float, float]:
     """:func:`best_margin` from the lines' :func:`_crossings`, bit for bit: the same candidates
     (both ends, then the crossings inside, in the same order) and the same ``min`` of the same
     values, but a candidate is not evaluated when it cannot win: the minimum at a crossing is at
@@ -145,16 +152,18 @@ def _best_margin(lines: list[Line], crossings: list[tuple[float, float, float]],
     return best_v, best_t
 
 
-def first_at_least(lines: list[Line], c: float, t_hi: float = 1.0) -> float | None:
+def first_at_least(lines: list[LineAB], c: float, t_hi: float = 1.0) -> float | None:
     """Smallest ``t`` in [0, t_hi] with every ``line_i(t) >= c`` (None if there is none): each
     line bounds ``t`` from below (rising) or above (falling); ``I_nu`` is their intersection."""
     lo, hi = 0.0, t_hi
-    for ln in lines:
-        if ln.b > 0.0:
-            lo = max(lo, (c - ln.a) / ln.b)
-        elif ln.b < 0.0:
-            hi = min(hi, (c - ln.a) / ln.b)
-        elif ln.a < c:
+    for a, b in lines:
+        if b > 0.0:
+            x = (c - a) / b
+            lo = x if x > lo else lo  # max(lo, x)
+        elif b < 0.0:
+            x = (c - a) / b
+            hi = x if x < hi else hi  # min(hi, x)
+        elif a < c:
             return None
     return lo if lo <= hi else None
 
@@ -293,7 +302,7 @@ def _cut_binds(cand: Candidate, time_left: float) -> bool:
 
 
 def _cut_keeps_below_slack(
-    prob: TimingProblem, cand: Candidate, lines: list[Line], t_cap: float,
+    prob: TimingProblem, cand: Candidate, lines: list[LineAB], t_cap: float,
     ax_b: tuple[AxisFeasibility, AxisFeasibility], time_left_at: Callable[[float], float],
 ) -> bool:
     """True if the grid of :func:`_shortening_for` (the margins of K_nu cut to the swing's reach,
@@ -320,7 +329,7 @@ def _cut_keeps_below_slack(
     box = (max(x0, rc.centre[0] - r), min(x1, rc.centre[0] + r), max(y0, rc.centre[1] - r), min(y1, rc.centre[1] + r))
     if box[0] > box[1] or box[2] > box[3]:
         return True  # every cut box from t_J on is empty: the grid is -inf there
-    fixed = [Line(a + b * t_j, b) for a, b in region_bounds_lines(prob.axes_now, ax_b, box, box, prob.u)]
+    fixed = [(a + b * t_j, b) for a, b in region_bounds_lines(prob.axes_now, ax_b, box, box, prob.u)]
     return best_margin(fixed, t_cap - t_j)[0] < -PREDICTION_SLACK - ROUNDING
 
 
