@@ -194,8 +194,7 @@ def retimed_swing_clock(phase: float, time_left: float) -> tuple[float, float]:
     return phase * duration, duration
 
 
-@dataclass(frozen=True)
-class Reach:
+class Reach(NamedTuple):
     """The swing's reach box at time left ``L`` (support frame) [m]: ``centre +- r(L)``, with
     ``r = max(slope L - offset, floor)`` (:func:`ismpc_core.swing.reach_box` on the re-timed
     clock; through the stance sole's corner for a crossing step, ``offset`` its legs up to the last corner)."""
@@ -210,9 +209,9 @@ class Reach:
         return np.maximum(self.slope * time_left - self.offset, self.floor)
 
 
-@dataclass(frozen=True)
-class Candidate:
-    """One sub-region as the timing search sees it."""
+class Candidate(NamedTuple):
+    """One sub-region as the timing search sees it. (This and the other records of one search are
+    named tuples: immutable, and cheaper to make than frozen dataclasses.)"""
 
     priority: int
     bounds: Bounds  # K_nu's box (or bounding box) (x0, x1, y0, y1) [m]
@@ -221,8 +220,7 @@ class Candidate:
     reach: Reach | None = None  # None: not cut to the swing's reach
 
 
-@dataclass(frozen=True)
-class Exact:
+class Exact(NamedTuple):
     """The exact F^k margin of one sub-region at one shortening (what the QP will see)."""
 
     margin: float | None  # [m]; None: the swing cannot reach the sub-region in the time left
@@ -230,8 +228,7 @@ class Exact:
     axes: tuple[AxisFeasibility, AxisFeasibility]  # both axes' feasibility data at that timing
 
 
-@dataclass(frozen=True)
-class Shortening:
+class Shortening(NamedTuple):
     """The chosen timing: touch-down brought forward by ``delta_t`` [s] for sub-region ``index``."""
 
     delta_t: float  # [s], > 0
@@ -239,9 +236,10 @@ class Shortening:
     margin: float  # exact margin of the DCM in F^k(K_index) at that timing [m]
 
 
-@dataclass(frozen=True)
+@dataclass(eq=False)
 class TimingProblem:
-    """Everything the search needs at one sample (built by ``ISMPC.timing_problem``)."""
+    """Everything the search needs at one sample (built by ``ISMPC.timing_problem``; not frozen:
+    one is built per search, and a frozen dataclass costs more to make; nothing changes it)."""
 
     regions: list[tuple[int, Bounds]]  # (priority, box or bounding box) of every sub-region
     candidate_of: Callable[[int], Candidate]  # sub-region -> its route bound and reach (built on demand)
@@ -282,8 +280,12 @@ class TimingProblem:
             return None
         axes_short: list[tuple[AxisFeasibility, AxisFeasibility]] = []  # computed once, when needed
         for p in sorted({q for q, _ in self.regions}, reverse=True):
-            found = [s for s in (_shortening_for(self, i, axes_short) for i, (q, _) in enumerate(self.regions)
-                                 if q == p) if s is not None]
+            found = []
+            for i, (q, _) in enumerate(self.regions):
+                if q == p:
+                    s = _shortening_for(self, i, axes_short)
+                    if s is not None:
+                        found.append(s)
             if found:
                 d_best = min(s.delta_t for s in found)
                 near = [s for s in found if s.delta_t <= d_best + 1e-9]
@@ -390,8 +392,9 @@ def _shortening_for(
     # shrink K_nu and its timings, so the uncut lines over all timings bound the margin from above
     lines = region_bounds_lines(ax_a, ax_b, bounds, bounds, prob.u)
     # (a line that stays below the slack over [0, 1] decides alone: the margin is the lines' minimum)
+    slack = -PREDICTION_SLACK
     for a, b in lines:
-        if max(a, a + b) < -PREDICTION_SLACK:
+        if a < slack and a + b < slack:  # (max(a, a + b) < slack)
             return None
     crossings = _crossings(lines)  # once: the margin's maximum over [0, 1] and over [0, t_cap]
     best = _best_margin(lines, crossings, 1.0)[0]
@@ -401,8 +404,10 @@ def _shortening_for(
     own_shortest = max(prob.shortest, cand.min_time_left)
     if own_shortest >= left:
         return None
-    lam_a, lam_b = lam(eta, left), lam(eta, prob.shortest)
-    t_cap = min(1.0, (lam(eta, own_shortest) - lam_a) / (lam_b - lam_a))
+    exp = math.exp  # (lam, inline)
+    lam_a, lam_b = exp(-eta * left), exp(-eta * prob.shortest)
+    t_cap = (exp(-eta * own_shortest) - lam_a) / (lam_b - lam_a)
+    t_cap = t_cap if t_cap < 1.0 else 1.0  # min(1.0, t_cap)
 
     def time_left_at(x: float) -> float:
         return time_left_of(eta, lam_a + x * (lam_b - lam_a))

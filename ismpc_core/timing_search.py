@@ -118,12 +118,16 @@ class StepTimingSearch:
         return TimingProblem([(r.priority, r.bounds) for r in regions], candidate, u, pr.eta, left, shortest,
                              it.axis_feasibility, exact, axes_at, pr.min_region_size, pr.timing_margin)
 
-    def _route_time(self, it: Iteration, region: ConvexRegion) -> float:
+    def _route_time(self, it: Iteration, region: ConvexRegion,
+                    points: tuple[tuple[float, float], tuple[float, float]] | None = None) -> float:
         """Horizontal time [s] the swing foot needs to the nearest point of ``region`` along the
-        adapted route (:func:`ismpc_core.swing.route_time`)."""
+        adapted route (:func:`ismpc_core.swing.route_time`); ``points``: the swing foot's and the
+        stance foot's (x, y) [m], if the caller has them."""
         pr, s = self.params, self.plan.steps[it.n]
-        f = self.state.feet_pos[s.swing_foot]
-        foot, stance = (float(f[0]), float(f[1])), (float(it.stance[0]), float(it.stance[1]))
+        if points is None:
+            f = self.state.feet_pos[s.swing_foot]
+            points = (float(f[0]), float(f[1])), (float(it.stance[0]), float(it.stance[1]))
+        foot, stance = points
         x0, x1, y0, y1 = region.bounds
         near = (min(max(foot[0] - stance[0], x0), x1), min(max(foot[1] - stance[1], y0), y1))
         side = 1.0 if s.swing_foot == "left" else -1.0
@@ -180,7 +184,7 @@ class StepTimingSearch:
         x0, x1, y0, y1 = region.bounds
         side = 1.0 if s.swing_foot == "left" else -1.0
         route = adapted_route(pr.crossing_swing)
-        t_route = self._route_time(it, region)
+        t_route = self._route_time(it, region, (foot, stance))
         moving = (1.0 - max(phase, H_START)) / max(1.0 - phase, 1e-9)  # horizontal share of the time left
         centre, offset = (foot[0] - stance[0], foot[1] - stance[1]), 0.0
         if route == "tangent":
