@@ -101,38 +101,6 @@ class ShiftedFeasibility:
         self._gain = horizon.box_gain
         self._decision, self._kin_boxes = decision, kin_boxes
 
-    def coefficients(self, t_plan: float, held_shift: float = 0.0) -> list[float]:
-        """``coef_m(t_plan)`` of the ramps of the window [-] (see the module docstring), in closed
-        form per ramp: the samples before the ramp starts weigh 0, those after it ends ``w_i``,
-        those on it ``w_i (t + o_i - s) / D``, summed with the prefix sums of ``w_i`` and ``w_i o_i``
-        (``o_i = i delta``); the tail's integral as in :func:`~ismpc_core.stability.exp_ramp_integrals`.
-        (The clips as comparisons: what ``min``/``max`` return, without their calls.)"""
-        offsets, W, WO, W_all = self._offsets_list, self._w_prefix, self._wo_prefix, self._w_total
-        eta, Tc, Tp, hold, e_Tp, k = self._eta, self._Tc, self._Tp, self._hold, self._e_Tp, 1.0 / self._eta
-        right, left, exp, tail, held = bisect.bisect_right, bisect.bisect_left, math.exp, self._tail, self._held
-        coef = []
-        for m, (s, D) in enumerate(zip(self._starts_list, self._durations_list)):
-            if m == held:
-                s = s + held_shift  # started (planned) earlier, held back by what the plan clock runs ahead
-            r = s - t_plan  # the ramp's start, relative to t_plan [s]
-            j0 = right(offsets, r)  # samples j < j0 have not reached the ramp
-            j1 = left(offsets, r + D)  # samples j >= j1 are past it
-            if j0 > j1:
-                j1 = j0
-            c = (-r * (W[j1] - W[j0]) + (WO[j1] - WO[j0])) / D + (W_all - W[j1])
-            if tail:
-                # min(max(x, Tc), Tp) as min and max choose: max(a, b) = b if b > a else a, min alike
-                lo, hi = (Tc if Tc > r else r), r + D
-                hi = Tc if Tc > hi else hi
-                lo, hi = (Tp if Tp < lo else lo), (Tp if Tp < hi else hi)
-                e_lo, e_hi = exp(-eta * lo), exp(-eta * hi)
-                c += (e_lo * ((lo - r) + k) - e_hi * ((hi - r) + k)) / D + (e_hi - e_Tp)
-                f = (Tp - r) / D
-                f = 0.0 if 0.0 > f else f
-                c += hold * (1.0 if 1.0 < f else f)
-            coef.append(c)
-        return coef
-
     def _decision_data(self, dec: np.ndarray) -> tuple:
         """What an evaluation needs of one decision set, formed once: the decision footsteps'
         columns of ``a_lo`` and of the increments (0 outside the window's columns), their
@@ -154,48 +122,70 @@ class ShiftedFeasibility:
         """Both axes' :class:`AxisFeasibility` at plan time ``t_plan`` [s] (the same values as
         :meth:`AxisFeasibility.from_dcm_row` of :meth:`Horizon.dcm_row`, up to rounding);
         ``held_shift``: how much later than planned the held ramp starts [s] (``Horizon.dcm_row``'s
-        ``held``)."""
-        coef = self.coefficients(t_plan, held_shift)
+        ``held``).
+
+        Each ramp's ``coef_m(t_plan)`` (see the module docstring) in closed form: the samples
+        before the ramp starts weigh 0, those after it ends ``w_i``, those on it ``w_i (t + o_i -
+        s) / D``, summed with the prefix sums of ``w_i`` and ``w_i o_i`` (``o_i = i delta``); the
+        tail's integral as in :func:`~ismpc_core.stability.exp_ramp_integrals`; the clips as the
+        comparisons ``min``/``max`` make. In the same pass over the ramps, ``coef_m`` goes into the
+        decision footsteps' coefficients of x_u (the same on both axes: ``row[decision]``) and into
+        ``row . p`` per axis (each sum in the order it has on its own)."""
+        offsets, W, WO, W_all = self._offsets_list, self._w_prefix, self._wo_prefix, self._w_total
+        eta, Tc, Tp, hold, e_Tp, k = self._eta, self._Tc, self._Tp, self._hold, self._e_Tp, 1.0 / self._eta
+        right, left, exp, tail, held = bisect.bisect_right, bisect.bisect_left, math.exp, self._tail, self._held
         S = self._S
         F, first, steps, p_dec, boxes = self._decision_data(self._decision(t_plan))
-        # the decision footsteps' coefficients of x_u (the same on both axes): row[decision], and
-        # row . p per axis, in one pass over the ramps (each sum in the same order as on its own)
         cf = [S * f for f in first]
         row_x, row_y = S * self._first_p[0], S * self._first_p[1]
-        for cm, row, sp in zip(coef, steps, self._steps_p):
+        for m, (s, D, row, sp) in enumerate(zip(self._starts_list, self._durations_list, steps, self._steps_p)):
+            if m == held:
+                s = s + held_shift  # started (planned) earlier, held back by what the plan clock runs ahead
+            r = s - t_plan  # the ramp's start, relative to t_plan [s]
+            j0 = right(offsets, r)  # samples j < j0 have not reached the ramp
+            j1 = left(offsets, r + D)  # samples j >= j1 are past it
+            if j0 > j1:
+                j1 = j0
+            c = (-r * (W[j1] - W[j0]) + (WO[j1] - WO[j0])) / D + (W_all - W[j1])
+            if tail:
+                # min(max(x, Tc), Tp) as min and max choose: max(a, b) = b if b > a else a, min alike
+                lo, hi = (Tc if Tc > r else r), r + D
+                hi = Tc if Tc > hi else hi
+                lo, hi = (Tp if Tp < lo else lo), (Tp if Tp < hi else hi)
+                e_lo, e_hi = exp(-eta * lo), exp(-eta * hi)
+                c += (e_lo * ((lo - r) + k) - e_hi * ((hi - r) + k)) / D + (e_hi - e_Tp)
+                f = (Tp - r) / D
+                f = 0.0 if 0.0 > f else f
+                c += hold * (1.0 if 1.0 < f else f)
             for j in range(F):
-                cf[j] += cm * row[j]
-            row_x += cm * sp[0]
-            row_y += cm * sp[1]
+                cf[j] += c * row[j]
+            row_x += c * sp[0]
+            row_y += c * sp[1]
         w0, z0, stance, half, gain = self._w0, self._z0, self._stance, self._half, self._gain
+        # AxisFeasibility._of in Python floats (2-5 decision footsteps: cheaper than arrays); the
+        # footsteps' sum and the displacements' coefficients (the reverse cumulative sum) serve both axes
+        total = 0
+        for x in cf:
+            total += x
+        cd = list(cf)
+        for j in range(F - 2, -1, -1):
+            cd[j] += cd[j + 1]
         out = []
         for a, row_p in ((0, row_x), (1, row_y)):
             # x_u's part from the current ZMP and the fixed footsteps: row . p without the decision ones
             fixed = 0
             for c, v in zip(cf, p_dec[a]):
                 fixed += c * v
-            out.append(_axis(w0 * z0[a] + row_p - fixed, cf, stance[a], boxes[a], half[a], gain))
+            const = w0 * z0[a] + row_p - fixed
+            spread = half[a] * gain
+            if not F:
+                out.append(AxisFeasibility(const - spread, const + spread, 0.0, gain))
+                continue
+            const += total * stance[a]
+            lo = hi = 0.0
+            for cj, kl, kh in zip(cd[1:], boxes[a][0], boxes[a][1]):
+                x0, x1 = cj * kl, cj * kh
+                lo += x1 if x1 < x0 else x0  # min(x0, x1), as it chooses
+                hi += x1 if x1 > x0 else x0  # max(x0, x1)
+            out.append(AxisFeasibility(const - spread + lo, const + spread + hi, cd[0], gain))
         return out[0], out[1]
-
-
-def _axis(const: float, cf: list[float], stance: float, boxes: tuple[list[float], list[float]], half_box: float,
-          gain: float) -> AxisFeasibility:
-    """:meth:`AxisFeasibility._of` in Python floats (2-5 decision footsteps: cheaper than arrays)."""
-    spread = half_box * gain
-    if not cf:
-        return AxisFeasibility(const - spread, const + spread, 0.0, gain)
-    total = 0
-    for x in cf:
-        total += x
-    const += total * stance
-    # coefficient of every displacement: the reverse cumulative sum of the footsteps' coefficients
-    c = list(cf)
-    for j in range(len(c) - 2, -1, -1):
-        c[j] += c[j + 1]
-    lo = hi = 0.0
-    for cj, kl, kh in zip(c[1:], boxes[0], boxes[1]):
-        x0, x1 = cj * kl, cj * kh
-        # (min(x0, x1) and max(x0, x1), as they choose)
-        lo += x1 if x1 < x0 else x0
-        hi += x1 if x1 > x0 else x0
-    return AxisFeasibility(const - spread + lo, const + spread + hi, c[0], gain)
