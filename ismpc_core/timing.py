@@ -419,13 +419,16 @@ def _shortening_for(
         # first_at_least finds none, and the grid below (the cut only lowers the margins) would
         # stay below -PREDICTION_SLACK: the same None, without the grid
         return None
+    if cand.reach is not None and _cut_keeps_below_slack(prob, cand, lines, t_cap, ax_b, time_left_at):
+        # what the grid below would find, without it; and the closed form's timing cannot be
+        # taken either: the uncut lines reach want >= 0 there, the cut ones stay below the slack
+        # over [t_J, t_cap], so the cut binds there
+        return None
     want = max(min(prob.margin, 0.5 * best), 0.0)  # the margin aimed at; accepted from half of it
     t_closed = first_at_least(lines, want, t_cap)
     if t_closed is not None and not _cut_binds(cand, time_left_at(t_closed)):
         tries = [max(t_closed, 1e-6)]  # (t = 0, the planned timing, is infeasible: rule 2 runs)
     else:
-        if _cut_keeps_below_slack(prob, cand, lines, t_cap, ax_b, time_left_at):
-            return None  # what the grid would find, without it
         t = _GRID * (t_cap / PREDICTION_POINTS)  # np.linspace(0, t_cap, PREDICTION_POINTS + 1)[1:], bit for bit
         t[-1] = t_cap
         m = _margins(prob, cand, t, ax_a, ax_b, -np.log(lam_a + t * (lam_b - lam_a)) / eta)
