@@ -117,6 +117,62 @@ def _paired_not_needed(p, plan, repeat):
     return float(np.median(ratios)) - 1.0, float(np.median(t_off)), float(np.median(t_on))
 
 
+def _paired_search(p, plan, kicks, repeat):
+    """The search against a nominal iteration run right after it: a controller replays the
+    nominal walk's measurements (recorded once; the walk is deterministic) sample by sample next
+    to the pushed controller with the adaptation on, and each search (timed inside the pushed
+    iteration) is divided by the replaying controller's iteration of the same sample
+    (``MPCOutput.solve_time_s``), which ran a moment before or after it (in turns) under the same
+    load. Returns the ratios (one per search) and those nominal iterations [s]."""
+    from ismpc_core import controller as ctl
+
+    inputs = []
+    nominal = ISMPC(p, plan, mode="nonconvex")
+    nominal_step = nominal.step
+
+    def record(*args, **kwargs):
+        inputs.append((args, kwargs))
+        return nominal_step(*args, **kwargs)
+
+    nominal.step = record
+    simulate_lip(nominal, plan.end_time)
+    ratios, searched, replayed = [], [], []
+    original = ctl.ISMPC._timing_search
+
+    def timed(self, it, obstacles):
+        t0 = time.perf_counter()
+        d = original(self, it, obstacles)
+        searched.append(time.perf_counter() - t0)
+        return d
+
+    for _ in range(repeat):
+        replay = ISMPC(p, plan, mode="nonconvex")
+        pushed = ISMPC(p.replace(timing_adaptation=True), plan, mode="nonconvex")
+        pushed_step = pushed.step
+
+        def both(*args, **kwargs):
+            n, k = len(searched), pushed.state.k
+            a, kw = inputs[k]
+            if k % 2:  # in turns, which goes first (an iteration after the other one's is colder)
+                ref = replay.step(*a, **kw)
+                out = pushed_step(*args, **kwargs)
+            else:
+                out = pushed_step(*args, **kwargs)
+                ref = replay.step(*a, **kw)
+            if len(searched) > n and len(ref.footsteps):
+                ratios.append(searched[-1] / ref.solve_time_s)
+                replayed.append(ref.solve_time_s)
+            return out
+
+        pushed.step = both
+        ctl.ISMPC._timing_search = timed
+        try:
+            simulate_lip(pushed, plan.end_time, kicks)
+        finally:
+            ctl.ISMPC._timing_search = original
+    return ratios, replayed
+
+
 def _timing_cost(repeat=3):
     """The step-timing adaptation: (a) on but never needed, a nominal non-convex walk against the
     same walk with it off (interleaved runs, median iteration); (b) the search (timing problem +
@@ -180,6 +236,7 @@ def _timing_cost(repeat=3):
         own += [t / run.outputs[k].solve_time_s for t, k in zip(search[n_search:], search_k[n_search:])]
         per_repeat.append(float(np.median(search[n_search:]) / np.median(off[n_off:])))
     paired = _paired_not_needed(p, plan, repeat)
+    paired_search, replayed = _paired_search(p, plan, kicks, repeat)
     med = lambda a: float(np.median(a))  # noqa: E731
     # the searches in single support (the push's own step) and in double support (the next ones)
     ss = [t for t, ph in zip(search, phase) if ph == "single"]
@@ -198,6 +255,9 @@ def _timing_cost(repeat=3):
         "search_over_iteration": round(med(search) / med(off), 4),
         "search_over_iteration_per_repeat": [round(r, 4) for r in per_repeat],
         "search_share_of_its_iteration": round(med(own), 4),
+        "search_over_nominal_paired": round(med(paired_search), 4),
+        "paired_nominal_iteration_ms": round(1e3 * med(replayed), 4),
+        "search_over_nominal_paired_p25_p75": [round(float(np.percentile(paired_search, q)), 4) for q in (25, 75)],
         "iteration_off_cpu_ms": round(1e3 * med(off_cpu), 4),
         "search_cpu_median_ms": round(1e3 * med(search_cpu), 4),
         "search_over_iteration_cpu": round(med(search_cpu) / med(off_cpu), 4),

@@ -69,16 +69,14 @@ class ShiftedFeasibility:
                          float(centres.sample_offsets[0]), float(centres.sample_offsets[-1]))
             if windows is not None:
                 windows["horizon"] = constants
-        (self._offsets_list, self._w_prefix, self._wo_prefix, self._w_total, self._tail, self._S,
-         (self._eta, self._Tc, self._Tp, self._hold, self._e_Tp), o_first, o_last) = constants
-        lo, hi = centres.window.active(t_first + o_first, t_last + o_last)
-        if self._tail:
+        self._const = constants  # (unpacked where used: a few attributes are cheaper to set and read)
+        lo, hi = centres.window.active(t_first + constants[7], t_last + constants[8])
+        if constants[4]:  # the anticipative tail
             lo_t, hi_t = stab.window.active(t_first + pr.control_horizon, t_last + pr.preview_horizon)
             lo, hi = min(lo, lo_t), max(hi, hi_t)
         if held is not None:  # the running double-support ramp keeps its timing: always in the window
             lo, hi = min(lo, held), max(hi, held + 1)
         self._held = None if held is None else held - lo  # its position in the window
-        self._lo = lo
         self._p = np.asarray(p, dtype=float)
         # what depends only on the window and the footsteps: the same for the samples of a step
         key = (lo, hi, self._p.tobytes())
@@ -95,10 +93,8 @@ class ShiftedFeasibility:
                 if len(windows) > WINDOWS_KEPT:
                     windows.clear()
                 windows[key] = window
-        (self._c0, self._c1, self._starts_list, self._durations_list, self._first_list, self._steps_list,
-         self._first_p, self._steps_p, self._per_decision) = window
-        self._w0, self._z0, self._stance, self._half = horizon.w0, z0, stance, half_box
-        self._gain = horizon.box_gain
+        self._window = window
+        self._sample = (horizon.w0, z0, stance, half_box, horizon.box_gain)
         self._decision, self._kin_boxes = decision, kin_boxes
 
     def _decision_data(self, dec: np.ndarray) -> tuple:
@@ -106,16 +102,17 @@ class ShiftedFeasibility:
         columns of ``a_lo`` and of the increments (0 outside the window's columns), their
         entries of ``p``, and the later footsteps' kinematic bounds."""
         key = tuple(dec.tolist())
-        hit = self._per_decision.get(key)
+        c0, c1, _, _, first_l, steps_l, _, _, per_decision = self._window
+        hit = per_decision.get(key)
         if hit is None:
-            width, first_l = self._c1 - self._c0, self._first_list
-            cols = [j - self._c0 for j in key]
+            width = c1 - c0
+            cols = [j - c0 for j in key]
             first = [first_l[c] if 0 <= c < width else 0.0 for c in cols]
-            steps = [[row[c] if 0 <= c < width else 0.0 for c in cols] for row in self._steps_list]
+            steps = [[row[c] if 0 <= c < width else 0.0 for c in cols] for row in steps_l]
             lo, hi = self._kin_boxes(len(key))
             lo_l, hi_l = lo[:, 1:].tolist(), hi[:, 1:].tolist()
-            hit = self._per_decision[key] = (len(key), first, steps, self._p[:, list(key)].tolist(),
-                                             [(lo_l[a], hi_l[a]) for a in (0, 1)])
+            hit = per_decision[key] = (len(key), first, steps, self._p[:, list(key)].tolist(),
+                                       [(lo_l[a], hi_l[a]) for a in (0, 1)])
         return hit
 
     def at(self, t_plan: float, held_shift: float = 0.0) -> Pair:
@@ -131,14 +128,13 @@ class ShiftedFeasibility:
         comparisons ``min``/``max`` make. In the same pass over the ramps, ``coef_m`` goes into the
         decision footsteps' coefficients of x_u (the same on both axes: ``row[decision]``) and into
         ``row . p`` per axis (each sum in the order it has on its own)."""
-        offsets, W, WO, W_all = self._offsets_list, self._w_prefix, self._wo_prefix, self._w_total
-        eta, Tc, Tp, hold, e_Tp, k = self._eta, self._Tc, self._Tp, self._hold, self._e_Tp, 1.0 / self._eta
-        right, left, exp, tail, held = bisect.bisect_right, bisect.bisect_left, math.exp, self._tail, self._held
-        S = self._S
+        offsets, W, WO, W_all, tail, S, (eta, Tc, Tp, hold, e_Tp), _, _ = self._const
+        _, _, starts, durations, _, _, first_p, steps_p, _ = self._window
+        k, right, left, exp, held = 1.0 / eta, bisect.bisect_right, bisect.bisect_left, math.exp, self._held
         F, first, steps, p_dec, boxes = self._decision_data(self._decision(t_plan))
         cf = [S * f for f in first]
-        row_x, row_y = S * self._first_p[0], S * self._first_p[1]
-        for m, (s, D, row, sp) in enumerate(zip(self._starts_list, self._durations_list, steps, self._steps_p)):
+        row_x, row_y = S * first_p[0], S * first_p[1]
+        for m, (s, D, row, sp) in enumerate(zip(starts, durations, steps, steps_p)):
             if m == held:
                 s = s + held_shift  # started (planned) earlier, held back by what the plan clock runs ahead
             r = s - t_plan  # the ramp's start, relative to t_plan [s]
@@ -161,7 +157,7 @@ class ShiftedFeasibility:
                 cf[j] += c * row[j]
             row_x += c * sp[0]
             row_y += c * sp[1]
-        w0, z0, stance, half, gain = self._w0, self._z0, self._stance, self._half, self._gain
+        w0, z0, stance, half, gain = self._sample
         # AxisFeasibility._of in Python floats (2-5 decision footsteps: cheaper than arrays); the
         # footsteps' sum and the displacements' coefficients (the reverse cumulative sum) serve both axes
         total = 0
