@@ -99,8 +99,8 @@ class ShiftedFeasibility:
 
     def _decision_data(self, dec: np.ndarray) -> tuple:
         """What an evaluation needs of one decision set, formed once: the decision footsteps'
-        columns of ``a_lo`` and of the increments (0 outside the window's columns), their
-        entries of ``p``, and the later footsteps' kinematic bounds."""
+        columns of ``a_lo`` and of the increments (0 outside the window's columns; per footstep,
+        one entry per ramp), their entries of ``p``, and the later footsteps' kinematic bounds."""
         key = tuple(dec.tolist())
         c0, c1, _, _, first_l, steps_l, _, _, per_decision = self._window
         hit = per_decision.get(key)
@@ -108,10 +108,11 @@ class ShiftedFeasibility:
             width = c1 - c0
             cols = [j - c0 for j in key]
             first = [first_l[c] if 0 <= c < width else 0.0 for c in cols]
-            steps = [[row[c] if 0 <= c < width else 0.0 for c in cols] for row in steps_l]
+            # per decision footstep, its column of the increments (one entry per ramp)
+            columns = [[row[c] if 0 <= c < width else 0.0 for row in steps_l] for c in cols]
             lo, hi = self._kin_boxes(len(key))
             lo_l, hi_l = lo[:, 1:].tolist(), hi[:, 1:].tolist()
-            hit = per_decision[key] = (len(key), first, steps, self._p[:, list(key)].tolist(),
+            hit = per_decision[key] = (len(key), first, columns, self._p[:, list(key)].tolist(),
                                        [(lo_l[a], hi_l[a]) for a in (0, 1)])
         return hit
 
@@ -125,16 +126,15 @@ class ShiftedFeasibility:
         before the ramp starts weigh 0, those after it ends ``w_i``, those on it ``w_i (t + o_i -
         s) / D``, summed with the prefix sums of ``w_i`` and ``w_i o_i`` (``o_i = i delta``); the
         tail's integral as in :func:`~ismpc_core.stability.exp_ramp_integrals`; the clips as the
-        comparisons ``min``/``max`` make. In the same pass over the ramps, ``coef_m`` goes into the
-        decision footsteps' coefficients of x_u (the same on both axes: ``row[decision]``) and into
-        ``row . p`` per axis (each sum in the order it has on its own)."""
+        comparisons ``min``/``max`` make. Then the ``coef_m`` go into the decision footsteps'
+        coefficients of x_u (the same on both axes: ``row[decision]``) and into ``row . p`` per
+        axis, each sum over the ramps in their order."""
         offsets, W, WO, W_all, tail, S, (eta, Tc, Tp, hold, e_Tp), _, _ = self._const
         _, _, starts, durations, _, _, first_p, steps_p, _ = self._window
         k, right, left, exp, held = 1.0 / eta, bisect.bisect_right, bisect.bisect_left, math.exp, self._held
-        F, first, steps, p_dec, boxes = self._decision_data(self._decision(t_plan))
-        cf = [S * f for f in first]
-        row_x, row_y = S * first_p[0], S * first_p[1]
-        for m, (s, D, row, sp) in enumerate(zip(starts, durations, steps, steps_p)):
+        F, first, columns, p_dec, boxes = self._decision_data(self._decision(t_plan))
+        coef = []
+        for m, (s, D) in enumerate(zip(starts, durations)):
             if m == held:
                 s = s + held_shift  # started (planned) earlier, held back by what the plan clock runs ahead
             r = s - t_plan  # the ramp's start, relative to t_plan [s]
@@ -153,10 +153,18 @@ class ShiftedFeasibility:
                 f = (Tp - r) / D
                 f = 0.0 if 0.0 > f else f
                 c += hold * (1.0 if 1.0 < f else f)
-            for j in range(F):
-                cf[j] += c * row[j]
-            row_x += c * sp[0]
-            row_y += c * sp[1]
+            coef.append(c)
+        # each sum over the ramps in their order, as one pass over them would add
+        cf = []
+        for f, col in zip(first, columns):
+            v = S * f
+            for c, x in zip(coef, col):
+                v += c * x
+            cf.append(v)
+        row_x, row_y = S * first_p[0], S * first_p[1]
+        for c, (px, py) in zip(coef, steps_p):
+            row_x += c * px
+            row_y += c * py
         w0, z0, stance, half, gain = self._sample
         # AxisFeasibility._of in Python floats (2-5 decision footsteps: cheaper than arrays); the
         # footsteps' sum and the displacements' coefficients (the reverse cumulative sum) serve both axes
