@@ -11,8 +11,6 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Sequence
 
-import numpy as np
-
 from .decomposition import Obstacle
 from .feasibility import AxisFeasibility, feasibility_region
 from .iteration import Iteration
