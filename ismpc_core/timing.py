@@ -57,13 +57,16 @@ PREDICTION_POINTS = 100
 MAX_CHECKS = 4
 BACK_OFFS = 4
 BISECTIONS = 5
+#: the exact rejections of the timing search allow this much for the rounding of their bounds [m]
+ROUNDING = 1.0e-9
 #: 1..PREDICTION_POINTS: the prediction grid is this times t_cap / PREDICTION_POINTS
 _GRID = np.arange(1, PREDICTION_POINTS + 1, dtype=float)
 
 
 class Line(NamedTuple):
-    """``a + b t`` for ``t`` in [0, 1] between two evaluation nodes [m] (a tuple: the search
-    builds a few per sub-region and sample)."""
+    """``a + b t`` for ``t`` in [0, 1] between two evaluation nodes [m]. The functions below take
+    any ``(a, b)`` pairs, and the search's own are plain tuples (it builds a few per sub-region
+    and sample: a named tuple costs more to make)."""
 
     a: float
     b: float
@@ -72,13 +75,17 @@ class Line(NamedTuple):
         return self.a + self.b * t
 
 
+#: ``(a, b)`` of a :class:`Line`, or a Line
+LineAB = tuple[float, float]
+
+
 Bounds = tuple[float, float, float, float]
 
 
 def region_bounds_lines(
     f0: tuple[AxisFeasibility, AxisFeasibility], f1: tuple[AxisFeasibility, AxisFeasibility],
     k0: Bounds, k1: Bounds, u: tuple[float, float],
-) -> list[Line]:
+) -> list[LineAB]:
     """The four margins ``u_x - x_u^m, x_u^M - u_x, u_y - y_u^m, y_u^M - u_y`` of the DCM ``u`` in
     ``F^k(K)`` as lines in ``t`` between node 0 and node 1: the axes' feasibility data ``f0``,
     ``f1`` and ``K``'s box (x0, x1, y0, y1) ``k0``, ``k1`` [m] at the two timings (the box as cut
@@ -88,47 +95,75 @@ def region_bounds_lines(
     ``lambda``, so linear interpolation in ``t = (lambda - lambda_0) / (lambda_1 - lambda_0)``
     (the reach cut moves ``K``'s box about linearly in the time left, close to linear in ``t``
     over a step's range)."""
-    out: list[Line] = []
-    for axis in (0, 1):
-        a, b = f0[axis], f1[axis]
-        ka0, ka1 = k0[2 * axis], k0[2 * axis + 1]
-        kb0, kb1 = k1[2 * axis], k1[2 * axis + 1]
-        lo0, lo1 = a.base_min + min(a.c1 * ka0, a.c1 * ka1), b.base_min + min(b.c1 * kb0, b.c1 * kb1)
-        hi0, hi1 = a.base_max + max(a.c1 * ka0, a.c1 * ka1), b.base_max + max(b.c1 * kb0, b.c1 * kb1)
-        out.append(Line(u[axis] - lo0, lo0 - lo1))
-        out.append(Line(hi0 - u[axis], hi1 - hi0))
-    return out
+    (ax, ay), (bx, by) = f0, f1
+    ux, uy = u
+    xa0, xa1, ya0, ya1 = k0
+    xb0, xb1, yb0, yb1 = k1
+    # min(p, q) and max(p, q) as they choose (q if q < p else p; q if q > p else p), without their calls
+    p, q, r, s = ax.c1 * xa0, ax.c1 * xa1, bx.c1 * xb0, bx.c1 * xb1
+    lo0, lo1 = ax.base_min + (q if q < p else p), bx.base_min + (s if s < r else r)
+    hi0, hi1 = ax.base_max + (q if q > p else p), bx.base_max + (s if s > r else r)
+    p, q, r, s = ay.c1 * ya0, ay.c1 * ya1, by.c1 * yb0, by.c1 * yb1
+    lo0y, lo1y = ay.base_min + (q if q < p else p), by.base_min + (s if s < r else r)
+    hi0y, hi1y = ay.base_max + (q if q > p else p), by.base_max + (s if s > r else r)
+    return [(ux - lo0, lo0 - lo1), (hi0 - ux, hi1 - hi0), (uy - lo0y, lo0y - lo1y), (hi0y - uy, hi1y - hi0y)]
 
 
-def best_margin(lines: list[Line], t_hi: float = 1.0) -> tuple[float, float]:
+def best_margin(lines: list[LineAB], t_hi: float = 1.0) -> tuple[float, float]:
     """``(max over t in [0, t_hi] of min_i line_i(t), the t where it is reached)``: the margin is
     concave piecewise linear in ``t``, so its maximum is at an end or where two lines cross (the
     smallest such ``t`` among equal maxima)."""
-    ts = [0.0, t_hi]
+    return _best_margin(lines, _crossings(lines), t_hi)
+
+
+def _crossings(lines: list[LineAB]) -> list[tuple[float, float, float]]:
+    """``(t, a, b)`` of every crossing of two lines at ``t > 0``, pair by pair (``a + b t``: one of
+    the two): formed once per sub-region, for the margin's maximum over any ``[0, t_hi]``."""
+    out = []
     for i, (pa, pb) in enumerate(lines):
         for qa, qb in lines[i + 1:]:
             if pb != qb:
                 t = (qa - pa) / (pb - qb)
-                if 0.0 < t < t_hi:
-                    ts.append(t)
+                if t > 0.0:
+                    out.append((t, pa, pb))
+    return out
+
+
+def _best_margin(lines: list[LineAB], crossings: list[tuple[float, float, float]], t_hi: float) -> tuple[float, float]:
+    """:func:`best_margin` from the lines' :func:`_crossings`, bit for bit: the same candidates
+    (both ends, then the crossings inside, in the same order) and the same ``min`` of the same
+    values, but a candidate is not evaluated when it cannot win: the minimum at a crossing is at
+    most the crossing lines' value there, and each line only lowers it (a candidate wins only
+    with a larger value, or an equal one at a smaller ``t``)."""
+    (a0, b0), *rest = lines
     best_v, best_t = -math.inf, 0.0
-    for t in ts:
-        v = min([a + b * t for a, b in lines])
+    for t, pa, pb in ((0.0, a0, b0), (t_hi, a0, b0), *(c for c in crossings if c[0] < t_hi)):
+        if pa + pb * t < best_v:
+            continue
+        v = a0 + b0 * t
+        for a, b in rest:
+            x = a + b * t
+            if x < v:  # (min()'s own comparison)
+                v = x
+                if v < best_v:
+                    break
         if v > best_v or (v == best_v and t < best_t):
             best_v, best_t = v, t
     return best_v, best_t
 
 
-def first_at_least(lines: list[Line], c: float, t_hi: float = 1.0) -> float | None:
+def first_at_least(lines: list[LineAB], c: float, t_hi: float = 1.0) -> float | None:
     """Smallest ``t`` in [0, t_hi] with every ``line_i(t) >= c`` (None if there is none): each
     line bounds ``t`` from below (rising) or above (falling); ``I_nu`` is their intersection."""
     lo, hi = 0.0, t_hi
-    for ln in lines:
-        if ln.b > 0.0:
-            lo = max(lo, (c - ln.a) / ln.b)
-        elif ln.b < 0.0:
-            hi = min(hi, (c - ln.a) / ln.b)
-        elif ln.a < c:
+    for a, b in lines:
+        if b > 0.0:
+            x = (c - a) / b
+            lo = x if x > lo else lo  # max(lo, x)
+        elif b < 0.0:
+            x = (c - a) / b
+            hi = x if x < hi else hi  # min(hi, x)
+        elif a < c:
             return None
     return lo if lo <= hi else None
 
@@ -159,8 +194,7 @@ def retimed_swing_clock(phase: float, time_left: float) -> tuple[float, float]:
     return phase * duration, duration
 
 
-@dataclass(frozen=True)
-class Reach:
+class Reach(NamedTuple):
     """The swing's reach box at time left ``L`` (support frame) [m]: ``centre +- r(L)``, with
     ``r = max(slope L - offset, floor)`` (:func:`ismpc_core.swing.reach_box` on the re-timed
     clock; through the stance sole's corner for a crossing step, ``offset`` its legs up to the last corner)."""
@@ -175,9 +209,9 @@ class Reach:
         return np.maximum(self.slope * time_left - self.offset, self.floor)
 
 
-@dataclass(frozen=True)
-class Candidate:
-    """One sub-region as the timing search sees it."""
+class Candidate(NamedTuple):
+    """One sub-region as the timing search sees it. (This and the other records of one search are
+    named tuples: immutable, and cheaper to make than frozen dataclasses.)"""
 
     priority: int
     bounds: Bounds  # K_nu's box (or bounding box) (x0, x1, y0, y1) [m]
@@ -186,8 +220,7 @@ class Candidate:
     reach: Reach | None = None  # None: not cut to the swing's reach
 
 
-@dataclass(frozen=True)
-class Exact:
+class Exact(NamedTuple):
     """The exact F^k margin of one sub-region at one shortening (what the QP will see)."""
 
     margin: float | None  # [m]; None: the swing cannot reach the sub-region in the time left
@@ -195,8 +228,7 @@ class Exact:
     axes: tuple[AxisFeasibility, AxisFeasibility]  # both axes' feasibility data at that timing
 
 
-@dataclass(frozen=True)
-class Shortening:
+class Shortening(NamedTuple):
     """The chosen timing: touch-down brought forward by ``delta_t`` [s] for sub-region ``index``."""
 
     delta_t: float  # [s], > 0
@@ -204,9 +236,10 @@ class Shortening:
     margin: float  # exact margin of the DCM in F^k(K_index) at that timing [m]
 
 
-@dataclass(frozen=True)
+@dataclass(eq=False)
 class TimingProblem:
-    """Everything the search needs at one sample (built by ``ISMPC.timing_problem``)."""
+    """Everything the search needs at one sample (built by ``ISMPC.timing_problem``; not frozen:
+    one is built per search, and a frozen dataclass costs more to make; nothing changes it)."""
 
     regions: list[tuple[int, Bounds]]  # (priority, box or bounding box) of every sub-region
     candidate_of: Callable[[int], Candidate]  # sub-region -> its route bound and reach (built on demand)
@@ -247,8 +280,12 @@ class TimingProblem:
             return None
         axes_short: list[tuple[AxisFeasibility, AxisFeasibility]] = []  # computed once, when needed
         for p in sorted({q for q, _ in self.regions}, reverse=True):
-            found = [s for s in (_shortening_for(self, i, axes_short) for i, (q, _) in enumerate(self.regions)
-                                 if q == p) if s is not None]
+            found = []
+            for i, (q, _) in enumerate(self.regions):
+                if q == p:
+                    s = _shortening_for(self, i, axes_short)
+                    if s is not None:
+                        found.append(s)
             if found:
                 d_best = min(s.delta_t for s in found)
                 near = [s for s in found if s.delta_t <= d_best + 1e-9]
@@ -264,6 +301,38 @@ def _cut_binds(cand: Candidate, time_left: float) -> bool:
     r = max(rc.slope * time_left - rc.offset, rc.floor)  # Reach.radius of one float, without numpy
     x0, x1, y0, y1 = cand.bounds
     return x0 < rc.centre[0] - r or x1 > rc.centre[0] + r or y0 < rc.centre[1] - r or y1 > rc.centre[1] + r
+
+
+def _cut_keeps_below_slack(
+    prob: TimingProblem, cand: Candidate, lines: list[LineAB], t_cap: float,
+    ax_b: tuple[AxisFeasibility, AxisFeasibility], time_left_at: Callable[[float], float],
+) -> bool:
+    """True if the grid of :func:`_shortening_for` (the margins of K_nu cut to the swing's reach,
+    :func:`_margins`, at ``PREDICTION_POINTS`` timings in ``(0, t_cap]``) stays below
+    ``-PREDICTION_SLACK`` everywhere, shown without evaluating it; False when this bound cannot
+    tell (the grid then decides).
+
+    The cut only shrinks K_nu, so a timing's margin is at most that of the uncut ``lines``: the
+    timings that can reach ``-PREDICTION_SLACK`` lie in ``[t_J, t_cap]``, ``t_J`` where the uncut
+    lines first all reach it (closed form, :func:`first_at_least`; none: the grid stays below).
+    Over that range the time left only falls, and the reach radius with it, so every cut box
+    there lies in the box cut at ``t_J``'s radius, and the margins with that fixed box bound the
+    grid's from above; they are affine in ``t`` (:func:`region_bounds_lines`), and their maximum
+    over ``[t_J, t_cap]`` is closed form (:func:`best_margin`). ``ROUNDING`` covers the different
+    order of the same operations (1e-17 m here)."""
+    t_j = first_at_least(lines, -PREDICTION_SLACK - ROUNDING, t_cap)
+    if t_j is None:
+        return True
+    if cand.reach is None:  # (the grid is then the uncut lines themselves: the grid decides)
+        return False
+    rc = cand.reach
+    r = max(rc.slope * time_left_at(t_j) - rc.offset, rc.floor) + ROUNDING  # Reach.radius, of a float
+    x0, x1, y0, y1 = cand.bounds
+    box = (max(x0, rc.centre[0] - r), min(x1, rc.centre[0] + r), max(y0, rc.centre[1] - r), min(y1, rc.centre[1] + r))
+    if box[0] > box[1] or box[2] > box[3]:
+        return True  # every cut box from t_J on is empty: the grid is -inf there
+    fixed = [(a + b * t_j, b) for a, b in region_bounds_lines(prob.axes_now, ax_b, box, box, prob.u)]
+    return best_margin(fixed, t_cap - t_j)[0] < -PREDICTION_SLACK - ROUNDING
 
 
 def _margins(
@@ -323,19 +392,38 @@ def _shortening_for(
     # shrink K_nu and its timings, so the uncut lines over all timings bound the margin from above
     lines = region_bounds_lines(ax_a, ax_b, bounds, bounds, prob.u)
     # (a line that stays below the slack over [0, 1] decides alone: the margin is the lines' minimum)
-    if any(max(a, a + b) < -PREDICTION_SLACK for a, b in lines) or best_margin(lines)[0] < -PREDICTION_SLACK:
+    slack = -PREDICTION_SLACK
+    for a, b in lines:
+        if a < slack and a + b < slack:  # (max(a, a + b) < slack)
+            return None
+    crossings = _crossings(lines)  # once: the margin's maximum over [0, 1] and over [0, t_cap]
+    best = _best_margin(lines, crossings, 1.0)[0]
+    if best < -PREDICTION_SLACK:
         return None
     cand = prob.candidate(index)
     own_shortest = max(prob.shortest, cand.min_time_left)
     if own_shortest >= left:
         return None
-    lam_a, lam_b = lam(eta, left), lam(eta, prob.shortest)
-    t_cap = min(1.0, (lam(eta, own_shortest) - lam_a) / (lam_b - lam_a))
+    exp = math.exp  # (lam, inline)
+    lam_a, lam_b = exp(-eta * left), exp(-eta * prob.shortest)
+    t_cap = (exp(-eta * own_shortest) - lam_a) / (lam_b - lam_a)
+    t_cap = t_cap if t_cap < 1.0 else 1.0  # min(1.0, t_cap)
 
     def time_left_at(x: float) -> float:
         return time_left_of(eta, lam_a + x * (lam_b - lam_a))
 
-    best = best_margin(lines, t_cap)[0]
+    if t_cap != 1.0:
+        best = _best_margin(lines, crossings, t_cap)[0]
+    if best < -PREDICTION_SLACK - ROUNDING:
+        # no timing within the route's bound reaches a margin of 0 on the uncut lines, so
+        # first_at_least finds none, and the grid below (the cut only lowers the margins) would
+        # stay below -PREDICTION_SLACK: the same None, without the grid
+        return None
+    if cand.reach is not None and _cut_keeps_below_slack(prob, cand, lines, t_cap, ax_b, time_left_at):
+        # what the grid below would find, without it; and the closed form's timing cannot be
+        # taken either: the uncut lines reach want >= 0 there, the cut ones stay below the slack
+        # over [t_J, t_cap], so the cut binds there
+        return None
     want = max(min(prob.margin, 0.5 * best), 0.0)  # the margin aimed at; accepted from half of it
     t_closed = first_at_least(lines, want, t_cap)
     if t_closed is not None and not _cut_binds(cand, time_left_at(t_closed)):
