@@ -177,6 +177,8 @@ PARAMETERS: tuple[Port, ...] = (
     _ismpc("zmp_centering_weight", "1", "weight of the optional ZMP-centring cost (0: the paper's cost)", QP_WEIGHT),
     _ismpc("swing_max_speed", "m/s", "swing-foot reach: first footstep within this speed x time to touch-down",
            Range(0.0, 100.0, "a swing foot's speed")),
+    _ismpc("swing_max_accel", "m/s2", "limit of the swing foot's horizontal acceleration per axis (time-scaled "
+           "swing, reach box, shortest step); 0: no limit (the quintic)", Range(0.0, 1000.0, "a swing foot's acceleration")),
     _ismpc("tail", "", "stability-constraint tail: anticipative, truncated or periodic", None),
     _ismpc("crossing_swing", "", "swing path of a crossing step: around (the stance sole), tangent "
            "(the shortest route around it) or direct", None),

@@ -39,8 +39,8 @@ MAGIC = b"NCISMPC-FMUSTATE"  # 16 bytes
 FORMAT_VERSION = 1  # of the envelope (header + JSON payload)
 MODEL = "NonConvexISMPC"
 #: Layout of the snapshot (bump when a field is added to Context / ControllerState).
-LAYOUT = 5  # 3: the safe format (2 was pickled, with ControllerState.warm_dual); 4: the timing adaptation's clock;
-#: 5: its shortening decided in double support (ControllerState.ds_shift)
+LAYOUT = 6  # 3: the safe format (2 was pickled, with ControllerState.warm_dual); 4: the timing adaptation's clock;
+#: 5: its shortening decided in double support (ControllerState.ds_shift); 6: SwingPlan.bounded (swing_max_accel)
 _HEADER = struct.Struct("<16sIQ32s")
 
 MAX_STATE_BYTES = 64 * 2**20  # far above the largest plan's state (MAX_PLAN_STEPS footsteps)
@@ -54,7 +54,7 @@ CONTEXT_FIELDS = ("parameters", "inputs", "outputs", "footsteps", "feet", "start
 CONTROLLER_FIELDS = ("k", "landed", "feet_pos", "feet_vel", "zmp", "warm", "warm_dual", "warm_key", "swing",
                      "swing_step_index", "clock_shift", "adapted_step", "step_shift", "timing_step", "swing_clock",
                      "ds_shift")
-SWING_FIELDS = ("y_start_phase", "acc")
+SWING_FIELDS = ("y_start_phase", "acc", "bounded")
 
 
 class StateError(ValueError):
@@ -258,7 +258,8 @@ def _controller(c: Any) -> dict[str, Any]:
     phase = c["swing"]["y_start_phase"]
     out["swing"] = {"y_start_phase": None if phase is None else _scalar("controller.swing.y_start_phase", phase,
                                                                        (float,), finite=True),
-                    "acc": _array("controller.swing.acc", c["swing"]["acc"], (2,))}
+                    "acc": _array("controller.swing.acc", c["swing"]["acc"], (2,)),
+                    "bounded": _scalar("controller.swing.bounded", c["swing"]["bounded"], (bool,))}
     return out
 
 
@@ -279,7 +280,7 @@ def controller_snapshot(st: ControllerState) -> dict[str, Any]:
         "warm_dual": {n: None if v is None else vec(v) for n, v in st.warm_dual.items()},
         "warm_key": [int(v) for v in st.warm_key],
         "swing": {"y_start_phase": None if st.swing.y_start_phase is None else float(st.swing.y_start_phase),
-                  "acc": vec(st.swing.acc)},
+                  "acc": vec(st.swing.acc), "bounded": bool(st.swing.bounded)},
         "swing_step_index": int(st.swing_step_index),
         "clock_shift": float(st.clock_shift), "adapted_step": int(st.adapted_step),
         "step_shift": float(st.step_shift), "timing_step": int(st.timing_step),
@@ -297,7 +298,8 @@ def controller_state(c: dict[str, Any]) -> ControllerState:
         warm={n: None if v is None else v.copy() for n, v in c["warm"].items()},
         warm_dual={n: None if v is None else v.copy() for n, v in c["warm_dual"].items()},
         warm_key=tuple(c["warm_key"]),
-        swing=SwingPlan(y_start_phase=c["swing"]["y_start_phase"], acc=c["swing"]["acc"].copy()),
+        swing=SwingPlan(y_start_phase=c["swing"]["y_start_phase"], acc=c["swing"]["acc"].copy(),
+                        bounded=c["swing"]["bounded"]),
         swing_step_index=c["swing_step_index"], clock_shift=c["clock_shift"], adapted_step=c["adapted_step"],
         step_shift=c["step_shift"], timing_step=c["timing_step"], swing_clock=c["swing_clock"],
         ds_shift=c["ds_shift"])

@@ -46,7 +46,8 @@ from .plan import FootstepPlan, other_foot
 from .qp import AxisQPBuilder, QPSolution, solve_qp
 from .regions import ConvexRegion
 from .selection import select_region
-from .swing import SwingPlan, crossing_reach_box, crossing_route, reach_box, swing_step
+from .swing import (SPEED_CAP_FACTOR, SwingPlan, accel_reach_box, crossing_reach_box, crossing_route, intersect_boxes, reach_box,
+                    swing_step)
 from .timing_search import StepTimingSearch, adapted_route
 from .iteration import ControllerState, Iteration, MPCOutput  # noqa: F401  (re-exported)
 
@@ -56,8 +57,6 @@ Mode = Literal["standard", "nonconvex"]
 #: fallback plan does not start exactly on the boundary of the grown F^k [m]
 SOLE_GROWTH_MARGIN = 1.0e-3
 
-#: the swing foot's horizontal speed is capped at this multiple of ``swing_max_speed``
-SPEED_CAP_FACTOR = 2.5
 
 
 class ISMPC(StepTimingSearch):
@@ -236,15 +235,28 @@ class ISMPC(StepTimingSearch):
         corners of :func:`ismpc_core.swing.crossing_route`)."""
         pr, s = self.params, self.plan.steps[n]
         foot = self.state.feet_pos[s.swing_foot]
-        if region is not None and adapted_route(pr.crossing_swing) == "tangent":
+        box = None
+        corners: tuple[tuple[float, float], ...] = ()
+        adapted = self.state.adapted_step == n
+        if region is not None:
             x0, x1, y0, y1 = region.bounds
             centre = (stance[0] + 0.5 * (x0 + x1), stance[1] + 0.5 * (y0 + y1))
             side = 1.0 if s.swing_foot == "left" else -1.0
-            corners = crossing_route(foot, centre, stance, side, pr.foot_length, pr.foot_width)
-            if corners:  # the route must pass the stance sole's corners
-                return crossing_reach_box(foot, stance, corners[-1], clock[0], clock[1], pr.swing_max_speed,
-                                          pr.min_region_size, corners[:-1])
-        return reach_box(foot, stance, clock[0], clock[1], pr.swing_max_speed, pr.min_region_size)
+            route = adapted_route(pr.crossing_swing) if adapted else pr.crossing_swing
+            if route != "direct" and (adapted or pr.swing_max_accel > 0.0):
+                corners = crossing_route(foot, centre, stance, side, pr.foot_length, pr.foot_width)
+            if corners and adapted and route == "tangent":  # the route must pass the stance sole's corners
+                box = crossing_reach_box(foot, stance, corners[-1], clock[0], clock[1], pr.swing_max_speed,
+                                         pr.min_region_size, corners[:-1])
+        if box is None:
+            box = reach_box(foot, stance, clock[0], clock[1], pr.swing_max_speed, pr.min_region_size)
+        if pr.swing_max_accel > 0.0:  # what the bounded swing reaches from its position and velocity
+            acc_box = accel_reach_box(foot, self.state.feet_vel[s.swing_foot], stance, clock[0], clock[1],
+                                      pr.swing_max_accel, SPEED_CAP_FACTOR * pr.swing_max_speed / math.sqrt(2.0),
+                                      pr.min_region_size, corners[0] if len(corners) == 1 else None,
+                                      pr.foot_length, pr.foot_width)
+            box = intersect_boxes(box, acc_box, pr.min_region_size)
+        return box
 
     def _reachable(self, regions: list[ConvexRegion], n: int, t_k: float, stance: np.ndarray) -> list[ConvexRegion]:
         """Sub-regions cut to what the swing foot can still reach before touch-down (see
@@ -253,7 +265,7 @@ class ISMPC(StepTimingSearch):
         crossing regions are reached along its route (:meth:`_reach`)."""
         pr = self.params
         clock = self._swing_clock(n, t_k)
-        if self.state.adapted_step == n:
+        if self.state.adapted_step == n or pr.swing_max_accel > 0.0:  # per region: routes through corners
             boxes = [self._reach(n, stance, clock, r) for r in regions]
         else:
             boxes = [self._reach(n, stance, clock)] * len(regions)
@@ -566,7 +578,7 @@ class ISMPC(StepTimingSearch):
             st.feet_pos[foot], st.feet_vel[foot], steps_xy[0], stance, side,
             elapsed, duration, pr.sampling_time, pr.step_height,
             pr.foot_length, pr.foot_width, st.swing, SPEED_CAP_FACTOR * pr.swing_max_speed,
-            route,
+            route, pr.swing_max_accel,
         )
         st.feet_pos[foot], st.feet_vel[foot] = p, v
         st.feet_vel[other_foot(foot)] = np.zeros(3)

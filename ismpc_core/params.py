@@ -16,6 +16,9 @@ Notation (paper, Sect. III):
 Step-timing adaptation (the paper's future work, Sect. VI; Smaldone et al., RA-L 2021):
     lambda  exp(-eta (t_s - t_k)), t_s the running step's touch-down [-]
     T_ss,min shortest single support of an adapted step [s] -> ``min_single_support``
+
+Swing foot (issue #17):
+    a_sw,max limit of its horizontal acceleration per axis [m/s^2] -> ``swing_max_accel``
 """
 
 from __future__ import annotations
@@ -70,6 +73,11 @@ class ISMPCParams:
     #: reachability of the swing foot: the first footstep must lie within
     #: swing_max_speed * (time left before touch-down) of the swing foot, per axis [m/s]
     swing_max_speed: float = 1.5
+    #: limit of the swing foot's horizontal acceleration, per axis [m/s^2]: the swing is
+    #: time-scaled under it (bang-coast-bang, ismpc_core.swing_profile; crossing steps pass the
+    #: corner without stopping) and the reach box and the timing's shortest step follow it;
+    #: 0 = no limit (the quintic to rest of the paper's generator, bit for bit)
+    swing_max_accel: float = 0.0
     tail: TailKind = "anticipative"
     #: swing path of a crossing step: "around" the stance sole (x first, then y: the soles
     #: never overlap), "tangent" (the shortest route around it, both axes at once; what a step
@@ -119,7 +127,8 @@ class ISMPCParams:
                 raise ValueError(f"{f.name}: must be finite, got {v!r}")
             if f.name in positive and v <= 0.0:
                 raise ValueError(f"{f.name}: must be > 0, got {v!r}")
-        for name in ("lateral_displacement", "obstacle_margin", "step_height", "zmp_centering_weight", "timing_margin"):
+        for name in ("lateral_displacement", "obstacle_margin", "step_height", "zmp_centering_weight", "timing_margin",
+                     "swing_max_accel"):
             if getattr(self, name) < 0.0:
                 raise ValueError(f"{name}: must be >= 0, got {getattr(self, name)!r}")
         if self.double_support_duration >= self.step_duration:

@@ -41,6 +41,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .swing_profile import Profile, bang_bang, golden_min, min_accel, min_time, reach_interval
+
 #: fraction of the remaining horizontal window given to the x motion of a crossing step
 CROSSING_X_FRACTION = 0.6
 #: gap kept between the two soles by the tangent crossing route [m]
@@ -50,6 +52,9 @@ CROSSING_CLEARANCE = 0.02
 #: and paths 0.28 m longer than the detour without the floor; with it, never longer than the
 #: detour and at most 2/3 of its peak acceleration)
 CORNER_TIME_FLOOR = 0.5
+#: the swing foot's horizontal speed is capped at this multiple of ``swing_max_speed`` (the norm;
+#: the bounded time scaling caps each axis at it over sqrt(2))
+SPEED_CAP_FACTOR = 2.5
 LIFT = 0.35  # rise / descent fraction of the single support
 H_START, H_END = 0.15, 0.85  # horizontal motion window (fractions of the single support)
 
@@ -68,6 +73,27 @@ def quintic_to_rest(p: float, v: float, a: float, p_T: float, T: float, dt: floa
         v + a * t + 3.0 * c3 * t**2 + 4.0 * c4 * t**3 + 5.0 * c5 * t**4,
         a + 6.0 * c3 * t + 12.0 * c4 * t**2 + 20.0 * c5 * t**3,
     )
+
+
+def quintic_peak(p: float, v: float, a: float, p_T: float, T: float) -> float:
+    """Largest |acceleration| [m/s^2] of the quintic (p, v, a) -> (p_T, 0, 0) in ``T`` [s] (at an
+    end or where its jerk vanishes); ``inf`` for ``T`` within rounding of 0 and a state off the target."""
+    if T <= 1e-9:
+        return 0.0 if p == p_T and v == 0.0 else math.inf
+    d = p_T - p
+    c3 = (20.0 * d - 12.0 * v * T - 3.0 * a * T**2) / (2.0 * T**3)
+    c4 = (-30.0 * d + 16.0 * v * T + 3.0 * a * T**2) / (2.0 * T**4)
+    c5 = (12.0 * d - 6.0 * v * T - a * T**2) / (2.0 * T**5)
+    ts = [0.0, T]
+    qa, qb, qc = 60.0 * c5, 24.0 * c4, 6.0 * c3  # the jerk's coefficients
+    if abs(qa) > 1e-300:
+        disc = qb * qb - 4.0 * qa * qc
+        if disc >= 0.0:
+            r = math.sqrt(disc)
+            ts += [(-qb - r) / (2.0 * qa), (-qb + r) / (2.0 * qa)]
+    elif abs(qb) > 1e-300:
+        ts.append(-qc / qb)
+    return max(abs(a + 6.0 * c3 * t + 12.0 * c4 * t * t + 20.0 * c5 * t**3) for t in ts if 0.0 <= t <= T)
 
 
 def _smoothstep(u: float) -> tuple[float, float]:
@@ -90,11 +116,15 @@ def bump(s: float, height: float, T_ss: float) -> tuple[float, float]:
 
 @dataclass
 class SwingPlan:
-    """Per-swing memory: the phase at which a crossing's lateral motion may start, and the
-    horizontal acceleration of the reference [m/s^2] (zero while the speed cap holds it back)."""
+    """Per-swing memory: the phase at which a crossing's lateral motion may start, the
+    horizontal acceleration of the reference [m/s^2] (zero while the speed cap holds it back)
+    and whether the bounded time scaling has taken over."""
 
     y_start_phase: float | None = None  # None: not a crossing step
     acc: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    #: with an acceleration limit: the swing has left the quintic for the bounded time scaling
+    #: (it stays there until touch-down: no switching back and forth)
+    bounded: bool = False
 
 
 def needs_crossing(
@@ -245,6 +275,7 @@ def swing_step(
     plan: SwingPlan,
     speed_cap: float = np.inf,
     route: str = "around",
+    max_accel: float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Next (position (3,), velocity (3,)) of the swing foot; ``t_ss`` = time since lift-off [s].
 
@@ -252,7 +283,11 @@ def swing_step(
     ``"tangent"`` (the shortest route around it) or ``"direct"`` (straight over its footprint);
     see the module docstring.
     The horizontal speed (norm of the velocity, and distance per sample over ``dt``) is
-    saturated at ``speed_cap`` [m/s]."""
+    saturated at ``speed_cap`` [m/s].
+
+    ``max_accel`` [m/s^2] > 0: the horizontal motion is time-scaled with each axis's acceleration
+    under ``max_accel`` and its speed under ``speed_cap / sqrt(2)`` (:func:`bounded_step`);
+    0: the quintic to rest (the paper's generator, bit for bit)."""
     s = t_ss / T_ss
     new_p, new_v = np.empty(3), np.empty(3)
     new_p[2], new_v[2] = bump(s + dt / T_ss, height, T_ss)
@@ -269,6 +304,17 @@ def swing_step(
         s_end = 1.0
     if route not in ("around", "tangent", "direct"):
         raise ValueError(f"route: must be 'around', 'tangent' or 'direct', got {route!r}")
+    if max_accel > 0.0:
+        T_h = (s_end - s) * T_ss
+        straight = route == "direct" or not crossing_route(pos, target, stance, side, foot_length, foot_width)
+        # a straight swing whose quintic respects the limit keeps it (smooth: the plain walk's
+        # nominal swings, whose acceleration steps would otherwise jolt the stance CoP)
+        if plan.bounded or not (straight and max(quintic_peak(float(pos[a]), float(vel[a]), float(plan.acc[a]), float(target[a]), T_h)
+                                 for a in (0, 1)) <= max_accel):
+            plan.bounded = True
+            new_p[:2], new_v[:2] = bounded_step(pos, vel, target, stance, side, T_h, dt, foot_length, foot_width,
+                                                 plan, speed_cap / math.sqrt(2.0), route, max_accel)
+            return new_p, new_v
     if plan.y_start_phase is None and route == "around" and needs_crossing(pos, target, stance, side, foot_length, foot_width):
         s0 = max(s, H_START)
         plan.y_start_phase = s0 + CROSSING_X_FRACTION * (s_end - s0)
@@ -300,6 +346,128 @@ def swing_step(
     if route == "tangent":
         _keep_soles_apart(new_p, new_v, acc, target, stance, foot_length, foot_width)
     return new_p, new_v
+
+
+def bounded_step(
+    pos: np.ndarray, vel: np.ndarray, target: np.ndarray, stance: np.ndarray, side: float, T: float, dt: float,
+    foot_length: float, foot_width: float, plan: SwingPlan, cap: float, route: str, accel: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Next horizontal (position (2,), velocity (2,)) of a swing whose axes are time-scaled with
+    the acceleration under ``accel`` [m/s^2] and the speed under ``cap`` [m/s], each
+    (:mod:`ismpc_core.swing_profile`), to the target at rest in the ``T`` [s] left.
+
+    A crossing step ("tangent" or "around") passes the corner of :func:`crossing_route` without
+    stopping (:func:`gated_profiles`: the held axis reaches the corner's line when the lead axis
+    passes it, at speed). Routes through two corners (the step after a crossing step, legs
+    crossed) go to rest at the first corner in :func:`tangent_aim`'s time, then on: slower, but
+    under the same limits."""
+    corners = () if route == "direct" else crossing_route(pos, target, stance, side, foot_length, foot_width)
+    profiles = None
+    if len(corners) == 1:
+        profiles = gated_profiles(pos, vel, target, stance, corners[0], foot_length, foot_width, T, accel, cap)
+    if profiles is None and corners:
+        aim, T_aim = tangent_aim(pos, target, stance, side, foot_length, foot_width, T)
+        profiles = [bang_bang(aim[a] - float(pos[a]), float(vel[a]), 0.0, T_aim, accel, cap) for a in (0, 1)]
+    if profiles is None:
+        profiles = [bang_bang(float(target[a] - pos[a]), float(vel[a]), 0.0, T, accel, cap) for a in (0, 1)]
+    new_p, new_v = np.empty(2), np.empty(2)
+    for a in (0, 1):
+        dp, v = profiles[a].state(dt)
+        new_p[a], new_v[a] = float(pos[a]) + dp, v
+        plan.acc[a] = (v - float(vel[a])) / dt  # the sample's mean acceleration
+    if route == "tangent":
+        _keep_soles_apart(new_p, new_v, plan.acc, target, stance, foot_length, foot_width)
+    return new_p, new_v
+
+
+def gated_profiles(
+    pos: np.ndarray, vel: np.ndarray, target: np.ndarray, stance: np.ndarray, corner: tuple[float, float],
+    foot_length: float, foot_width: float, T: float, accel: float, cap: float,
+) -> list[Profile] | None:
+    """Per-axis profiles past one ``corner`` of the inflated stance sole without stopping there.
+
+    The *held* axis (along which the foot is outside the inflated sole, and the target inside its
+    band) stays on its outer side until the *lead* axis has passed the corner's line; then it
+    crosses the band. Both pass the corner at the same instant ``t_c``: the lead axis runs its
+    own profile to the target (at rest, in ``T_lead <= T``), the held axis reaches the corner's
+    coordinate at ``t_c`` at a free velocity and the target at rest at ``T``. ``T_lead`` and that
+    velocity are chosen for the smallest peak acceleration of the two (nested golden-section
+    searches); the path rounds the corner outward (it is on or outside both of the corner's
+    lines). None where the geometry is not of this kind (the caller then stops at the corner)."""
+    e = (foot_length + CROSSING_CLEARANCE, foot_width + CROSSING_CLEARANCE)
+    trel = [float(target[a] - stance[a]) for a in (0, 1)]
+    h = held_axis(pos, target, stance, corner, foot_length, foot_width)
+    if h is None:
+        return None
+    lead = 1 - h
+    v = [float(vel[0]), float(vel[1])]
+    d_lead = float(target[lead] - pos[lead])
+    out = 1.0 if corner[lead] > stance[lead] else -1.0
+    # the lead line: the corner's, or just short of a target within the clearance of the sole
+    line = out * min(e[lead], max(out * trel[lead] - 0.005, 0.0))
+    x_line = line + float(stance[lead]) - float(pos[lead])
+    d1, d2 = corner[h] - float(pos[h]), float(target[h] - pos[h])
+    if out * d_lead <= 0.0 or out * x_line <= 0.0 or T <= 0.0:
+        return None
+    t_lead_min = min(min_time(d_lead, v[lead], 0.0, accel, cap), T)
+    sgn = 1.0 if d2 >= d1 else -1.0
+
+    def held_cost(t_c: float) -> tuple[float, float]:
+        """(peak, via velocity) of the held axis through the corner's line at t_c."""
+        T2 = T - t_c
+        if T2 <= 1e-9:
+            return math.inf, 0.0
+        vmax = min(cap, 2.0 * abs(d2 - d1) / T2 + abs(v[h]))
+        return golden_min(lambda vc: max(min_accel(d1, v[h], sgn * vc, t_c, cap),
+                                         min_accel(d2 - d1, sgn * vc, 0.0, T2, cap)), 0.0, vmax, 20)[::-1]
+
+    def lead_profile(T_lead: float) -> Profile:
+        return bang_bang(d_lead, v[lead], 0.0, T_lead, accel, cap)
+
+    def cost(T_lead: float) -> float:
+        p = lead_profile(T_lead)
+        t_c = p.time_to(x_line)
+        if t_c is None:
+            return math.inf
+        return max(p.peak_accel, held_cost(t_c)[0])
+
+    free = bang_bang(d2, v[h], 0.0, T, accel, cap)
+    T_lead, _ = golden_min(cost, max(t_lead_min, 1e-6), T, 16)
+    lp = lead_profile(T_lead)
+    t_c = lp.time_to(x_line)
+    if t_c is None:
+        return None
+    # the held axis's own profile, where it stays outside until t_c, is the gentler one
+    if (free.state(t_c)[0] - d1) * sgn <= 0.0 and free.peak_accel <= accel * (1.0 + 1e-9):
+        return _ordered(lead, lp, free)
+    vc_peak, vc = held_cost(t_c)
+    if vc_peak > accel * (1.0 + 1e-9):  # the corner cannot be passed at speed in time: stop at it
+        return None
+    a_seg = bang_bang(d1, v[h], sgn * vc, t_c, accel, cap)
+    b_seg = bang_bang(d2 - d1, sgn * vc, 0.0, T - t_c, accel, cap)
+    return _ordered(lead, lp, Profile(a_seg.v0, (*a_seg.segments, *b_seg.segments)))
+
+
+def held_axis(
+    pos: np.ndarray, target, stance: np.ndarray, corner: tuple[float, float], foot_length: float, foot_width: float,
+) -> int | None:
+    """The axis (0 x, 1 y) that a swing past ``corner`` holds on its outer side until the other
+    has passed the corner's line (:func:`gated_profiles`): one along which the foot is outside the
+    inflated stance sole and the target inside its band (y first); None if there is none, or the
+    foot is already past the other axis's line."""
+    e = (foot_length + CROSSING_CLEARANCE, foot_width + CROSSING_CLEARANCE)
+    rel = [float(pos[a] - stance[a]) for a in (0, 1)]
+    for h in (1, 0):
+        if abs(rel[h]) >= e[h] - 1e-9 and abs(float(target[h] - stance[h])) < e[h]:
+            lead = 1 - h
+            if abs(rel[lead]) >= e[lead] - 1e-9 and (rel[lead] > 0.0) == (corner[lead] > stance[lead]):
+                return None  # already past the lead line: the straight line clears the sole
+            return h
+    return None
+
+
+def _ordered(lead: int, lead_profile: Profile, held_profile: Profile) -> list[Profile]:
+    return [lead_profile, held_profile] if lead == 0 else [held_profile, lead_profile]
 
 
 def _sole_exits(
@@ -343,18 +511,56 @@ def _keep_soles_apart(
 
 def route_time(
     pos: np.ndarray, target: np.ndarray, stance: np.ndarray, side: float, foot_length: float, foot_width: float,
-    route: str, max_speed: float,
+    route: str, max_speed: float, vel=(0.0, 0.0), max_accel: float = 0.0, cap: float = math.inf,
 ) -> float:
     """Horizontal time [s] the swing foot needs from ``pos`` to ``target`` at a mean speed of
     ``max_speed`` per axis (the model of :func:`reach_box`), along its ``route``: one straight leg,
     or for a crossing step routed around the stance sole the legs through the corners of
     :func:`crossing_route`, which :func:`tangent_aim` follows (the soles must clear each other first: the legs follow each
-    other)."""
-    pts = [pos, target]
+    other).
+
+    With ``max_accel`` > 0 [m/s^2], at least the time of the bounded swing (:func:`bounded_step`,
+    from the velocity ``vel`` [m/s], speed under ``cap`` per axis): each axis's time-optimal
+    profile to the target; past one corner, the held axis (:func:`held_axis`) crosses the band
+    only from the instant the lead axis can have passed the corner's line, from rest there (a
+    bound the gated swing can meet); through more corners, to rest at each."""
+    corners = ()
     if route != "direct":
-        pts = [pos, *crossing_route(pos, target, stance, side, foot_length, foot_width), target]
+        corners = crossing_route(pos, target, stance, side, foot_length, foot_width)
+    pts = [pos, *corners, target]
     legs = list(zip(pts, pts[1:]))
-    return sum(max(abs(float(b[0] - a[0])), abs(float(b[1] - a[1]))) for a, b in legs) / max_speed
+    t_speed = sum(max(abs(float(b[0] - a[0])), abs(float(b[1] - a[1]))) for a, b in legs) / max_speed
+    if max_accel <= 0.0:
+        return t_speed
+    v = (float(vel[0]), float(vel[1]))
+    if not corners:
+        return max(t_speed, *(min_time(float(target[a] - pos[a]), v[a], 0.0, max_accel, cap) for a in (0, 1)))
+    h = held_axis(pos, target, stance, corners[0], foot_length, foot_width) if len(corners) == 1 else None
+    if h is None:  # to rest at each corner
+        t = 0.0
+        for i, (a, b) in enumerate(legs):
+            u = v if i == 0 else (0.0, 0.0)
+            t += max(min_time(float(b[k]) - float(a[k]), u[k], 0.0, max_accel, cap) for k in (0, 1))
+        return max(t_speed, t)
+    lead = 1 - h
+    t_c = _line_time(float(corners[0][lead]) - float(pos[lead]), v[lead], max_accel, cap)
+    t_held = t_c + min_time(float(target[h]) - float(corners[0][h]), 0.0, 0.0, max_accel, cap)
+    t_lead = min_time(float(target[lead] - pos[lead]), v[lead], 0.0, max_accel, cap)
+    return max(t_speed, t_held, t_lead)
+
+
+def _line_time(x: float, v: float, accel: float, cap: float) -> float:
+    """Shortest time [s] to move ``x`` [m] from velocity ``v`` [m/s] at ``accel`` [m/s^2] with
+    the speed under ``cap``, arriving at any speed (the lead axis at the corner's line)."""
+    if x == 0.0:
+        return 0.0
+    s = 1.0 if x > 0.0 else -1.0
+    x, v = abs(x), min(max(s * v, -cap), cap)
+    t_cap = (cap - v) / accel  # reaches the cap after t_cap, having covered x_cap
+    x_cap = v * t_cap + 0.5 * accel * t_cap * t_cap
+    if x <= x_cap:
+        return (-v + math.sqrt(v * v + 2.0 * accel * x)) / accel
+    return t_cap + (x - x_cap) / cap
 
 
 def reach_box(
@@ -386,6 +592,49 @@ def crossing_reach_box(
     r = max(r, 0.5 * min_size + 1e-9)
     dx, dy = corner[0] - float(stance[0]), corner[1] - float(stance[1])
     return dx - r, dx + r, dy - r, dy + r
+
+
+def accel_reach_box(
+    pos: np.ndarray, vel: np.ndarray, stance: np.ndarray, t_ss: float, T_ss: float, max_accel: float, cap: float,
+    min_size: float, corner: tuple[float, float] | None = None, foot_length: float = 0.0, foot_width: float = 0.0,
+) -> tuple[float, float, float, float]:
+    """Displacements ``f^1 - f^0`` (support frame, yaw 0) [m] the bounded swing (acceleration
+    under ``max_accel`` [m/s^2], speed under ``cap`` [m/s], per axis) can reach and stop at by
+    touch-down, from its position ``pos`` AND velocity ``vel``
+    (:func:`ismpc_core.swing_profile.reach_interval`: centred ``v T / 2`` ahead, half-width
+    ``A T^2 / 4 - v^2 / (4 A)`` below the cap), ``T`` the horizontal time left. Past a ``corner``
+    of the inflated stance sole (a crossing step), the held axis (:func:`held_axis`) is reached
+    from the corner's coordinate, at rest there, in the time left once the lead axis can have
+    passed the corner's line. Each side at least ``min_size``."""
+    T = max(T_ss - max(t_ss, H_START * T_ss), 0.0)
+    v = (float(vel[0]), float(vel[1]))
+    rel = (float(pos[0] - stance[0]), float(pos[1] - stance[1]))
+    box = [rel[a] + r for a in (0, 1) for r in reach_interval(v[a], T, max_accel, cap)]
+    if corner is not None:
+        # the held axis: the band is inside the corner's coordinate on that axis
+        target_inside = (float(stance[0]), float(stance[1]))
+        h = held_axis(pos, target_inside, stance, corner, foot_length, foot_width)
+        if h is not None:
+            t_c = _line_time(corner[1 - h] - float(pos[1 - h]), v[1 - h], max_accel, cap)
+            c = corner[h] - float(stance[h])
+            lo, hi = reach_interval(0.0, T - t_c, max_accel, cap) if t_c < T else (0.0, 0.0)
+            box[2 * h], box[2 * h + 1] = c + lo, c + hi
+    for a in (0, 1):
+        if box[2 * a + 1] - box[2 * a] < min_size:
+            m = 0.5 * (box[2 * a] + box[2 * a + 1])
+            box[2 * a], box[2 * a + 1] = m - 0.5 * min_size - 1e-9, m + 0.5 * min_size + 1e-9
+    return box[0], box[1], box[2], box[3]
+
+
+def intersect_boxes(a: tuple[float, float, float, float], b: tuple[float, float, float, float],
+                    min_size: float) -> tuple[float, float, float, float]:
+    """The intersection of two (x0, x1, y0, y1) boxes [m]; where it is thinner than ``min_size``
+    along an axis, ``b``'s extent there (the second box is the binding model)."""
+    out = []
+    for k in (0, 2):
+        lo, hi = max(a[k], b[k]), min(a[k + 1], b[k + 1])
+        out += [lo, hi] if hi - lo >= min_size else [b[k], b[k + 1]]
+    return out[0], out[1], out[2], out[3]
 
 
 def route_offset(pos, corners: tuple[tuple[float, float], ...]) -> float:

@@ -9,6 +9,7 @@ derivation.
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
@@ -17,7 +18,7 @@ from .decomposition import Obstacle
 from .feasibility import AxisFeasibility, feasibility_region
 from .iteration import Iteration
 from .regions import ConvexRegion
-from .swing import H_START, crossing_route, route_offset, route_time
+from .swing import H_START, SPEED_CAP_FACTOR, crossing_route, route_offset, route_time
 from .timing_model import ShiftedFeasibility
 from .timing import Candidate, Exact, Reach, TimingProblem, retimed_swing_clock, shortest_time_left
 
@@ -128,7 +129,9 @@ class StepTimingSearch:
         near = (min(max(foot[0] - stance[0], x0), x1), min(max(foot[1] - stance[1], y0), y1))
         side = 1.0 if s.swing_foot == "left" else -1.0
         return route_time(foot, (stance[0] + near[0], stance[1] + near[1]), stance, side, pr.foot_length,
-                          pr.foot_width, adapted_route(pr.crossing_swing), pr.swing_max_speed)
+                          pr.foot_width, adapted_route(pr.crossing_swing), pr.swing_max_speed,
+                          self.state.feet_vel[s.swing_foot], pr.swing_max_accel,
+                          SPEED_CAP_FACTOR * pr.swing_max_speed / math.sqrt(2.0))
 
     def _timing_search(self, it: Iteration, obstacles: Sequence[Obstacle]) -> float | None:
         """How much earlier the running step should touch down [s] (rule 2 of
