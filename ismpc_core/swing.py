@@ -308,12 +308,13 @@ def swing_step(
         T_h = (s_end - s) * T_ss
         straight = route == "direct" or not crossing_route(pos, target, stance, side, foot_length, foot_width)
         # a straight swing whose quintic respects the limit keeps it (smooth: the plain walk's
-        # nominal swings, whose acceleration steps would otherwise jolt the stance CoP)
-        if plan.bounded or not (straight and max(quintic_peak(float(pos[a]), float(vel[a]), float(plan.acc[a]), float(target[a]), T_h)
+        # nominal swings, whose acceleration steps would otherwise jolt the stance CoP), but not
+        # over its last sample, where quintic_to_rest snaps to the target
+        if plan.bounded or T_h <= dt + 1e-12 or not (straight and max(quintic_peak(float(pos[a]), float(vel[a]), float(plan.acc[a]), float(target[a]), T_h)
                                  for a in (0, 1)) <= max_accel):
             plan.bounded = True
             new_p[:2], new_v[:2] = bounded_step(pos, vel, target, stance, side, T_h, dt, foot_length, foot_width,
-                                                 plan, speed_cap / math.sqrt(2.0), route, max_accel)
+                                                 plan, speed_cap / math.sqrt(2.0), route, max_accel, (1.0 - s) * T_ss)
             return new_p, new_v
     if plan.y_start_phase is None and route == "around" and needs_crossing(pos, target, stance, side, foot_length, foot_width):
         s0 = max(s, H_START)
@@ -351,10 +352,13 @@ def swing_step(
 def bounded_step(
     pos: np.ndarray, vel: np.ndarray, target: np.ndarray, stance: np.ndarray, side: float, T: float, dt: float,
     foot_length: float, foot_width: float, plan: SwingPlan, cap: float, route: str, accel: float,
+    T_touch_down: float | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Next horizontal (position (2,), velocity (2,)) of a swing whose axes are time-scaled with
     the acceleration under ``accel`` [m/s^2] and the speed under ``cap`` [m/s], each
-    (:mod:`ismpc_core.swing_profile`), to the target at rest in the ``T`` [s] left.
+    (:mod:`ismpc_core.swing_profile`), to the target at rest in the ``T`` [s] left (where that
+    cannot be done under the limit, by ``T_touch_down`` [s], the time left to touch-down, which the
+    reach box counts on; beyond, as fast as the limit allows).
 
     A crossing step ("tangent" or "around") passes the corner of :func:`crossing_route` without
     stopping (:func:`gated_profiles`: the held axis reaches the corner's line when the lead axis
@@ -365,11 +369,19 @@ def bounded_step(
     profiles = None
     if len(corners) == 1:
         profiles = gated_profiles(pos, vel, target, stance, corners[0], foot_length, foot_width, T, accel, cap)
-    if profiles is None and corners:
-        aim, T_aim = tangent_aim(pos, target, stance, side, foot_length, foot_width, T)
-        profiles = [bang_bang(aim[a] - float(pos[a]), float(vel[a]), 0.0, T_aim, accel, cap) for a in (0, 1)]
+        if profiles is None and T_touch_down is not None and T_touch_down > T:
+            profiles = gated_profiles(pos, vel, target, stance, corners[0], foot_length, foot_width, T_touch_down,
+                                      accel, cap, strict=False)
     if profiles is None:
-        profiles = [bang_bang(float(target[a] - pos[a]), float(vel[a]), 0.0, T, accel, cap) for a in (0, 1)]
+        goal, T_goal = (target[0], target[1]), T
+        if corners:
+            goal, T_goal = tangent_aim(pos, target, stance, side, foot_length, foot_width, T)
+        d = [float(goal[a]) - float(pos[a]) for a in (0, 1)]
+        # where an axis cannot make it in time, both take its shortest time: from rest the path
+        # stays the straight line (which crossing_route checked), not a curve into the stance sole
+        T_goal = max(T_goal, *(min_time(d[a], float(vel[a]), 0.0, accel, cap)
+                               if min_accel(d[a], float(vel[a]), 0.0, T_goal, cap) > accel else 0.0 for a in (0, 1)))
+        profiles = [bang_bang(d[a], float(vel[a]), 0.0, T_goal, accel, cap) for a in (0, 1)]
     new_p, new_v = np.empty(2), np.empty(2)
     for a in (0, 1):
         dp, v = profiles[a].state(dt)
@@ -382,7 +394,7 @@ def bounded_step(
 
 def gated_profiles(
     pos: np.ndarray, vel: np.ndarray, target: np.ndarray, stance: np.ndarray, corner: tuple[float, float],
-    foot_length: float, foot_width: float, T: float, accel: float, cap: float,
+    foot_length: float, foot_width: float, T: float, accel: float, cap: float, strict: bool = True,
 ) -> list[Profile] | None:
     """Per-axis profiles past one ``corner`` of the inflated stance sole without stopping there.
 
@@ -393,7 +405,10 @@ def gated_profiles(
     coordinate at ``t_c`` at a free velocity and the target at rest at ``T``. ``T_lead`` and that
     velocity are chosen for the smallest peak acceleration of the two (nested golden-section
     searches); the path rounds the corner outward (it is on or outside both of the corner's
-    lines). None where the geometry is not of this kind (the caller then stops at the corner)."""
+    lines). Where no velocity at the corner keeps both under ``accel`` (the target is beyond the
+    reach), None if ``strict``, else the held axis stops at the corner's line at ``t_c`` and goes
+    on from rest. None where the geometry is not of this kind (the caller then stops at the
+    corner)."""
     e = (foot_length + CROSSING_CLEARANCE, foot_width + CROSSING_CLEARANCE)
     trel = [float(target[a] - stance[a]) for a in (0, 1)]
     h = held_axis(pos, target, stance, corner, foot_length, foot_width)
@@ -403,8 +418,10 @@ def gated_profiles(
     v = [float(vel[0]), float(vel[1])]
     d_lead = float(target[lead] - pos[lead])
     out = 1.0 if corner[lead] > stance[lead] else -1.0
-    # the lead line: the corner's, or just short of a target within the clearance of the sole
-    line = out * min(e[lead], max(out * trel[lead] - 0.005, 0.0))
+    # the lead line: the corner's, or a target's within the clearance of the sole (reached at rest
+    # first: the held axis then crosses the band with the soles edge to edge); 1 nm short of it,
+    # which the lead profile reaches despite rounding
+    line = out * (min(e[lead], out * trel[lead]) - 1e-9)
     x_line = line + float(stance[lead]) - float(pos[lead])
     d1, d2 = corner[h] - float(pos[h]), float(target[h] - pos[h])
     if out * d_lead <= 0.0 or out * x_line <= 0.0 or T <= 0.0:
@@ -442,7 +459,9 @@ def gated_profiles(
         return _ordered(lead, lp, free)
     vc_peak, vc = held_cost(t_c)
     if vc_peak > accel * (1.0 + 1e-9):  # the corner cannot be passed at speed in time: stop at it
-        return None
+        if strict:
+            return None
+        vc = 0.0
     a_seg = bang_bang(d1, v[h], sgn * vc, t_c, accel, cap)
     b_seg = bang_bang(d2 - d1, sgn * vc, 0.0, T - t_c, accel, cap)
     return _ordered(lead, lp, Profile(a_seg.v0, (*a_seg.segments, *b_seg.segments)))
@@ -615,15 +634,53 @@ def accel_reach_box(
         target_inside = (float(stance[0]), float(stance[1]))
         h = held_axis(pos, target_inside, stance, corner, foot_length, foot_width)
         if h is not None:
-            t_c = _line_time(corner[1 - h] - float(pos[1 - h]), v[1 - h], max_accel, cap)
-            c = corner[h] - float(stance[h])
-            lo, hi = reach_interval(0.0, T - t_c, max_accel, cap) if t_c < T else (0.0, 0.0)
-            box[2 * h], box[2 * h + 1] = c + lo, c + hi
+            box = _crossing_accel_box(box, h, pos, v, stance, corner, T, max_accel, cap)
     for a in (0, 1):
         if box[2 * a + 1] - box[2 * a] < min_size:
             m = 0.5 * (box[2 * a] + box[2 * a + 1])
             box[2 * a], box[2 * a + 1] = m - 0.5 * min_size - 1e-9, m + 0.5 * min_size + 1e-9
     return box[0], box[1], box[2], box[3]
+
+
+def _crossing_accel_box(box: list[float], h: int, pos: np.ndarray, v: tuple[float, float], stance: np.ndarray,
+                        corner: tuple[float, float], T: float, accel: float, cap: float) -> list[float]:
+    """:func:`accel_reach_box` past a corner, a box of targets every one of which the gated swing
+    reaches (an inner bound of the non-rectangular set): the lead axis at least ``delta`` beyond
+    the corner's line, for which its fastest profile to the nearest such target passes the line at
+    ``t_c``; the held axis to its corner coordinate at rest (``t_h``), then from rest there, from
+    ``max(t_c, t_h)`` on. Of a few ``delta`` (0 to 8 cm) the one with the largest box."""
+    lead = 1 - h
+    out = 1.0 if corner[lead] > stance[lead] else -1.0
+    line = corner[lead] - float(pos[lead])  # displacement of the lead axis to the corner's line
+    c_lead, c_h = corner[lead] - float(stance[lead]), corner[h] - float(stance[h])
+    far = box[2 * lead + 1] if out > 0.0 else box[2 * lead]  # the lead axis's reach
+    t_h = min_time(c_h + float(stance[h]) - float(pos[h]), v[h], 0.0, accel, cap)
+    best = None
+    for delta in (0.0, 0.01, 0.02, 0.04, 0.08):
+        near = c_lead + out * delta
+        if (far - near) * out < 0.0:
+            break
+        p = bang_bang(near + float(stance[lead]) - float(pos[lead]), v[lead], 0.0, 0.0, accel, cap)
+        t_c = p.time_to(line)
+        if t_c is None:
+            continue
+        t_s = max(t_c, t_h)
+        lo, hi = reach_interval(0.0, T - t_s, accel, cap) if t_s < T else (0.0, 0.0)
+        area = abs(far - near) * (hi - lo)
+        if best is None or area > best[0]:
+            best = (area, near, lo, hi)
+    out_box = list(box)
+    if best is None:  # nothing beyond the line is reachable: the corner itself
+        out_box[2 * lead], out_box[2 * lead + 1] = c_lead, c_lead
+        out_box[2 * h], out_box[2 * h + 1] = c_h, c_h
+        return out_box
+    _, near, lo, hi = best
+    if out > 0.0:
+        out_box[2 * lead] = max(out_box[2 * lead], near)
+    else:
+        out_box[2 * lead + 1] = min(out_box[2 * lead + 1], near)
+    out_box[2 * h], out_box[2 * h + 1] = c_h + lo, c_h + hi
+    return out_box
 
 
 def intersect_boxes(a: tuple[float, float, float, float], b: tuple[float, float, float, float],
