@@ -254,7 +254,7 @@ class ISMPC(StepTimingSearch):
             acc_box = accel_reach_box(foot, self.state.feet_vel[s.swing_foot], stance, clock[0], clock[1],
                                       pr.swing_max_accel, SPEED_CAP_FACTOR * pr.swing_max_speed / math.sqrt(2.0),
                                       pr.min_region_size, corners[0] if len(corners) == 1 else None,
-                                      pr.foot_length, pr.foot_width)
+                                      pr.foot_length, pr.foot_width, None if region is None else region.bounds)
             box = intersect_boxes(box, acc_box, pr.min_region_size)
         return box
 

@@ -435,6 +435,9 @@ def gated_profiles(
         if T2 <= 1e-9:
             return math.inf, 0.0
         vmax = min(cap, 2.0 * abs(d2 - d1) / T2 + abs(v[h]))
+        # no swing outward first, to come back faster (a lateral excursion of up to 10 cm that the
+        # reach box cannot count on): up to the corner the held axis only accelerates towards it
+        vmax = max(min(vmax, 2.0 * sgn * d1 / t_c - sgn * v[h]), 0.0) if t_c > 0.0 else 0.0
         return golden_min(lambda vc: max(min_accel(d1, v[h], sgn * vc, t_c, cap),
                                          min_accel(d2 - d1, sgn * vc, 0.0, T2, cap)), 0.0, vmax, 20)[::-1]
 
@@ -616,6 +619,7 @@ def crossing_reach_box(
 def accel_reach_box(
     pos: np.ndarray, vel: np.ndarray, stance: np.ndarray, t_ss: float, T_ss: float, max_accel: float, cap: float,
     min_size: float, corner: tuple[float, float] | None = None, foot_length: float = 0.0, foot_width: float = 0.0,
+    region: tuple[float, float, float, float] | None = None,
 ) -> tuple[float, float, float, float]:
     """Displacements ``f^1 - f^0`` (support frame, yaw 0) [m] the bounded swing (acceleration
     under ``max_accel`` [m/s^2], speed under ``cap`` [m/s], per axis) can reach and stop at by
@@ -624,7 +628,9 @@ def accel_reach_box(
     ``A T^2 / 4 - v^2 / (4 A)`` below the cap), ``T`` the horizontal time left. Past a ``corner``
     of the inflated stance sole (a crossing step), the held axis (:func:`held_axis`) is reached
     from the corner's coordinate, at rest there, in the time left once the lead axis can have
-    passed the corner's line. Each side at least ``min_size``."""
+    passed the corner's line (of the inner boxes :func:`_crossing_accel_box` offers, the one that
+    covers most of ``region``, a sub-region's bounds in the same frame). Each side at least
+    ``min_size``."""
     T = max(T_ss - max(t_ss, H_START * T_ss), 0.0)
     v = (float(vel[0]), float(vel[1]))
     rel = (float(pos[0] - stance[0]), float(pos[1] - stance[1]))
@@ -634,7 +640,7 @@ def accel_reach_box(
         target_inside = (float(stance[0]), float(stance[1]))
         h = held_axis(pos, target_inside, stance, corner, foot_length, foot_width)
         if h is not None:
-            box = _crossing_accel_box(box, h, pos, v, stance, corner, T, max_accel, cap)
+            box = _crossing_accel_box(box, h, pos, v, stance, corner, T, max_accel, cap, region)
     for a in (0, 1):
         if box[2 * a + 1] - box[2 * a] < min_size:
             m = 0.5 * (box[2 * a] + box[2 * a + 1])
@@ -643,12 +649,14 @@ def accel_reach_box(
 
 
 def _crossing_accel_box(box: list[float], h: int, pos: np.ndarray, v: tuple[float, float], stance: np.ndarray,
-                        corner: tuple[float, float], T: float, accel: float, cap: float) -> list[float]:
+                        corner: tuple[float, float], T: float, accel: float, cap: float,
+                        region: tuple[float, float, float, float] | None = None) -> list[float]:
     """:func:`accel_reach_box` past a corner, a box of targets every one of which the gated swing
     reaches (an inner bound of the non-rectangular set): the lead axis at least ``delta`` beyond
     the corner's line, for which its fastest profile to the nearest such target passes the line at
     ``t_c``; the held axis to its corner coordinate at rest (``t_h``), then from rest there, from
-    ``max(t_c, t_h)`` on. Of a few ``delta`` (0 to 8 cm) the one with the largest box."""
+    ``max(t_c, t_h)`` on (:func:`_held_reach`). Of a few ``delta`` (0 to 8 cm) the one whose box covers most of
+    ``region`` (without one: the largest box)."""
     lead = 1 - h
     out = 1.0 if corner[lead] > stance[lead] else -1.0
     line = corner[lead] - float(pos[lead])  # displacement of the lead axis to the corner's line
@@ -664,9 +672,13 @@ def _crossing_accel_box(box: list[float], h: int, pos: np.ndarray, v: tuple[floa
         t_c = p.time_to(line)
         if t_c is None:
             continue
-        t_s = max(t_c, t_h)
-        lo, hi = reach_interval(0.0, T - t_s, accel, cap) if t_s < T else (0.0, 0.0)
-        area = abs(far - near) * (hi - lo)
+        lo, hi = _held_reach(c_h + float(stance[h]) - float(pos[h]), v[h], t_c, t_h, T, accel, cap)
+        lead_iv = (near, far) if out > 0.0 else (far, near)
+        held_iv = (c_h + lo, c_h + hi)
+        if region is not None:  # the part of the region the box covers
+            lead_iv = (max(lead_iv[0], region[2 * lead]), min(lead_iv[1], region[2 * lead + 1]))
+            held_iv = (max(held_iv[0], region[2 * h]), min(held_iv[1], region[2 * h + 1]))
+        area = max(lead_iv[1] - lead_iv[0], 0.0) * max(held_iv[1] - held_iv[0], 0.0)
         if best is None or area > best[0]:
             best = (area, near, lo, hi)
     out_box = list(box)
@@ -681,6 +693,34 @@ def _crossing_accel_box(box: list[float], h: int, pos: np.ndarray, v: tuple[floa
         out_box[2 * lead + 1] = min(out_box[2 * lead + 1], near)
     out_box[2 * h], out_box[2 * h + 1] = c_h + lo, c_h + hi
     return out_box
+
+
+def _held_reach(d1: float, v: float, t_c: float, t_h: float, T: float, accel: float, cap: float,
+                ) -> tuple[float, float]:
+    """Displacements [m] from its corner coordinate (``d1`` [m] away, velocity ``v`` [m/s]) that
+    the held axis reaches at rest by ``T`` [s], crossing the corner's line at ``t_c`` at the
+    fastest speed ``vc`` it can have there (monotone towards it: bisection on :func:`min_accel`),
+    or, if it cannot be there by ``t_c``, from rest at ``t_h``: the interval from the ``vc = 0``
+    one's near end to the ``vc`` one's far end (the ends move continuously with ``vc``)."""
+    if t_h >= t_c or t_c <= 0.0:
+        t_s = max(t_c, t_h)
+        return reach_interval(0.0, T - t_s, accel, cap) if t_s < T else (0.0, 0.0)
+    s = 1.0 if d1 >= 0.0 else -1.0
+    T2 = T - t_c
+    if T2 <= 0.0:
+        return 0.0, 0.0
+    lo_vc, hi_vc = 0.0, max(min(cap, 2.0 * s * d1 / t_c - s * v, accel * T2), 0.0)
+    if min_accel(d1, v, s * hi_vc, t_c, cap) > accel:
+        for _ in range(30):
+            mid = 0.5 * (lo_vc + hi_vc)
+            if min_accel(d1, v, s * mid, t_c, cap) <= accel:
+                lo_vc = mid
+            else:
+                hi_vc = mid
+        hi_vc = lo_vc
+    near = reach_interval(0.0, T2, accel, cap)
+    far = reach_interval(s * hi_vc, T2, accel, cap)
+    return (near[0], far[1]) if s > 0.0 else (far[0], near[1])
 
 
 def intersect_boxes(a: tuple[float, float, float, float], b: tuple[float, float, float, float],
