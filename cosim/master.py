@@ -166,6 +166,17 @@ def obstacle_inputs(obstacles: Sequence[ObstacleSpec], n_inputs: int) -> dict[st
 #: collide the robot with itself: a real HRP-4's legs would collide, so it is an option to compare
 #: with (README: Results), never the default.
 DART_CROSSING_SWING = "tangent"
+#: the swing acceleration limit [m/s^2] the DART HRP-4 is driven with unless a scenario's [params]
+#: set ``swing_max_accel`` (the library's 0 = the paper's quintic, unlimited): the swing leg's
+#: acceleration shifts the stance CoP by about 9 mm per m/s^2 (issue #17), and the tangent route's
+#: quintics to rest at the corner peaked at 24 / 38 m/s^2 on the 0.87x crossing step. Measured on
+#: push_recovery nonconvex (tools/fidelity_probe.py, torque plant; fallback samples, per-single-
+#: support dcm_err max): 0.87x without a limit falls (5.69 s, 118, 237 mm); A = 10 / 12 / 14 / 16
+#: / 20 m/s^2: completes (85, 17 mm) / completes (14, 21 mm) / completes (5, 20 mm) / completes
+#: (0, 27 mm) / falls (6.29 s); 0.80x: 0 fallback samples from A = 12 on (A = 10: 2), max 9-15 mm
+#: (31.6 mm without). 16 is the smallest limit with every QP optimal at 0.87x (the reach model cuts
+#: the crossing footstep less than at 10-14); the ideal LIP with it keeps 0.87x (cosim.lip_run).
+DART_SWING_MAX_ACCEL = 16.0
 
 
 def references(out: dict[str, float], eta: float = 0.0) -> TaskReferences:
@@ -212,6 +223,8 @@ def run_cosim(
     sc = scenario.with_mode(mode)
     if plant_factory is None and "crossing_swing" not in sc.params:  # the route the DART plant follows
         sc = sc.with_settings(params={"crossing_swing": DART_CROSSING_SWING})  # (another plant: the library's)
+    if plant_factory is None and "swing_max_accel" not in sc.params:  # the swing the DART plant can absorb
+        sc = sc.with_settings(params={"swing_max_accel": DART_SWING_MAX_ACCEL})
     make_plant = plant_factory if plant_factory is not None else HRP4Plant
     fmu_file = ensure_fmu(fmu_path)
     wall0 = time.perf_counter()
