@@ -224,3 +224,35 @@ def test_without_a_limit_the_swing_is_the_quintic_bit_for_bit():
                                     plan1, CAP, "tangent", 0.0)
             assert (pos0 == pos1).all() and (vel0 == vel1).all()
     assert ISMPCParams().swing_max_accel == 0.0
+
+
+def test_closed_loop_lip_0_87_push_every_swing_under_the_limit_and_on_its_footstep():
+    """The MPC never asks for a footstep the limited swing cannot reach in time: push_recovery at
+    0.87x on the ideal LIP, non-convex, with DART's swing (tangent route, 16 m/s^2): it recovers
+    with a crossing step, every QP optimal; every sample's swing reference stays under the limit
+    (the touch-down sample included: the foot arrives at rest), and every swing ends on the
+    footstep the MPC planned for it at its last sample."""
+    from cosim.lip_run import run_scenario_lip
+    from cosim.master import DART_CROSSING_SWING, DART_SWING_MAX_ACCEL
+    from cosim.scenario import load_scenario
+
+    A = DART_SWING_MAX_ACCEL
+    r = run_scenario_lip(load_scenario("push_recovery").with_pushes_scaled(0.87), "nonconvex",
+                         {"swing_max_accel": A, "crossing_swing": DART_CROSSING_SWING})
+    assert r.recovered and r.crossing and r.infeasible_samples == 0
+    outs = r.run.outputs
+    ref = {"left": lambda o: (o.lfoot_pos_ref, o.lfoot_vel_ref), "right": lambda o: (o.rfoot_pos_ref, o.rfoot_vel_ref)}
+    checked = landed = 0
+    for prev, o in zip(outs[:-1], outs[1:]):
+        for foot in ("left", "right"):
+            (p0, v0), (p1, v1) = ref[foot](prev), ref[foot](o)
+            acc = np.abs(np.asarray(v1[:2]) - np.asarray(v0[:2])) / DT
+            assert acc.max() <= _tol(A), (o.time, foot, acc)
+            checked += 1
+        if prev.phase == "single" and o.phase != "single" and len(prev.footsteps):
+            swing = "right" if prev.support_foot == "left" else "left"
+            p, v = ref[swing](o)
+            assert np.allclose(np.asarray(p[:2]), prev.footsteps[0], atol=1e-6), (o.time, p, prev.footsteps[0])
+            assert np.abs(np.asarray(v[:2])).max() <= 1e-9
+            landed += 1
+    assert checked > 1000 and landed >= 8
