@@ -230,16 +230,15 @@ def test_reduced_push_torque_plant_standard_hits_infeasibility_or_falls(fmu):
 
 # Issue #17 (plant fidelity): the ideal LIP recovers the paper's push with the crossing regions up to
 # about 0.9x of it. The goal: the DART HRP-4 does too at 0.87x, every QP optimal, a crossing step,
-# while the standard scheme needs the fallback QPs. Measured (README: Results): with the CoM jerk
-# feed-forward, the whole sole, the feet at the soles' centres and the softer torso it does, but only
-# with the direct crossing swing, which sweeps the swing sole over the stance sole's footprint (DART
-# does not collide the robot with itself; a real HRP-4 could not). With the default route, which
-# keeps the soles apart, the swing lags 8-11 cm and the non-convex scheme falls (6.2 s): not reproduced.
+# while the standard scheme needs the fallback QPs. With the default route, which keeps the soles
+# apart, it fell (5.69 s): the tangent route's quintics to rest at the stance sole's corner peaked at
+# 24 / 38 m/s^2, and the swing leg's acceleration pinned the stance CoP at the sole's edges. With the
+# swing time-scaled under cosim.master.DART_SWING_MAX_ACCEL (16 m/s^2; the corner passed at speed,
+# the reach box following the limit) it recovers (measured: every QP optimal, per-single-support
+# dcm_err max 27 mm).
 FIDELITY_SCALE = 0.87
 
 
-@pytest.mark.xfail(strict=True, reason="issue #17: with a crossing swing that keeps the soles apart (the default "
-                   "'around') the DART HRP-4 falls at 0.87x; only the non-physical 'direct' route recovers it")
 def test_push_of_087_torque_plant_nonconvex_recovers_with_every_qp_optimal(fmu):
     s = _summary(fmu, "push_recovery", "nonconvex", FIDELITY_SCALE, "torque")
     assert s["completed"] and not s["fell"] and s["qp_infeasible_count"] == 0
