@@ -222,14 +222,15 @@ def mpc_view(run: CosimRun, k: int, mpc: ISMPC | None = None) -> Iteration:
     if mpc is None:
         mpc = ISMPC(run.params, run.plan, mode=run.mode)
     c = run.log.columns
-    shift, adapted, feet = 0.0, -1, None
+    shift, adapted, feet, feet_vel = 0.0, -1, None, None
     if k > 0 and run.params.timing_adaptation:  # the plan's clock as the FMU had it (its swing clock
         shift = float(clock_shifts(run)[k])  # is not logged: the reach cut uses the plan's)
         if c["timing_adapted"][k - 1] == 1:
             adapted = int(c["step_index"][k - 1]) - 1
     if k > 0:  # the generator's feet references at t_k are its outputs of the previous sample
         feet = {side: [c[f"{f}foot_ref_{a}"][k - 1] for a in "xyz"] for f, side in (("l", "left"), ("r", "right"))}
-    mpc.replay_at(k, landed_vector(run, k), feet, clock_shift=shift, adapted_step=adapted)
+        feet_vel = {side: [c[f"{f}foot_ref_v{a}"][k - 1] for a in "xyz"] for f, side in (("l", "left"), ("r", "right"))}
+    mpc.replay_at(k, landed_vector(run, k), feet, clock_shift=shift, adapted_step=adapted, feet_vel=feet_vel)
     com = [c["com_x"][k], c["com_y"][k], c["com_z"][k]]
     vel = [c["com_vx"][k], c["com_vy"][k], 0.0]
     if run.extra.get("zmp_feedback", "reference") == "reference" and k > 0:

@@ -133,14 +133,17 @@ class ISMPC(StepTimingSearch):
         feet_pos: Mapping[str, Sequence[float]] | None = None,
         clock_shift: float = 0.0,
         adapted_step: int = -1,
+        feet_vel: Mapping[str, Sequence[float]] | None = None,
     ) -> None:
         """Put the controller at sample ``k`` as a logged run had it, so that :meth:`prepare`
         rebuilds that sample's iteration (decomposition, F^k, selection) from the logged
         measurements: the footstep vectors ``landed`` (2, n_p) [m] (candidates, the landed ones
         replaced), the feet references ``{"left": (3,), "right": (3,)}`` at ``t_k`` [m] (None:
         the initial feet), the plan clock's lead ``clock_shift`` [s] and the step last shortened by
-        the timing adaptation (0-based; -1: none). Everything else starts afresh (no warm start,
-        no swing memory): a replay of the selection, not of the QP's iterates."""
+        the timing adaptation (0-based; -1: none), and the feet velocity references at ``t_k``
+        [m/s] (None: at rest; the reach box of a limited swing, ``swing_max_accel``, depends on
+        them). Everything else starts afresh (no warm start, no swing memory): a replay of the
+        selection, not of the QP's iterates."""
         st = self.initial_state()
         landed = np.asarray(landed, dtype=float)
         if landed.shape != st.landed.shape:
@@ -150,6 +153,8 @@ class ISMPC(StepTimingSearch):
         st.adapted_step = st.timing_step = int(adapted_step)
         for foot, pos in (feet_pos or {}).items():
             st.feet_pos[foot] = np.array(pos, dtype=float)
+        for foot, vel in (feet_vel or {}).items():
+            st.feet_vel[foot] = np.array(vel, dtype=float)
         self.state = st
 
     # -- helpers -----------------------------------------------------------

@@ -289,14 +289,21 @@ def test_reduced_pushes_mixed_nonconvex_completes_without_touching_the_obstacle(
     assert "K1b" in [f["region_kind"] for f in s["footsteps"]]
 
 
-def test_reduced_pushes_mixed_standard_steps_on_the_obstacle_and_falls_or_needs_the_fallback(fmu):
-    """Since the plant follows the LIP more closely (issue #17: the whole sole, the feet at the soles'
-    centres, the CoM jerk feed-forward) the standard scheme no longer falls here: it steps on the
-    obstacle and survives the pushes on the fallback QPs (measured: 300 infeasible samples)."""
+def test_reduced_pushes_mixed_standard_steps_on_the_obstacle_and_survives_the_pushes_as_on_the_lip(fmu):
+    """The standard scheme steps on the obstacle (the paper's point). The pushes at this scale need
+    no fallback QP even on the ideal LIP (cosim.lip_run, with DART's swing or without: 0 infeasible
+    samples): since the plant follows the LIP closely enough (issue #17: the whole sole, the feet at
+    the soles' centres, the CoM jerk feed-forward, the swing under swing_max_accel) DART does not need
+    one either, nor falls (before the swing limit: 300 fallback samples, the plant's drift)."""
+    from cosim.lip_run import run_scenario_lip
+    from cosim.master import DART_CROSSING_SWING, DART_SWING_MAX_ACCEL
+
     s = _summary(fmu, "mixed", "standard", MIXED_MECHANISM_SCALE, "torque")
     assert s["obstacle_contacts"] > 0
-    assert (s["fell"] and s["fall_time"] > 6.0) or (  # after the pushes (they start in the 6th step)
-        s["qp_infeasible_count"] > 0 and s["first_infeasible_time"] > 6.0)
+    lip = run_scenario_lip(load_scenario("mixed").with_pushes_scaled(MIXED_MECHANISM_SCALE), "standard",
+                           {"crossing_swing": DART_CROSSING_SWING, "swing_max_accel": DART_SWING_MAX_ACCEL})
+    assert lip.infeasible_samples == 0 and lip.standing
+    assert not s["fell"] and s["qp_infeasible_count"] == 0
 
 
 def test_mixed_nonconvex_avoids_the_obstacle_before_the_pushes(fmu):
