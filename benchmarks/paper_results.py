@@ -28,7 +28,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from cosim.lip_run import run_scenario_lip  # noqa: E402
-from cosim.master import run_cosim  # noqa: E402
+from cosim.master import DART_CROSSING_SWING, DART_SWING_MAX_ACCEL, run_cosim  # noqa: E402
 from cosim.scenario import Scenario, load_scenario  # noqa: E402
 from cosim.summary import summarize  # noqa: E402
 
@@ -36,6 +36,8 @@ SCALES = [0.5, 0.6, 0.7, 0.75, 0.78, 0.8, 0.85, 0.9, 1.0]
 #: the plant-fidelity scan (issue #17): the README's scales and the claim's 0.87, 0.95
 FIDELITY_SCALES = [0.5, 0.6, 0.7, 0.75, 0.78, 0.8, 0.85, 0.87, 0.9, 0.95, 1.0]
 TIMING_SCALES = [0.8, 0.85, 0.9, 0.95, 1.0, 1.1, 1.2, 1.25, 1.3]
+#: the swing settings the co-simulation gives the DART plant (cosim.master), for LIP rows alike
+DART_SWING = {"crossing_swing": DART_CROSSING_SWING, "swing_max_accel": DART_SWING_MAX_ACCEL}
 #: the compare variants: (label, mode, [params])
 MODES = [("standard", "standard", {}), ("standard+timing", "standard", {"timing_adaptation": True}),
          ("nonconvex", "nonconvex", {}), ("nonconvex+timing", "nonconvex", {"timing_adaptation": True})]
@@ -101,6 +103,9 @@ def fidelity_tables(no_dart: bool, jobs: int) -> None:
     for label, mode, params in MODES:
         cells = [lip_cell("push_recovery", mode, x, params) for x in FIDELITY_SCALES]
         print(f"| LIP push_recovery: {label} | " + " | ".join(cells) + " |", flush=True)
+    for label, mode, params in MODES:  # the LIP with the swing DART is driven with (its reach model cuts too)
+        cells = [lip_cell("push_recovery", mode, x, {**DART_SWING, **params}) for x in FIDELITY_SCALES]
+        print(f"| LIP push_recovery, DART's swing: {label} | " + " | ".join(cells) + " |", flush=True)
     if no_dart:
         return
     with ProcessPoolExecutor(max(1, jobs)) as ex:

@@ -232,25 +232,28 @@ class ISMPC(StepTimingSearch):
         return t_plan - s.t_ss_start, s.T_ss
 
     def _reach(
-        self, n: int, stance: np.ndarray, clock: tuple[float, float], region: ConvexRegion | None = None
+        self, n: int, stance: np.ndarray, clock: tuple[float, float], region: ConvexRegion | None = None,
+        shortened: bool = True,
     ) -> tuple[float, float, float, float]:
         """The swing-reach box (:func:`ismpc_core.swing.reach_box`) for the swing clock ``clock``;
-        with ``region``, of a shortened step: through the stance sole's corner if the tangent
-        route must pass it to get there (:func:`ismpc_core.swing.crossing_reach_box`, through the
-        corners of :func:`ismpc_core.swing.crossing_route`)."""
+        with ``region``, of a ``shortened`` step (the running one, or one the timing search
+        considers): through the stance sole's corner if the tangent route must pass it to get
+        there (:func:`ismpc_core.swing.crossing_reach_box`, through the corners of
+        :func:`ismpc_core.swing.crossing_route`). With ``swing_max_accel``, cut to what the limited
+        swing reaches (:func:`ismpc_core.swing.accel_reach_box`; with ``region``, past the corner
+        its route passes)."""
         pr, s = self.params, self.plan.steps[n]
         foot = self.state.feet_pos[s.swing_foot]
         box = None
         corners: tuple[tuple[float, float], ...] = ()
-        adapted = self.state.adapted_step == n
         if region is not None:
             x0, x1, y0, y1 = region.bounds
             centre = (stance[0] + 0.5 * (x0 + x1), stance[1] + 0.5 * (y0 + y1))
             side = 1.0 if s.swing_foot == "left" else -1.0
-            route = adapted_route(pr.crossing_swing) if adapted else pr.crossing_swing
-            if route != "direct" and (adapted or pr.swing_max_accel > 0.0):
+            route = adapted_route(pr.crossing_swing) if shortened else pr.crossing_swing
+            if route != "direct":
                 corners = crossing_route(foot, centre, stance, side, pr.foot_length, pr.foot_width)
-            if corners and adapted and route == "tangent":  # the route must pass the stance sole's corners
+            if corners and shortened and route == "tangent":  # the route must pass the stance sole's corners
                 box = crossing_reach_box(foot, stance, corners[-1], clock[0], clock[1], pr.swing_max_speed,
                                          pr.min_region_size, corners[:-1])
         if box is None:
@@ -270,8 +273,9 @@ class ISMPC(StepTimingSearch):
         crossing regions are reached along its route (:meth:`_reach`)."""
         pr = self.params
         clock = self._swing_clock(n, t_k)
-        if self.state.adapted_step == n or pr.swing_max_accel > 0.0:  # per region: routes through corners
-            boxes = [self._reach(n, stance, clock, r) for r in regions]
+        adapted = self.state.adapted_step == n
+        if adapted or pr.swing_max_accel > 0.0:  # per region: routes through corners
+            boxes = [self._reach(n, stance, clock, r, adapted) for r in regions]
         else:
             boxes = [self._reach(n, stance, clock)] * len(regions)
         if all(x0 <= b[0] and b[1] <= x1 and y0 <= b[2] and b[3] <= y1
