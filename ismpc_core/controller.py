@@ -46,7 +46,8 @@ from .plan import FootstepPlan, other_foot
 from .qp import AxisQPBuilder, QPSolution, solve_qp
 from .regions import ConvexRegion
 from .selection import select_region
-from .swing import SwingPlan, crossing_reach_box, crossing_route, reach_box, swing_step
+from .swing import (SPEED_CAP_FACTOR, SwingPlan, accel_reach_box, crossing_reach_box, crossing_route, intersect_boxes, reach_box,
+                    swing_step)
 from .timing_search import StepTimingSearch, adapted_route
 from .iteration import ControllerState, Iteration, MPCOutput  # noqa: F401  (re-exported)
 
@@ -56,8 +57,6 @@ Mode = Literal["standard", "nonconvex"]
 #: fallback plan does not start exactly on the boundary of the grown F^k [m]
 SOLE_GROWTH_MARGIN = 1.0e-3
 
-#: the swing foot's horizontal speed is capped at this multiple of ``swing_max_speed``
-SPEED_CAP_FACTOR = 2.5
 
 
 class ISMPC(StepTimingSearch):
@@ -134,14 +133,17 @@ class ISMPC(StepTimingSearch):
         feet_pos: Mapping[str, Sequence[float]] | None = None,
         clock_shift: float = 0.0,
         adapted_step: int = -1,
+        feet_vel: Mapping[str, Sequence[float]] | None = None,
     ) -> None:
         """Put the controller at sample ``k`` as a logged run had it, so that :meth:`prepare`
         rebuilds that sample's iteration (decomposition, F^k, selection) from the logged
         measurements: the footstep vectors ``landed`` (2, n_p) [m] (candidates, the landed ones
         replaced), the feet references ``{"left": (3,), "right": (3,)}`` at ``t_k`` [m] (None:
         the initial feet), the plan clock's lead ``clock_shift`` [s] and the step last shortened by
-        the timing adaptation (0-based; -1: none). Everything else starts afresh (no warm start,
-        no swing memory): a replay of the selection, not of the QP's iterates."""
+        the timing adaptation (0-based; -1: none), and the feet velocity references at ``t_k``
+        [m/s] (None: at rest; the reach box of a limited swing, ``swing_max_accel``, depends on
+        them). Everything else starts afresh (no warm start, no swing memory): a replay of the
+        selection, not of the QP's iterates."""
         st = self.initial_state()
         landed = np.asarray(landed, dtype=float)
         if landed.shape != st.landed.shape:
@@ -151,6 +153,8 @@ class ISMPC(StepTimingSearch):
         st.adapted_step = st.timing_step = int(adapted_step)
         for foot, pos in (feet_pos or {}).items():
             st.feet_pos[foot] = np.array(pos, dtype=float)
+        for foot, vel in (feet_vel or {}).items():
+            st.feet_vel[foot] = np.array(vel, dtype=float)
         self.state = st
 
     # -- helpers -----------------------------------------------------------
@@ -228,23 +232,39 @@ class ISMPC(StepTimingSearch):
         return t_plan - s.t_ss_start, s.T_ss
 
     def _reach(
-        self, n: int, stance: np.ndarray, clock: tuple[float, float], region: ConvexRegion | None = None
+        self, n: int, stance: np.ndarray, clock: tuple[float, float], region: ConvexRegion | None = None,
+        shortened: bool = True,
     ) -> tuple[float, float, float, float]:
         """The swing-reach box (:func:`ismpc_core.swing.reach_box`) for the swing clock ``clock``;
-        with ``region``, of a shortened step: through the stance sole's corner if the tangent
-        route must pass it to get there (:func:`ismpc_core.swing.crossing_reach_box`, through the
-        corners of :func:`ismpc_core.swing.crossing_route`)."""
+        with ``region``, of a ``shortened`` step (the running one, or one the timing search
+        considers): through the stance sole's corner if the tangent route must pass it to get
+        there (:func:`ismpc_core.swing.crossing_reach_box`, through the corners of
+        :func:`ismpc_core.swing.crossing_route`). With ``swing_max_accel``, cut to what the limited
+        swing reaches (:func:`ismpc_core.swing.accel_reach_box`; with ``region``, past the corner
+        its route passes)."""
         pr, s = self.params, self.plan.steps[n]
         foot = self.state.feet_pos[s.swing_foot]
-        if region is not None and adapted_route(pr.crossing_swing) == "tangent":
+        box = None
+        corners: tuple[tuple[float, float], ...] = ()
+        if region is not None:
             x0, x1, y0, y1 = region.bounds
             centre = (stance[0] + 0.5 * (x0 + x1), stance[1] + 0.5 * (y0 + y1))
             side = 1.0 if s.swing_foot == "left" else -1.0
-            corners = crossing_route(foot, centre, stance, side, pr.foot_length, pr.foot_width)
-            if corners:  # the route must pass the stance sole's corners
-                return crossing_reach_box(foot, stance, corners[-1], clock[0], clock[1], pr.swing_max_speed,
-                                          pr.min_region_size, corners[:-1])
-        return reach_box(foot, stance, clock[0], clock[1], pr.swing_max_speed, pr.min_region_size)
+            route = adapted_route(pr.crossing_swing) if shortened else pr.crossing_swing
+            if route != "direct":
+                corners = crossing_route(foot, centre, stance, side, pr.foot_length, pr.foot_width)
+            if corners and shortened and route == "tangent":  # the route must pass the stance sole's corners
+                box = crossing_reach_box(foot, stance, corners[-1], clock[0], clock[1], pr.swing_max_speed,
+                                         pr.min_region_size, corners[:-1])
+        if box is None:
+            box = reach_box(foot, stance, clock[0], clock[1], pr.swing_max_speed, pr.min_region_size)
+        if pr.swing_max_accel > 0.0:  # what the bounded swing reaches from its position and velocity
+            acc_box = accel_reach_box(foot, self.state.feet_vel[s.swing_foot], stance, clock[0], clock[1],
+                                      pr.swing_max_accel, SPEED_CAP_FACTOR * pr.swing_max_speed / math.sqrt(2.0),
+                                      pr.min_region_size, corners[0] if len(corners) == 1 else None,
+                                      pr.foot_length, pr.foot_width, None if region is None else region.bounds)
+            box = intersect_boxes(box, acc_box, pr.min_region_size)
+        return box
 
     def _reachable(self, regions: list[ConvexRegion], n: int, t_k: float, stance: np.ndarray) -> list[ConvexRegion]:
         """Sub-regions cut to what the swing foot can still reach before touch-down (see
@@ -253,8 +273,9 @@ class ISMPC(StepTimingSearch):
         crossing regions are reached along its route (:meth:`_reach`)."""
         pr = self.params
         clock = self._swing_clock(n, t_k)
-        if self.state.adapted_step == n:
-            boxes = [self._reach(n, stance, clock, r) for r in regions]
+        adapted = self.state.adapted_step == n
+        if adapted or pr.swing_max_accel > 0.0:  # per region: routes through corners
+            boxes = [self._reach(n, stance, clock, r, adapted) for r in regions]
         else:
             boxes = [self._reach(n, stance, clock)] * len(regions)
         if all(x0 <= b[0] and b[1] <= x1 and y0 <= b[2] and b[3] <= y1
@@ -566,7 +587,7 @@ class ISMPC(StepTimingSearch):
             st.feet_pos[foot], st.feet_vel[foot], steps_xy[0], stance, side,
             elapsed, duration, pr.sampling_time, pr.step_height,
             pr.foot_length, pr.foot_width, st.swing, SPEED_CAP_FACTOR * pr.swing_max_speed,
-            route,
+            route, pr.swing_max_accel,
         )
         st.feet_pos[foot], st.feet_vel[foot] = p, v
         st.feet_vel[other_foot(foot)] = np.zeros(3)

@@ -31,7 +31,15 @@ crossing step, back around the heel or toe through one or two corners); once the
 line clears the sole, at the target. Both axes move from the start, so the route
 is about as short as the direct one; it is what a shortened crossing step uses
 (:mod:`ismpc_core.timing`), and what the DART plant is driven with. Distances are in the stance foot's
-frame (yaw 0), ``side`` = +1 if the swing foot is the left one.
+frame (yaw 0), ``side`` = +1 if the swing foot is the left one. The crossing geometry is in
+:mod:`ismpc_core.swing_route` (re-exported here).
+
+With ``swing_max_accel`` > 0 (issue #17: the swing leg's acceleration shifts the stance CoP,
+which the LIP does not see) the horizontal motion is time-scaled instead, each axis bang-coast-bang
+under the limit (:mod:`ismpc_core.swing_profile`, :func:`bounded_step`): a crossing step passes
+the inflated corner at speed (:func:`gated_profiles`); a straight swing whose quintic fits under
+the limit keeps the quintic. The MPC's reach box (:func:`accel_reach_box`) and the timing's
+shortest step (:func:`route_time`) follow the same limit.
 """
 
 from __future__ import annotations
@@ -41,15 +49,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .swing_profile import Profile, bang_bang, golden_min, min_accel, min_time, reach_interval
+from .swing_route import (CORNER_TIME_FLOOR, CROSSING_CLEARANCE, crossing_corner, crossing_route,  # noqa: F401
+                          held_axis, keep_soles_apart, needs_crossing, sweeps_stance_sole, tangent_aim)
+
 #: fraction of the remaining horizontal window given to the x motion of a crossing step
 CROSSING_X_FRACTION = 0.6
-#: gap kept between the two soles by the tangent crossing route [m]
-CROSSING_CLEARANCE = 0.02
-#: the tangent route gives the leg to the corner at least this share of the time left: a quintic
-#: re-planned over a vanishing horizon near the corner overshoots it (measured: up to 1000 m/s^2
-#: and paths 0.28 m longer than the detour without the floor; with it, never longer than the
-#: detour and at most 2/3 of its peak acceleration)
-CORNER_TIME_FLOOR = 0.5
+#: the swing foot's horizontal speed is capped at this multiple of ``swing_max_speed`` (the norm;
+#: the bounded time scaling caps each axis at it over sqrt(2))
+SPEED_CAP_FACTOR = 2.5
 LIFT = 0.35  # rise / descent fraction of the single support
 H_START, H_END = 0.15, 0.85  # horizontal motion window (fractions of the single support)
 
@@ -68,6 +76,27 @@ def quintic_to_rest(p: float, v: float, a: float, p_T: float, T: float, dt: floa
         v + a * t + 3.0 * c3 * t**2 + 4.0 * c4 * t**3 + 5.0 * c5 * t**4,
         a + 6.0 * c3 * t + 12.0 * c4 * t**2 + 20.0 * c5 * t**3,
     )
+
+
+def quintic_peak(p: float, v: float, a: float, p_T: float, T: float) -> float:
+    """Largest |acceleration| [m/s^2] of the quintic (p, v, a) -> (p_T, 0, 0) in ``T`` [s] (at an
+    end or where its jerk vanishes); ``inf`` for ``T`` within rounding of 0 and a state off the target."""
+    if T <= 1e-9:
+        return 0.0 if p == p_T and v == 0.0 else math.inf
+    d = p_T - p
+    c3 = (20.0 * d - 12.0 * v * T - 3.0 * a * T**2) / (2.0 * T**3)
+    c4 = (-30.0 * d + 16.0 * v * T + 3.0 * a * T**2) / (2.0 * T**4)
+    c5 = (12.0 * d - 6.0 * v * T - a * T**2) / (2.0 * T**5)
+    ts = [0.0, T]
+    qa, qb, qc = 60.0 * c5, 24.0 * c4, 6.0 * c3  # the jerk's coefficients
+    if abs(qa) > 1e-300:
+        disc = qb * qb - 4.0 * qa * qc
+        if disc >= 0.0:
+            r = math.sqrt(disc)
+            ts += [(-qb - r) / (2.0 * qa), (-qb + r) / (2.0 * qa)]
+    elif abs(qb) > 1e-300:
+        ts.append(-qc / qb)
+    return max(abs(a + 6.0 * c3 * t + 12.0 * c4 * t * t + 20.0 * c5 * t**3) for t in ts if 0.0 <= t <= T)
 
 
 def _smoothstep(u: float) -> tuple[float, float]:
@@ -90,144 +119,15 @@ def bump(s: float, height: float, T_ss: float) -> tuple[float, float]:
 
 @dataclass
 class SwingPlan:
-    """Per-swing memory: the phase at which a crossing's lateral motion may start, and the
-    horizontal acceleration of the reference [m/s^2] (zero while the speed cap holds it back)."""
+    """Per-swing memory: the phase at which a crossing's lateral motion may start, the
+    horizontal acceleration of the reference [m/s^2] (zero while the speed cap holds it back)
+    and whether the bounded time scaling has taken over."""
 
     y_start_phase: float | None = None  # None: not a crossing step
     acc: np.ndarray = field(default_factory=lambda: np.zeros(2))
-
-
-def needs_crossing(
-    start: np.ndarray, target: np.ndarray, stance: np.ndarray, side: float, foot_length: float, foot_width: float
-) -> bool:
-    """True if going straight would sweep the swing sole over the stance sole."""
-    lateral_target = (target[1] - stance[1]) * side
-    lateral_start = (start[1] - stance[1]) * side
-    inside_band = lateral_target < foot_width
-    passes_x = abs(target[0] - stance[0]) >= foot_length or np.sign(target[0] - stance[0]) != np.sign(
-        start[0] - stance[0]
-    )
-    return bool(inside_band and lateral_start >= lateral_target and passes_x)
-
-
-def sweeps_stance_sole(
-    pos: np.ndarray, target: np.ndarray, stance: np.ndarray, foot_length: float, foot_width: float
-) -> bool:
-    """True if the swing sole, moved straight from ``pos`` to ``target``, would overlap the stance
-    sole on the way: the segment of the sole centres crosses the open box ``|dx| < foot_length,
-    |dy| < foot_width`` around the stance centre (two equal soles, yaw 0; Liang-Barsky clip)."""
-    p = (float(pos[0] - stance[0]), float(pos[1] - stance[1]))
-    d = (float(target[0] - pos[0]), float(target[1] - pos[1]))
-    hx, hy = foot_length - 1e-9, foot_width - 1e-9
-    tx, ty = p[0] + d[0], p[1] + d[1]
-    if abs(tx) < hx and abs(ty) < hy:  # the target overlaps a little (a footstep at K2/K3's edge):
-        hx, hy = abs(tx), abs(ty)  # that much overlap, on either axis, is the footstep's, not the route's
-    t0, t1 = 0.0, 1.0
-    for a, half in ((0, hx), (1, hy)):
-        if d[a] == 0.0:
-            if abs(p[a]) >= half:
-                return False
-            continue
-        ta, tb = (-half - p[a]) / d[a], (half - p[a]) / d[a]
-        t0, t1 = max(t0, min(ta, tb)), min(t1, max(ta, tb))
-        if t0 >= t1:
-            return False
-    return True
-
-
-def crossing_corner(
-    target: np.ndarray, stance: np.ndarray, side: float, foot_length: float, foot_width: float
-) -> tuple[float, float]:
-    """The corner of the stance sole, inflated by the swing sole and ``CROSSING_CLEARANCE``, that
-    a crossing step passes: toe for a target in front, heel behind, on the swing foot's side [m]."""
-    fwd = 1.0 if target[0] >= stance[0] else -1.0
-    return (float(stance[0] + fwd * (foot_length + CROSSING_CLEARANCE)),
-            float(stance[1] + side * (foot_width + CROSSING_CLEARANCE)))
-
-
-def _inflated_corners(stance: np.ndarray, foot_length: float, foot_width: float) -> list[tuple[float, float]]:
-    """The four corners of the stance sole inflated by the swing sole and ``CROSSING_CLEARANCE`` [m]."""
-    ex, ey = foot_length + CROSSING_CLEARANCE, foot_width + CROSSING_CLEARANCE
-    return [(float(stance[0] + sx * ex), float(stance[1] + sy * ey)) for sx in (1.0, -1.0) for sy in (1.0, -1.0)]
-
-
-def crossing_route(
-    pos: np.ndarray, target: np.ndarray, stance: np.ndarray, side: float, foot_length: float, foot_width: float,
-) -> tuple[tuple[float, float], ...]:
-    """The corners of the inflated stance sole that the tangent route passes on its way from
-    ``pos`` to ``target``, in order [m]: none while the straight line clears the stance sole, or
-    the target is at most ``CROSSING_CLEARANCE`` away;
-    else :func:`crossing_corner` if neither leg through it sweeps the sole (a crossing step from
-    the swing foot's own side); else the shortest route through one, then two adjacent, corners
-    whose legs all clear the sole. The last case is the step after a crossing step: the swing
-    foot starts on the far side of the stance sole (legs crossed) and must go back around its
-    heel or toe; aiming at the crossing corner there would cut across the stance sole."""
-    if not sweeps_stance_sole(pos, target, stance, foot_length, foot_width):
-        return ()
-    if math.hypot(float(target[0] - pos[0]), float(target[1] - pos[1])) <= CROSSING_CLEARANCE:
-        # a few mm to a target at the sole's edge: straight on, _keep_soles_apart keeps it out of the
-        # sole; a detour to a corner would be longer than the way
-        return ()
-    corner = crossing_corner(target, stance, side, foot_length, foot_width)
-
-    def clear(a, b) -> bool:
-        return not sweeps_stance_sole(np.asarray(a), np.asarray(b), stance, foot_length, foot_width)
-
-    if clear(pos, corner) and clear(corner, target):
-        return (corner,)
-    p, t = (float(pos[0]), float(pos[1])), (float(target[0]), float(target[1]))
-    corners = _inflated_corners(stance, foot_length, foot_width)
-    routes = [(c,) for c in corners if clear(p, c) and clear(c, t)]
-    if not routes:
-        # adjacent corners share one coordinate: the leg between them runs along the inflated sole's edge
-        routes = [(a, b) for a in corners for b in corners
-                  if a != b and (a[0] == b[0] or a[1] == b[1]) and clear(p, a) and clear(b, t)]
-    if not routes:
-        # the foot is already over the stance sole (its target moved out under it by a fraction of
-        # a mm, or it lifted off overlapping): route from where it leaves across an edge (the
-        # nearest that clears the way to the target; _keep_soles_apart moves it out), rather than
-        # detour to a corner and back
-        exits = []
-        for a, c in _sole_exits(p, t, stance, foot_length, foot_width):
-            q = [p[0], p[1]]
-            q[a] = c
-            exits.append((q[0], q[1]))
-        for q in exits:  # straight on where that clears the sole
-            if clear(q, t):
-                return ()
-        for q in exits:
-            routes = [(c,) for c in corners if clear(q, c) and clear(c, t)]
-            if routes:
-                p = q
-                break
-        else:
-            return (corner,)
-
-    def length(r) -> float:
-        pts = [p, *r, t]
-        return sum(math.hypot(b[0] - a[0], b[1] - a[1]) for a, b in zip(pts, pts[1:]))
-
-    return min(routes, key=length)
-
-
-def tangent_aim(
-    pos: np.ndarray, target: np.ndarray, stance: np.ndarray, side: float, foot_length: float, foot_width: float,
-    T: float,
-) -> tuple[tuple[float, float], float]:
-    """Where the tangent route aims now, and in how much time [s] of the ``T`` left: the target in
-    ``T``; or, while the straight line would sweep the stance sole, the first corner of
-    :func:`crossing_route` in the share of ``T`` that its distance has in the route's length (each
-    leg then runs at the same mean speed), at least ``CORNER_TIME_FLOOR`` of the share of the
-    legs up to the second corner (of ``T`` through a single corner)."""
-    route = crossing_route(pos, target, stance, side, foot_length, foot_width)
-    if not route:
-        return (float(target[0]), float(target[1])), T
-    pts = [(float(pos[0]), float(pos[1])), *route, (float(target[0]), float(target[1]))]
-    legs = [math.hypot(b[0] - a[0], b[1] - a[1]) for a, b in zip(pts, pts[1:])]
-    # the floor is a share of the time for the legs up to the next corner (all of T through one
-    # corner): a short first leg of a two-corner route does not take half of the time left
-    total = max(sum(legs), 1e-12)
-    return route[0], max(T * legs[0] / total, CORNER_TIME_FLOOR * T * (legs[0] + legs[1]) / total)
+    #: with an acceleration limit: the swing has left the quintic for the bounded time scaling
+    #: (it stays there until touch-down: no switching back and forth)
+    bounded: bool = False
 
 
 def swing_step(
@@ -245,6 +145,7 @@ def swing_step(
     plan: SwingPlan,
     speed_cap: float = np.inf,
     route: str = "around",
+    max_accel: float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Next (position (3,), velocity (3,)) of the swing foot; ``t_ss`` = time since lift-off [s].
 
@@ -252,7 +153,11 @@ def swing_step(
     ``"tangent"`` (the shortest route around it) or ``"direct"`` (straight over its footprint);
     see the module docstring.
     The horizontal speed (norm of the velocity, and distance per sample over ``dt``) is
-    saturated at ``speed_cap`` [m/s]."""
+    saturated at ``speed_cap`` [m/s].
+
+    ``max_accel`` [m/s^2] > 0: the horizontal motion is time-scaled with each axis's acceleration
+    under ``max_accel`` and its speed under ``speed_cap / sqrt(2)`` (:func:`bounded_step`);
+    0: the quintic to rest (the paper's generator, bit for bit)."""
     s = t_ss / T_ss
     new_p, new_v = np.empty(3), np.empty(3)
     new_p[2], new_v[2] = bump(s + dt / T_ss, height, T_ss)
@@ -269,6 +174,18 @@ def swing_step(
         s_end = 1.0
     if route not in ("around", "tangent", "direct"):
         raise ValueError(f"route: must be 'around', 'tangent' or 'direct', got {route!r}")
+    if max_accel > 0.0:
+        T_h = (s_end - s) * T_ss
+        straight = route == "direct" or not crossing_route(pos, target, stance, side, foot_length, foot_width)
+        # a straight swing whose quintic respects the limit keeps it (smooth: the plain walk's
+        # nominal swings, whose acceleration steps would otherwise jolt the stance CoP), but not
+        # over its last sample, where quintic_to_rest snaps to the target
+        if plan.bounded or T_h <= dt + 1e-12 or not (straight and max(quintic_peak(float(pos[a]), float(vel[a]), float(plan.acc[a]), float(target[a]), T_h)
+                                 for a in (0, 1)) <= max_accel):
+            plan.bounded = True
+            new_p[:2], new_v[:2] = bounded_step(pos, vel, target, stance, side, T_h, dt, foot_length, foot_width,
+                                                 plan, speed_cap / math.sqrt(2.0), route, max_accel, (1.0 - s) * T_ss)
+            return new_p, new_v
     if plan.y_start_phase is None and route == "around" and needs_crossing(pos, target, stance, side, foot_length, foot_width):
         s0 = max(s, H_START)
         plan.y_start_phase = s0 + CROSSING_X_FRACTION * (s_end - s0)
@@ -298,63 +215,187 @@ def swing_step(
             new_v[:2] *= speed_cap / v
         acc[:] = 0.0
     if route == "tangent":
-        _keep_soles_apart(new_p, new_v, acc, target, stance, foot_length, foot_width)
+        keep_soles_apart(new_p, new_v, acc, target, stance, foot_length, foot_width)
     return new_p, new_v
 
 
-def _sole_exits(
-    p, target: np.ndarray, stance: np.ndarray, foot_length: float, foot_width: float,
-) -> list[tuple[int, float]]:
-    """Where the swing sole at ``p`` overlaps the stance sole more than its ``target`` does (the
-    target's own overlap, a footstep at K2/K3's edge, is allowed on its side, as in
-    :func:`sweeps_stance_sole`): the edges it can leave across (the toe or heel line, and the
-    side), as (axis, coordinate [m]), the nearest first; none where it does not overlap."""
-    dx, dy = float(p[0] - stance[0]), float(p[1] - stance[1])
-    tx, ty = float(target[0] - stance[0]), float(target[1] - stance[1])
-    overlaps = abs(tx) < foot_length and abs(ty) < foot_width
-    sx, sy = (1.0 if dx >= 0.0 else -1.0), (1.0 if dy >= 0.0 else -1.0)
-    x_edge = abs(tx) if overlaps and (tx >= 0.0) == (sx > 0.0) else foot_length
-    y_edge = abs(ty) if overlaps and (ty >= 0.0) == (sy > 0.0) else foot_width
-    if not (abs(dx) < x_edge - 1e-12 and abs(dy) < y_edge - 1e-12):
-        return []
-    exits = [(x_edge - abs(dx), 0, float(stance[0] + sx * x_edge)), (y_edge - abs(dy), 1, float(stance[1] + sy * y_edge))]
-    return [(a, c) for _, a, c in sorted(exits)]
+def bounded_step(
+    pos: np.ndarray, vel: np.ndarray, target: np.ndarray, stance: np.ndarray, side: float, T: float, dt: float,
+    foot_length: float, foot_width: float, plan: SwingPlan, cap: float, route: str, accel: float,
+    T_touch_down: float | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Next horizontal (position (2,), velocity (2,)) of a swing whose axes are time-scaled with
+    the acceleration under ``accel`` [m/s^2] and the speed under ``cap`` [m/s], each
+    (:mod:`ismpc_core.swing_profile`), to the target at rest in the ``T`` [s] left (where that
+    cannot be done under the limit, by ``T_touch_down`` [s], the time left to touch-down, which the
+    reach box counts on; beyond, as fast as the limit allows).
+
+    A crossing step ("tangent" or "around") passes the corner of :func:`crossing_route` without
+    stopping (:func:`gated_profiles`: the held axis reaches the corner's line when the lead axis
+    passes it, at speed). Routes through two corners (the step after a crossing step, legs
+    crossed) go to rest at the first corner in :func:`tangent_aim`'s time, then on: slower, but
+    under the same limits."""
+    corners = () if route == "direct" else crossing_route(pos, target, stance, side, foot_length, foot_width)
+    profiles = None
+    if len(corners) == 1:
+        profiles = gated_profiles(pos, vel, target, stance, corners[0], foot_length, foot_width, T, accel, cap)
+        if profiles is None and T_touch_down is not None and T_touch_down > T:
+            profiles = gated_profiles(pos, vel, target, stance, corners[0], foot_length, foot_width, T_touch_down,
+                                      accel, cap, strict=False)
+    if profiles is None:
+        goal, T_goal = (target[0], target[1]), T
+        if corners:
+            goal, T_goal = tangent_aim(pos, target, stance, side, foot_length, foot_width, T)
+        d = [float(goal[a]) - float(pos[a]) for a in (0, 1)]
+        # where an axis cannot make it in time, both take its shortest time: from rest the path
+        # stays the straight line (which crossing_route checked), not a curve into the stance sole
+        T_goal = max(T_goal, *(min_time(d[a], float(vel[a]), 0.0, accel, cap)
+                               if min_accel(d[a], float(vel[a]), 0.0, T_goal, cap) > accel else 0.0 for a in (0, 1)))
+        profiles = [bang_bang(d[a], float(vel[a]), 0.0, T_goal, accel, cap) for a in (0, 1)]
+    new_p, new_v = np.empty(2), np.empty(2)
+    for a in (0, 1):
+        dp, v = profiles[a].state(dt)
+        new_p[a], new_v[a] = float(pos[a]) + dp, v
+        plan.acc[a] = (v - float(vel[a])) / dt  # the sample's mean acceleration
+    if route == "tangent":
+        keep_soles_apart(new_p, new_v, plan.acc, target, stance, foot_length, foot_width)
+    return new_p, new_v
 
 
-def _keep_soles_apart(
-    p: np.ndarray, v: np.ndarray, acc: np.ndarray, target: np.ndarray, stance: np.ndarray, foot_length: float,
-    foot_width: float,
-) -> None:
-    """Where the re-planned quintic would cut the corner (a fast swing leaves the corner with
-    speed), move the foot back out of the stance sole's footprint across its nearest edge
-    (:func:`_sole_exits`), and stop its motion into it: the tangent route's soles never overlap
-    more than the target's, and the correction is the overlap, a few mm, not a jump across the
-    sole."""
-    exits = _sole_exits(p, target, stance, foot_length, foot_width)
-    if not exits:
-        return
-    a, bound = exits[0]
-    outward = -1.0 if bound < stance[a] else 1.0
-    p[a] = bound
-    if v[a] * outward < 0.0:
-        v[a] = 0.0
-        acc[a] = 0.0
+def gated_profiles(
+    pos: np.ndarray, vel: np.ndarray, target: np.ndarray, stance: np.ndarray, corner: tuple[float, float],
+    foot_length: float, foot_width: float, T: float, accel: float, cap: float, strict: bool = True,
+) -> list[Profile] | None:
+    """Per-axis profiles past one ``corner`` of the inflated stance sole without stopping there.
+
+    The *held* axis (along which the foot is outside the inflated sole, and the target inside its
+    band) stays on its outer side until the *lead* axis has passed the corner's line; then it
+    crosses the band. Both pass the corner at the same instant ``t_c``: the lead axis runs its
+    own profile to the target (at rest, in ``T_lead <= T``), the held axis reaches the corner's
+    coordinate at ``t_c`` at a free velocity and the target at rest at ``T``. ``T_lead`` and that
+    velocity are chosen for the smallest peak acceleration of the two (nested golden-section
+    searches); the path rounds the corner outward (it is on or outside both of the corner's
+    lines). Where no velocity at the corner keeps both under ``accel`` (the target is beyond the
+    reach), None if ``strict``, else the held axis stops at the corner's line at ``t_c`` and goes
+    on from rest. None where the geometry is not of this kind (the caller then stops at the
+    corner)."""
+    e = (foot_length + CROSSING_CLEARANCE, foot_width + CROSSING_CLEARANCE)
+    trel = [float(target[a] - stance[a]) for a in (0, 1)]
+    h = held_axis(pos, target, stance, corner, foot_length, foot_width)
+    if h is None:
+        return None
+    lead = 1 - h
+    v = [float(vel[0]), float(vel[1])]
+    d_lead = float(target[lead] - pos[lead])
+    out = 1.0 if corner[lead] > stance[lead] else -1.0
+    # the lead line: the corner's, or a target's within the clearance of the sole (reached at rest
+    # first: the held axis then crosses the band with the soles edge to edge); 1 nm short of it,
+    # which the lead profile reaches despite rounding
+    line = out * (min(e[lead], out * trel[lead]) - 1e-9)
+    x_line = line + float(stance[lead]) - float(pos[lead])
+    d1, d2 = corner[h] - float(pos[h]), float(target[h] - pos[h])
+    if out * d_lead <= 0.0 or out * x_line <= 0.0 or T <= 0.0:
+        return None
+    t_lead_min = min(min_time(d_lead, v[lead], 0.0, accel, cap), T)
+    sgn = 1.0 if d2 >= d1 else -1.0
+
+    def held_cost(t_c: float) -> tuple[float, float]:
+        """(peak, via velocity) of the held axis through the corner's line at t_c."""
+        T2 = T - t_c
+        if T2 <= 1e-9:
+            return math.inf, 0.0
+        vmax = min(cap, 2.0 * abs(d2 - d1) / T2 + abs(v[h]))
+        # no swing outward first, to come back faster (a lateral excursion of up to 10 cm that the
+        # reach box cannot count on): up to the corner the held axis only accelerates towards it
+        vmax = max(min(vmax, 2.0 * sgn * d1 / t_c - sgn * v[h]), 0.0) if t_c > 0.0 else 0.0
+        return golden_min(lambda vc: max(min_accel(d1, v[h], sgn * vc, t_c, cap),
+                                         min_accel(d2 - d1, sgn * vc, 0.0, T2, cap)), 0.0, vmax, 20)[::-1]
+
+    def lead_profile(T_lead: float) -> Profile:
+        return bang_bang(d_lead, v[lead], 0.0, T_lead, accel, cap)
+
+    def cost(T_lead: float) -> float:
+        p = lead_profile(T_lead)
+        t_c = p.time_to(x_line)
+        if t_c is None:
+            return math.inf
+        return max(p.peak_accel, held_cost(t_c)[0])
+
+    free = bang_bang(d2, v[h], 0.0, T, accel, cap)
+    T_lead, _ = golden_min(cost, max(t_lead_min, 1e-6), T, 16)
+    lp = lead_profile(T_lead)
+    t_c = lp.time_to(x_line)
+    if t_c is None:
+        return None
+    # the held axis's own profile, where it stays outside until t_c, is the gentler one
+    if (free.state(t_c)[0] - d1) * sgn <= 0.0 and free.peak_accel <= accel * (1.0 + 1e-9):
+        return _ordered(lead, lp, free)
+    vc_peak, vc = held_cost(t_c)
+    if vc_peak > accel * (1.0 + 1e-9):  # the corner cannot be passed at speed in time: stop at it
+        if strict:
+            return None
+        vc = 0.0
+    a_seg = bang_bang(d1, v[h], sgn * vc, t_c, accel, cap)
+    b_seg = bang_bang(d2 - d1, sgn * vc, 0.0, T - t_c, accel, cap)
+    return _ordered(lead, lp, Profile(a_seg.v0, (*a_seg.segments, *b_seg.segments)))
+
+
+def _ordered(lead: int, lead_profile: Profile, held_profile: Profile) -> list[Profile]:
+    return [lead_profile, held_profile] if lead == 0 else [held_profile, lead_profile]
 
 
 def route_time(
     pos: np.ndarray, target: np.ndarray, stance: np.ndarray, side: float, foot_length: float, foot_width: float,
-    route: str, max_speed: float,
+    route: str, max_speed: float, vel=(0.0, 0.0), max_accel: float = 0.0, cap: float = math.inf,
 ) -> float:
     """Horizontal time [s] the swing foot needs from ``pos`` to ``target`` at a mean speed of
     ``max_speed`` per axis (the model of :func:`reach_box`), along its ``route``: one straight leg,
     or for a crossing step routed around the stance sole the legs through the corners of
     :func:`crossing_route`, which :func:`tangent_aim` follows (the soles must clear each other first: the legs follow each
-    other)."""
-    pts = [pos, target]
+    other).
+
+    With ``max_accel`` > 0 [m/s^2], at least the time of the bounded swing (:func:`bounded_step`,
+    from the velocity ``vel`` [m/s], speed under ``cap`` per axis): each axis's time-optimal
+    profile to the target; past one corner, the held axis (:func:`held_axis`) crosses the band
+    only from the instant the lead axis can have passed the corner's line, from rest there (a
+    bound the gated swing can meet); through more corners, to rest at each."""
+    corners = ()
     if route != "direct":
-        pts = [pos, *crossing_route(pos, target, stance, side, foot_length, foot_width), target]
+        corners = crossing_route(pos, target, stance, side, foot_length, foot_width)
+    pts = [pos, *corners, target]
     legs = list(zip(pts, pts[1:]))
-    return sum(max(abs(float(b[0] - a[0])), abs(float(b[1] - a[1]))) for a, b in legs) / max_speed
+    t_speed = sum(max(abs(float(b[0] - a[0])), abs(float(b[1] - a[1]))) for a, b in legs) / max_speed
+    if max_accel <= 0.0:
+        return t_speed
+    v = (float(vel[0]), float(vel[1]))
+    if not corners:
+        return max(t_speed, *(min_time(float(target[a] - pos[a]), v[a], 0.0, max_accel, cap) for a in (0, 1)))
+    h = held_axis(pos, target, stance, corners[0], foot_length, foot_width) if len(corners) == 1 else None
+    if h is None:  # to rest at each corner
+        t = 0.0
+        for i, (a, b) in enumerate(legs):
+            u = v if i == 0 else (0.0, 0.0)
+            t += max(min_time(float(b[k]) - float(a[k]), u[k], 0.0, max_accel, cap) for k in (0, 1))
+        return max(t_speed, t)
+    lead = 1 - h
+    t_c = _line_time(float(corners[0][lead]) - float(pos[lead]), v[lead], max_accel, cap)
+    t_held = t_c + min_time(float(target[h]) - float(corners[0][h]), 0.0, 0.0, max_accel, cap)
+    t_lead = min_time(float(target[lead] - pos[lead]), v[lead], 0.0, max_accel, cap)
+    return max(t_speed, t_held, t_lead)
+
+
+def _line_time(x: float, v: float, accel: float, cap: float) -> float:
+    """Shortest time [s] to move ``x`` [m] from velocity ``v`` [m/s] at ``accel`` [m/s^2] with
+    the speed under ``cap``, arriving at any speed (the lead axis at the corner's line)."""
+    if x == 0.0:
+        return 0.0
+    s = 1.0 if x > 0.0 else -1.0
+    x, v = abs(x), min(max(s * v, -cap), cap)
+    t_cap = (cap - v) / accel  # reaches the cap after t_cap, having covered x_cap
+    x_cap = v * t_cap + 0.5 * accel * t_cap * t_cap
+    if x <= x_cap:
+        return (-v + math.sqrt(v * v + 2.0 * accel * x)) / accel
+    return t_cap + (x - x_cap) / cap
 
 
 def reach_box(
@@ -386,6 +427,124 @@ def crossing_reach_box(
     r = max(r, 0.5 * min_size + 1e-9)
     dx, dy = corner[0] - float(stance[0]), corner[1] - float(stance[1])
     return dx - r, dx + r, dy - r, dy + r
+
+
+def accel_reach_box(
+    pos: np.ndarray, vel: np.ndarray, stance: np.ndarray, t_ss: float, T_ss: float, max_accel: float, cap: float,
+    min_size: float, corner: tuple[float, float] | None = None, foot_length: float = 0.0, foot_width: float = 0.0,
+    region: tuple[float, float, float, float] | None = None,
+) -> tuple[float, float, float, float]:
+    """Displacements ``f^1 - f^0`` (support frame, yaw 0) [m] the bounded swing (acceleration
+    under ``max_accel`` [m/s^2], speed under ``cap`` [m/s], per axis) can reach and stop at by
+    touch-down, from its position ``pos`` AND velocity ``vel``
+    (:func:`ismpc_core.swing_profile.reach_interval`: centred ``v T / 2`` ahead, half-width
+    ``A T^2 / 4 - v^2 / (4 A)`` below the cap), ``T`` the horizontal time left. Past a ``corner``
+    of the inflated stance sole (a crossing step), the held axis (:func:`held_axis`) is reached
+    from the corner's coordinate, at rest there, in the time left once the lead axis can have
+    passed the corner's line (of the inner boxes :func:`_crossing_accel_box` offers, the one that
+    covers most of ``region``, a sub-region's bounds in the same frame). Each side at least
+    ``min_size``."""
+    T = max(T_ss - max(t_ss, H_START * T_ss), 0.0)
+    v = (float(vel[0]), float(vel[1]))
+    rel = (float(pos[0] - stance[0]), float(pos[1] - stance[1]))
+    box = [rel[a] + r for a in (0, 1) for r in reach_interval(v[a], T, max_accel, cap)]
+    if corner is not None:
+        # the held axis: the band is inside the corner's coordinate on that axis
+        target_inside = (float(stance[0]), float(stance[1]))
+        h = held_axis(pos, target_inside, stance, corner, foot_length, foot_width)
+        if h is not None:
+            box = _crossing_accel_box(box, h, pos, v, stance, corner, T, max_accel, cap, region)
+    for a in (0, 1):
+        if box[2 * a + 1] - box[2 * a] < min_size:
+            m = 0.5 * (box[2 * a] + box[2 * a + 1])
+            box[2 * a], box[2 * a + 1] = m - 0.5 * min_size - 1e-9, m + 0.5 * min_size + 1e-9
+    return box[0], box[1], box[2], box[3]
+
+
+def _crossing_accel_box(box: list[float], h: int, pos: np.ndarray, v: tuple[float, float], stance: np.ndarray,
+                        corner: tuple[float, float], T: float, accel: float, cap: float,
+                        region: tuple[float, float, float, float] | None = None) -> list[float]:
+    """:func:`accel_reach_box` past a corner, a box of targets every one of which the gated swing
+    reaches (an inner bound of the non-rectangular set): the lead axis at least ``delta`` beyond
+    the corner's line, for which its fastest profile to the nearest such target passes the line at
+    ``t_c``; the held axis to its corner coordinate at rest (``t_h``), then from rest there, from
+    ``max(t_c, t_h)`` on (:func:`_held_reach`). Of a few ``delta`` (0 to 8 cm) the one whose box covers most of
+    ``region`` (without one: the largest box)."""
+    lead = 1 - h
+    out = 1.0 if corner[lead] > stance[lead] else -1.0
+    line = corner[lead] - float(pos[lead])  # displacement of the lead axis to the corner's line
+    c_lead, c_h = corner[lead] - float(stance[lead]), corner[h] - float(stance[h])
+    far = box[2 * lead + 1] if out > 0.0 else box[2 * lead]  # the lead axis's reach
+    t_h = min_time(c_h + float(stance[h]) - float(pos[h]), v[h], 0.0, accel, cap)
+    best = None
+    for delta in (0.0, 0.01, 0.02, 0.04, 0.08):
+        near = c_lead + out * delta
+        if (far - near) * out < 0.0:
+            break
+        p = bang_bang(near + float(stance[lead]) - float(pos[lead]), v[lead], 0.0, 0.0, accel, cap)
+        t_c = p.time_to(line)
+        if t_c is None:
+            continue
+        lo, hi = _held_reach(c_h + float(stance[h]) - float(pos[h]), v[h], t_c, t_h, T, accel, cap)
+        lead_iv = (near, far) if out > 0.0 else (far, near)
+        held_iv = (c_h + lo, c_h + hi)
+        if region is not None:  # the part of the region the box covers
+            lead_iv = (max(lead_iv[0], region[2 * lead]), min(lead_iv[1], region[2 * lead + 1]))
+            held_iv = (max(held_iv[0], region[2 * h]), min(held_iv[1], region[2 * h + 1]))
+        area = max(lead_iv[1] - lead_iv[0], 0.0) * max(held_iv[1] - held_iv[0], 0.0)
+        if best is None or area > best[0]:
+            best = (area, near, lo, hi)
+    out_box = list(box)
+    if best is None:  # nothing beyond the line is reachable: the corner itself
+        out_box[2 * lead], out_box[2 * lead + 1] = c_lead, c_lead
+        out_box[2 * h], out_box[2 * h + 1] = c_h, c_h
+        return out_box
+    _, near, lo, hi = best
+    if out > 0.0:
+        out_box[2 * lead] = max(out_box[2 * lead], near)
+    else:
+        out_box[2 * lead + 1] = min(out_box[2 * lead + 1], near)
+    out_box[2 * h], out_box[2 * h + 1] = c_h + lo, c_h + hi
+    return out_box
+
+
+def _held_reach(d1: float, v: float, t_c: float, t_h: float, T: float, accel: float, cap: float,
+                ) -> tuple[float, float]:
+    """Displacements [m] from its corner coordinate (``d1`` [m] away, velocity ``v`` [m/s]) that
+    the held axis reaches at rest by ``T`` [s], crossing the corner's line at ``t_c`` at the
+    fastest speed ``vc`` it can have there (monotone towards it: bisection on :func:`min_accel`),
+    or, if it cannot be there by ``t_c``, from rest at ``t_h``: the interval from the ``vc = 0``
+    one's near end to the ``vc`` one's far end (the ends move continuously with ``vc``)."""
+    if t_h >= t_c or t_c <= 0.0:
+        t_s = max(t_c, t_h)
+        return reach_interval(0.0, T - t_s, accel, cap) if t_s < T else (0.0, 0.0)
+    s = 1.0 if d1 >= 0.0 else -1.0
+    T2 = T - t_c
+    if T2 <= 0.0:
+        return 0.0, 0.0
+    lo_vc, hi_vc = 0.0, max(min(cap, 2.0 * s * d1 / t_c - s * v, accel * T2), 0.0)
+    if min_accel(d1, v, s * hi_vc, t_c, cap) > accel:
+        for _ in range(30):
+            mid = 0.5 * (lo_vc + hi_vc)
+            if min_accel(d1, v, s * mid, t_c, cap) <= accel:
+                lo_vc = mid
+            else:
+                hi_vc = mid
+        hi_vc = lo_vc
+    near = reach_interval(0.0, T2, accel, cap)
+    far = reach_interval(s * hi_vc, T2, accel, cap)
+    return (near[0], far[1]) if s > 0.0 else (far[0], near[1])
+
+
+def intersect_boxes(a: tuple[float, float, float, float], b: tuple[float, float, float, float],
+                    min_size: float) -> tuple[float, float, float, float]:
+    """The intersection of two (x0, x1, y0, y1) boxes [m]; where it is thinner than ``min_size``
+    along an axis, ``b``'s extent there (the second box is the binding model)."""
+    out = []
+    for k in (0, 2):
+        lo, hi = max(a[k], b[k]), min(a[k + 1], b[k + 1])
+        out += [lo, hi] if hi - lo >= min_size else [b[k], b[k + 1]]
+    return out[0], out[1], out[2], out[3]
 
 
 def route_offset(pos, corners: tuple[tuple[float, float], ...]) -> float:
