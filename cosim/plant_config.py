@@ -92,18 +92,18 @@ class PlantConfig:
             1 cm outward of their frames (left y in [-0.055, 0.075] m): centred on
             the frame, the generator's sole fallback reached 1 cm beyond the inner
             edge and its nominal box came within 1.5 cm of it.
-        touchdown_press: torque controller: a foot whose reference has come to
-            rest (touch-down planned) but which DART does not report on the ground
-            is aimed this far below its reference [m], so that it lands and takes
-            load at the planned instant (issue #17). 0 = track the reference: the
-            swing PD then leaves the foot hovering 0.4 mm above the ground,
-            unloaded, for 0.12-0.13 s of the 0.3 s double support (measured,
-            plain walk), while the MPC moves the ZMP onto it. Measured on
-            push_recovery (nonconvex, tools/fidelity_probe.py): 0.003 m lands
-            within one period and completes the 0.85x push with every QP optimal
-            (0: falls at 7.70 s on 264 fallback samples); 0.001 / 0.002 / 0.004 /
-            0.006 m fall, or complete on 12 fallback samples: the 0.85x push is at
-            the edge of what the plant recovers.
+        touchdown_press: torque controller: a foot that has swung, whose reference
+            has come to rest (touch-down planned) but which DART does not report on
+            the ground yet, is aimed this far below its reference [m], so that it
+            lands and takes load at the planned instant (issue #17); a stance sole
+            that rocks off the ground for a DART step is not pressed. 0 = track the
+            reference: the swing PD then leaves the foot hovering 0.4 mm above the
+            ground, unloaded, for 0.12-0.13 s of the 0.3 s double support
+            (measured, plain walk), while the MPC moves the ZMP onto it. Measured
+            on push_recovery, nonconvex, with the swing limit
+            (tools/fidelity_probe.py): 0.003 m completes 0.87x with every QP
+            optimal and 0.89x on 9 fallback samples; 0 completes 0.87x and falls
+            at 0.89x (222 fallback samples); 0.001 m falls at 0.89x (6.39 s).
     """
 
     urdf_path: str | Path | None = None

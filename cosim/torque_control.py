@@ -52,6 +52,9 @@ from cosim.wbc import rotz_stack, yaw_of
 
 __all__ = ["TorqueController"]
 
+#: a landed foot's reference is within this of the ground [m] (soles' bottom faces; flat ground at z = 0)
+TOUCHDOWN_HEIGHT = 1e-3
+
 
 def _shifted_cubic(p: list[float], v: list[float], a: list[float], j: list[float], s: float, h: float) -> list[float]:
     """Position, velocity and acceleration s earlier under the constant jerk j (h = s^2 / 2):
@@ -97,17 +100,21 @@ class TorqueController:
         ry = yaw_of(world.rsole.getWorldTransform().rotation())
         self._initial_memory = np.array([0.0] * 6 + [ly, ry, mean_angle(ly, ry)])
         self._prev_refs = self._initial_memory.copy()
+        #: per foot: it has swung and not touched the ground since (touchdown_press applies to it alone:
+        #: a stance sole that rocks off the ground for a DART step is not pressed into it)
+        self._landing = [False, False]
         self._zero = np.zeros(skel.getNumDofs())
         # the feet references are at these sole-frame points (PlantConfig.feet_at_sole_centre)
         self._foot_points = world.foot_points(config.feet_at_sole_centre)
 
     def save(self) -> ControllerState:
-        return ControllerState(self.enabled, tuple(float(x) for x in self._prev_refs))
+        return ControllerState(self.enabled, tuple(float(x) for x in self._prev_refs) + tuple(map(float, self._landing)))
 
     def restore(self, state: ControllerState) -> None:
         self.enabled = bool(state.enabled)
         mem = state.memory
-        self._prev_refs = np.array(mem, dtype=float) if mem else self._initial_memory.copy()
+        self._prev_refs = np.array(mem[:9], dtype=float) if mem else self._initial_memory.copy()
+        self._landing = [bool(x) for x in mem[9:11]] if mem else [False, False]
 
     def commands(self, refs: CheckedReferences, measurement: Measurement, foot_forces: np.ndarray) -> StepCommands:
         w = self._w
@@ -130,6 +137,12 @@ class TorqueController:
         acc_f = [[(v - v0) / T for v, v0 in zip(vel, prev[3 * j : 3 * j + 3])] for j, vel in enumerate(vel_f)]
         rate = [math.remainder(y - y0, 2.0 * math.pi) / T for y, y0 in zip(yaws, prev[6:9])]
         still = (not any(vel_f[0]), not any(vel_f[1]))
+        landing = self._landing
+        # the reference at the ground (a foot held at rest in the air is not pressed)
+        low = (r["lfoot_pos"][2] <= TOUCHDOWN_HEIGHT, r["rfoot_pos"][2] <= TOUCHDOWN_HEIGHT)
+        for k in (0, 1):
+            if not still[k]:
+                landing[k] = True
         c, cv, a = r["com_pos"], r["com_vel"], r["com_acc"]
         # CoM jerk over the period (PlantConfig.com_jerk_feedforward): the acceleration at the start
         # of the period is a_ref - T j, not a_ref
@@ -159,7 +172,9 @@ class TorqueController:
                 for p, v, af, _, _ in feet_refs:
                     flat += _shifted(p, v, af, s, h)
                 for k in (0, 1):
-                    if still[k] and not touching[k]:
+                    if touching[k]:
+                        landing[k] = False
+                    elif still[k] and landing[k] and low[k]:
                         # landed on the plan but not on the ground: aim below it (touchdown_press), or the
                         # foot hovers a fraction of a mm above it, unloaded, for ~0.13 s of the double support
                         flat[11 + 6 * k] -= press

@@ -646,7 +646,7 @@ def test_torque_save_restore_bit_identical():
     plant.apply_push((30.0, -40.0, 0.0), 0.1)
     plant.step(refs)
     s = plant.save_state()
-    assert len(s.controller.memory) == 9
+    assert len(s.controller.memory) == 11  # feet velocities (6), yaws (3), the feet landing flags (2)
     a = _trajectory(plant, refs, 30)
     plant.restore_state(s)
     b = _trajectory(plant, refs, 30)
@@ -750,6 +750,8 @@ def test_torque_restore_in_single_support_after_push_replays_bit_identically():
     assert plant.sensing.touching == (True, True), "the run crosses the touch-down"
     assert not plant.fallen
     plant.restore_state(s)
+    assert plant.save_state().controller == s.controller, "the controller's memory (landing flags included) restored"
+    assert s.controller.memory[9:11] == (0.0, 1.0), "saved with the right foot swung and not landed"
     b = _trajectory_of(plant, tail)
     assert np.array_equal(a, b), "replay after restore_state must be bit-identical"
 
