@@ -236,7 +236,8 @@ def test_reduced_push_torque_plant_standard_hits_infeasibility_or_falls(fmu):
 # 24 / 38 m/s^2, and the swing leg's acceleration pinned the stance CoP at the sole's edges. With the
 # swing time-scaled under cosim.master.DART_SWING_MAX_ACCEL (16 m/s^2; the corner passed at speed,
 # the reach box following the limit) it recovers (measured: every QP optimal, per-single-support
-# dcm_err max 27 mm).
+# dcm_err max 27 mm; 38 mm with the touch-down press, PlantConfig.touchdown_press, which keeps 0.89x
+# on 9 fallback samples where the limit alone falls).
 FIDELITY_SCALE = 0.87
 
 
@@ -449,7 +450,7 @@ def test_plain_walk_drifts_from_the_lip_by_less_than_2_mm_per_step_on_average(fm
 @pytest.mark.xfail(strict=True, reason=(
     "issue #17: in some single supports of the plain walk the stance sole rocks onto an edge for a few "
     "samples at the swing's lift-off or touch-down (the whole-body QP's CoP stays inside; DART's contact "
-    "does not follow it), 0.1-0.6 mm per sample: those single supports sum to about 3 mm"))
+    "does not follow it), 0.1-0.6 mm per sample: those single supports sum to 2-2.5 mm (measured with the touch-down press)"))
 def test_plain_walk_drifts_from_the_lip_by_less_than_2_mm_in_every_step(fmu):
     assert _plain_walk(fmu)["max_m"] < PLAIN_WALK_FIDELITY
 
