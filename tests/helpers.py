@@ -111,3 +111,18 @@ def dcm_at_bound(fk, bound: int, eps: float, other: float) -> list[float]:
     o = 1 - axis
     u[o] = fk[2 * o] + other * (fk[2 * o + 1] - fk[2 * o])
     return u
+
+
+def assert_search_finds_a_timing(prob, pairs: list):
+    """The timing search's completeness and soundness on one sample: if any (sub-region, timing) of
+    the grid ``pairs`` is feasible, ``prob.solve()`` chooses one, and a choice lies inside the exact
+    F^k at its timing. Returns the choice (None if there is none)."""
+    from hypothesis import event
+
+    choice = prob.solve()
+    event(f"grid feasible={bool(pairs)} chosen={choice is not None}")
+    if pairs:
+        assert choice is not None, f"{len(pairs)} feasible grid pairs, e.g. {pairs[0]}"
+    if choice is not None:
+        assert prob.exact(choice.index, choice.delta_t).margin >= 0.0
+    return choice

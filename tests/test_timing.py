@@ -20,7 +20,7 @@ from ismpc_core.feasibility import feasibility_region
 from ismpc_core.regions import ConvexRegion
 from ismpc_core.timing import MIN_TIME_LEFT, lam, time_left_of
 
-from helpers import box_centre, mpc_at, REFERENCE_FIELDS, assert_fk_is_the_lp_range, dcm_at_bound, shortening_grid, step_with_and_without_timing
+from helpers import assert_search_finds_a_timing, box_centre, mpc_at, REFERENCE_FIELDS, assert_fk_is_the_lp_range, dcm_at_bound, shortening_grid, step_with_and_without_timing
 
 BAND = 1e-4  # m
 P = ISMPCParams(timing_adaptation=True)
@@ -145,13 +145,8 @@ def test_selection_finds_a_feasible_timing_whenever_one_exists(k, nu, d_frac, bo
     so that the feasible set is small."""
     mpc, it, prob, nu, d = _place(k, nu, d_frac, bound, eps, other)
     assume(it.selection is not None and not it.selection.feasible)
-    pairs = _feasible_pairs(prob, _grid(prob))
-    choice = prob.solve()
-    event(f"grid feasible={bool(pairs)} chosen={choice is not None}")
-    if pairs:
-        assert choice is not None, f"{len(pairs)} feasible grid pairs, e.g. {pairs[0]}"
+    choice = assert_search_finds_a_timing(prob, _feasible_pairs(prob, _grid(prob)))
     if choice is not None:
-        assert prob.exact(choice.index, choice.delta_t).margin >= 0.0
         out = copy.deepcopy(mpc).step(it.com_pos, it.com_vel, it.zmp)
         assert out.status == "optimal" and out.timing_adapted
 

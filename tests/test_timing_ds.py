@@ -23,7 +23,7 @@ from ismpc_core import ISMPC, FootstepPlan, ISMPCParams
 from ismpc_core.feasibility import feasibility_region
 from ismpc_core.timing import lam, time_left_of
 
-from helpers import box_centre, mpc_at, REFERENCE_FIELDS, assert_fk_is_the_lp_range, dcm_at_bound, shortening_grid, step_with_and_without_timing
+from helpers import assert_search_finds_a_timing, box_centre, mpc_at, REFERENCE_FIELDS, assert_fk_is_the_lp_range, dcm_at_bound, shortening_grid, step_with_and_without_timing
 
 BAND = 1e-4  # m, Proposition 1's numerical band (test_feasibility)
 TOL = 1e-9  # m
@@ -153,13 +153,8 @@ def test_the_double_support_choice_is_feasible_and_found_whenever_one_exists(k, 
     some sub-region, a choice is made."""
     mpc, it, prob, nu, d = _place(k, nu, d_frac, bound, eps, other)
     assume(it.selection is not None and not it.selection.feasible)
-    pairs = _grid_pairs(prob)
-    choice = prob.solve()
-    event(f"grid feasible={bool(pairs)} chosen={choice is not None}")
-    if pairs:
-        assert choice is not None, f"{len(pairs)} feasible grid pairs, e.g. {pairs[0]}"
+    choice = assert_search_finds_a_timing(prob, _grid_pairs(prob))
     if choice is not None:
-        assert prob.exact(choice.index, choice.delta_t).margin >= 0.0
         m = copy.deepcopy(mpc)
         out = m.step(it.com_pos, it.com_vel, it.zmp)
         s = mpc.plan.steps[it.n]
