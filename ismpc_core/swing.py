@@ -49,7 +49,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .swing_profile import Profile, bang_bang, golden_min, min_accel, min_time, reach_interval
+from .swing_gate import gated_profiles
+from .swing_profile import bang_bang, min_accel, min_time, reach_interval
 from .swing_route import (CORNER_TIME_FLOOR, CROSSING_CLEARANCE, crossing_corner, crossing_route,  # noqa: F401
                           held_axis, keep_soles_apart, needs_crossing, sweeps_stance_sole, tangent_aim)
 
@@ -260,88 +261,6 @@ def bounded_step(
     if route == "tangent":
         keep_soles_apart(new_p, new_v, plan.acc, target, stance, foot_length, foot_width)
     return new_p, new_v
-
-
-def gated_profiles(
-    pos: np.ndarray, vel: np.ndarray, target: np.ndarray, stance: np.ndarray, corner: tuple[float, float],
-    foot_length: float, foot_width: float, T: float, accel: float, cap: float, strict: bool = True,
-) -> list[Profile] | None:
-    """Per-axis profiles past one ``corner`` of the inflated stance sole without stopping there.
-
-    The *held* axis (along which the foot is outside the inflated sole, and the target inside its
-    band) stays on its outer side until the *lead* axis has passed the corner's line; then it
-    crosses the band. Both pass the corner at the same instant ``t_c``: the lead axis runs its
-    own profile to the target (at rest, in ``T_lead <= T``), the held axis reaches the corner's
-    coordinate at ``t_c`` at a free velocity and the target at rest at ``T``. ``T_lead`` and that
-    velocity are chosen for the smallest peak acceleration of the two (nested golden-section
-    searches); the path rounds the corner outward (it is on or outside both of the corner's
-    lines). Where no velocity at the corner keeps both under ``accel`` (the target is beyond the
-    reach), None if ``strict``, else the held axis stops at the corner's line at ``t_c`` and goes
-    on from rest. None where the geometry is not of this kind (the caller then stops at the
-    corner)."""
-    e = (foot_length + CROSSING_CLEARANCE, foot_width + CROSSING_CLEARANCE)
-    trel = [float(target[a] - stance[a]) for a in (0, 1)]
-    h = held_axis(pos, target, stance, corner, foot_length, foot_width)
-    if h is None:
-        return None
-    lead = 1 - h
-    v = [float(vel[0]), float(vel[1])]
-    d_lead = float(target[lead] - pos[lead])
-    out = 1.0 if corner[lead] > stance[lead] else -1.0
-    # the lead line: the corner's, or a target's within the clearance of the sole (reached at rest
-    # first: the held axis then crosses the band with the soles edge to edge); 1 nm short of it,
-    # which the lead profile reaches despite rounding
-    line = out * (min(e[lead], out * trel[lead]) - 1e-9)
-    x_line = line + float(stance[lead]) - float(pos[lead])
-    d1, d2 = corner[h] - float(pos[h]), float(target[h] - pos[h])
-    if out * d_lead <= 0.0 or out * x_line <= 0.0 or T <= 0.0:
-        return None
-    t_lead_min = min(min_time(d_lead, v[lead], 0.0, accel, cap), T)
-    sgn = 1.0 if d2 >= d1 else -1.0
-
-    def held_cost(t_c: float) -> tuple[float, float]:
-        """(peak, via velocity) of the held axis through the corner's line at t_c."""
-        T2 = T - t_c
-        if T2 <= 1e-9:
-            return math.inf, 0.0
-        vmax = min(cap, 2.0 * abs(d2 - d1) / T2 + abs(v[h]))
-        # no swing outward first, to come back faster (a lateral excursion of up to 10 cm that the
-        # reach box cannot count on): up to the corner the held axis only accelerates towards it
-        vmax = max(min(vmax, 2.0 * sgn * d1 / t_c - sgn * v[h]), 0.0) if t_c > 0.0 else 0.0
-        return golden_min(lambda vc: max(min_accel(d1, v[h], sgn * vc, t_c, cap),
-                                         min_accel(d2 - d1, sgn * vc, 0.0, T2, cap)), 0.0, vmax, 20)[::-1]
-
-    def lead_profile(T_lead: float) -> Profile:
-        return bang_bang(d_lead, v[lead], 0.0, T_lead, accel, cap)
-
-    def cost(T_lead: float) -> float:
-        p = lead_profile(T_lead)
-        t_c = p.time_to(x_line)
-        if t_c is None:
-            return math.inf
-        return max(p.peak_accel, held_cost(t_c)[0])
-
-    free = bang_bang(d2, v[h], 0.0, T, accel, cap)
-    T_lead, _ = golden_min(cost, max(t_lead_min, 1e-6), T, 16)
-    lp = lead_profile(T_lead)
-    t_c = lp.time_to(x_line)
-    if t_c is None:
-        return None
-    # the held axis's own profile, where it stays outside until t_c, is the gentler one
-    if (free.state(t_c)[0] - d1) * sgn <= 0.0 and free.peak_accel <= accel * (1.0 + 1e-9):
-        return _ordered(lead, lp, free)
-    vc_peak, vc = held_cost(t_c)
-    if vc_peak > accel * (1.0 + 1e-9):  # the corner cannot be passed at speed in time: stop at it
-        if strict:
-            return None
-        vc = 0.0
-    a_seg = bang_bang(d1, v[h], sgn * vc, t_c, accel, cap)
-    b_seg = bang_bang(d2 - d1, sgn * vc, 0.0, T - t_c, accel, cap)
-    return _ordered(lead, lp, Profile(a_seg.v0, (*a_seg.segments, *b_seg.segments)))
-
-
-def _ordered(lead: int, lead_profile: Profile, held_profile: Profile) -> list[Profile]:
-    return [lead_profile, held_profile] if lead == 0 else [held_profile, lead_profile]
 
 
 def route_time(
