@@ -50,7 +50,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .swing_gate import gated_profiles
-from .swing_profile import bang_bang, min_accel, min_time, reach_interval
+from .swing_profile import bang_bang, fastest_to_rest, min_accel, min_time, reach_end, reach_interval, time_to
 from .swing_route import (CORNER_TIME_FLOOR, CROSSING_CLEARANCE, crossing_corner, crossing_route,  # noqa: F401
                           held_axis, keep_soles_apart, needs_crossing, sweeps_stance_sole, tangent_aim)
 
@@ -390,27 +390,36 @@ def _crossing_accel_box(box: list[float], h: int, pos: np.ndarray, v: tuple[floa
     ``max(t_c, t_h)`` on (:func:`_held_reach`). Of a few ``delta`` (0 to 8 cm) the one whose box covers most of
     ``region`` (without one: the largest box)."""
     lead = 1 - h
-    out = 1.0 if corner[lead] > stance[lead] else -1.0
-    line = corner[lead] - float(pos[lead])  # displacement of the lead axis to the corner's line
-    c_lead, c_h = corner[lead] - float(stance[lead]), corner[h] - float(stance[h])
+    # (Python floats once: the loop below runs for every crossing region of every sample)
+    s_lead, s_h, p_lead, p_h = float(stance[lead]), float(stance[h]), float(pos[lead]), float(pos[h])
+    v_lead, v_h = v[lead], v[h]
+    out = 1.0 if corner[lead] > s_lead else -1.0
+    line = corner[lead] - p_lead  # displacement of the lead axis to the corner's line
+    c_lead, c_h = corner[lead] - s_lead, corner[h] - s_h
     far = box[2 * lead + 1] if out > 0.0 else box[2 * lead]  # the lead axis's reach
-    t_h = min_time(c_h + float(stance[h]) - float(pos[h]), v[h], 0.0, accel, cap)
+    d1 = c_h + s_h - p_h
+    t_h = min_time(d1, v_h, 0.0, accel, cap)
+    # the held extent of the region bounds the held side of every box's covered part
+    held_cover = math.inf if region is None else max(region[2 * h + 1] - region[2 * h], 0.0)
     best = None
     for delta in (0.0, 0.01, 0.02, 0.04, 0.08):
         near = c_lead + out * delta
         if (far - near) * out < 0.0:
             break
-        p = bang_bang(near + float(stance[lead]) - float(pos[lead]), v[lead], 0.0, 0.0, accel, cap)
-        t_c = p.time_to(line)
-        if t_c is None:
-            continue
-        lo, hi = _held_reach(c_h + float(stance[h]) - float(pos[h]), v[h], t_c, t_h, T, accel, cap)
         lead_iv = (near, far) if out > 0.0 else (far, near)
-        held_iv = (c_h + lo, c_h + hi)
         if region is not None:  # the part of the region the box covers
             lead_iv = (max(lead_iv[0], region[2 * lead]), min(lead_iv[1], region[2 * lead + 1]))
+        lead_len = max(lead_iv[1] - lead_iv[0], 0.0)
+        if best is not None and lead_len * held_cover <= best[0]:
+            break  # neither this delta nor a larger one (a shorter lead side) covers more
+        t_c = time_to(*fastest_to_rest(near + s_lead - p_lead, v_lead, accel, cap), line)
+        if t_c is None:
+            continue
+        lo, hi = _held_reach(d1, v_h, t_c, t_h, T, accel, cap)
+        held_iv = (c_h + lo, c_h + hi)
+        if region is not None:
             held_iv = (max(held_iv[0], region[2 * h]), min(held_iv[1], region[2 * h + 1]))
-        area = max(lead_iv[1] - lead_iv[0], 0.0) * max(held_iv[1] - held_iv[0], 0.0)
+        area = lead_len * max(held_iv[1] - held_iv[0], 0.0)
         if best is None or area > best[0]:
             best = (area, near, lo, hi)
     out_box = list(box)
@@ -450,9 +459,9 @@ def _held_reach(d1: float, v: float, t_c: float, t_h: float, T: float, accel: fl
             else:
                 hi_vc = mid
         hi_vc = lo_vc
-    near = reach_interval(0.0, T2, accel, cap)
-    far = reach_interval(s * hi_vc, T2, accel, cap)
-    return (near[0], far[1]) if s > 0.0 else (far[0], near[1])
+    up = s > 0.0  # the interval from the near end of vc = 0's to the far end of vc's
+    near, far = reach_end(0.0, T2, accel, cap, not up), reach_end(s * hi_vc, T2, accel, cap, up)
+    return (near, far) if up else (far, near)
 
 
 def intersect_boxes(a: tuple[float, float, float, float], b: tuple[float, float, float, float],

@@ -67,23 +67,29 @@ class Profile:
 
     def time_to(self, x: float) -> float | None:
         """First time [s] at which the displacement reaches ``x`` [m] (None if it never does)."""
-        if x == 0.0:
-            return 0.0
-        s = 1.0 if x > 0.0 else -1.0
-        p, v, t0 = 0.0, self.v0, 0.0
-        for dur, a in (*self.segments, (math.inf, 0.0)):
-            # solve s (p + v h + a h^2 / 2) = s x for the smallest h in [0, dur]
-            rem = s * (x - p)
-            sv, sa = s * v, s * a
-            h = _first_root(0.5 * sa, sv, -rem, dur)
-            if h is not None:
-                return t0 + h
-            if dur == math.inf:
-                return None
-            p += v * dur + 0.5 * a * dur * dur
-            v += a * dur
-            t0 += dur
-        return None
+        return time_to(self.v0, self.segments, x)
+
+
+def time_to(v0: float, segments: tuple[tuple[float, float], ...], x: float) -> float | None:
+    """:meth:`Profile.time_to` of the profile ``(v0, segments)`` (without building it: the reach
+    box evaluates it for several targets every sample)."""
+    if x == 0.0:
+        return 0.0
+    s = 1.0 if x > 0.0 else -1.0
+    p, v, t0 = 0.0, v0, 0.0
+    for dur, a in (*segments, (math.inf, 0.0)):
+        # solve s (p + v h + a h^2 / 2) = s x for the smallest h in [0, dur]
+        rem = s * (x - p)
+        sv, sa = s * v, s * a
+        h = _first_root(0.5 * sa, sv, -rem, dur)
+        if h is not None:
+            return t0 + h
+        if dur == math.inf:
+            return None
+        p += v * dur + 0.5 * a * dur * dur
+        v += a * dur
+        t0 += dur
+    return None
 
 
 def _first_root(a: float, b: float, c: float, upper: float) -> float | None:
@@ -184,6 +190,15 @@ def bang_bang(d: float, v0: float, v1: float, T: float, accel: float, cap: float
     return Profile(v0c, _fastest(d, v0c, v1c, accel, cap))
 
 
+def fastest_to_rest(d: float, v0: float, accel: float, cap: float = math.inf) -> tuple[float, tuple[tuple[float, float], ...]]:
+    """``(v0, segments)`` of ``bang_bang(d, v0, 0.0, 0.0, accel, cap)``, the time-optimal profile to
+    rest ``d`` [m] away, without building the :class:`Profile` (the same floats)."""
+    v0c = _clip(v0, cap)
+    if d == 0.0 and v0c == 0.0:
+        return 0.0, ()
+    return v0c, _fastest(d, v0c, 0.0, accel, cap)
+
+
 def min_time(d: float, v0: float, v1: float, accel: float, cap: float = math.inf) -> float:
     """Shortest time [s] over ``d`` [m] from ``v0`` to ``v1`` [m/s] at ``accel`` [m/s^2] and
     the speed ``cap``."""
@@ -209,6 +224,14 @@ def reach_interval(v: float, T: float, accel: float, cap: float = math.inf) -> t
         stop = v * abs(v) / (2.0 * accel)
         return stop, stop
     return -_reach_up(-v, T, accel, cap), _reach_up(v, T, accel, cap)
+
+
+def reach_end(v: float, T: float, accel: float, cap: float, upper: bool) -> float:
+    """One end of :func:`reach_interval` (the upper one if ``upper``), the same float."""
+    v = _clip(v, cap)
+    if T <= 0.0 or abs(v) >= accel * T:
+        return v * abs(v) / (2.0 * accel)
+    return _reach_up(v, T, accel, cap) if upper else -_reach_up(-v, T, accel, cap)
 
 
 def golden_min(f, lo: float, hi: float, iters: int = 24) -> tuple[float, float]:

@@ -41,8 +41,17 @@ def sweeps_stance_sole(
     """True if the swing sole, moved straight from ``pos`` to ``target``, would overlap the stance
     sole on the way: the segment of the sole centres crosses the open box ``|dx| < foot_length,
     |dy| < foot_width`` around the stance centre (two equal soles, yaw 0; Liang-Barsky clip)."""
-    p = (float(pos[0] - stance[0]), float(pos[1] - stance[1]))
-    d = (float(target[0] - pos[0]), float(target[1] - pos[1]))
+    return _sweeps(float(pos[0]), float(pos[1]), float(target[0]), float(target[1]), float(stance[0]),
+                   float(stance[1]), foot_length, foot_width)
+
+
+def _sweeps(px: float, py: float, qx: float, qy: float, sx: float, sy: float, foot_length: float,
+            foot_width: float) -> bool:
+    """:func:`sweeps_stance_sole` from (px, py) to (qx, qy), the stance sole at (sx, sy), on Python
+    floats (the same IEEE arithmetic as numpy's float64; the tangent route tests a dozen legs per
+    sub-region every sample)."""
+    p = (px - sx, py - sy)
+    d = (qx - px, qy - py)
     hx, hy = foot_length - 1e-9, foot_width - 1e-9
     tx, ty = p[0] + d[0], p[1] + d[1]
     if abs(tx) < hx and abs(ty) < hy:  # the target overlaps a little (a footstep at K2/K3's edge):
@@ -94,9 +103,10 @@ def crossing_route(
         # sole; a detour to a corner would be longer than the way
         return ()
     corner = crossing_corner(target, stance, side, foot_length, foot_width)
+    s0, s1 = float(stance[0]), float(stance[1])
 
     def clear(a, b) -> bool:
-        return not sweeps_stance_sole(np.asarray(a), np.asarray(b), stance, foot_length, foot_width)
+        return not _sweeps(float(a[0]), float(a[1]), float(b[0]), float(b[1]), s0, s1, foot_length, foot_width)
 
     if clear(pos, corner) and clear(corner, target):
         return (corner,)
