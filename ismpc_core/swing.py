@@ -37,7 +37,7 @@ frame (yaw 0), ``side`` = +1 if the swing foot is the left one. The crossing geo
 With ``swing_max_accel`` > 0 (issue #17: the swing leg's acceleration shifts the stance CoP,
 which the LIP does not see) the horizontal motion is time-scaled instead, each axis bang-coast-bang
 under the limit (:mod:`ismpc_core.swing_profile`, :func:`bounded_step`): a crossing step passes
-the inflated corner at speed (:func:`gated_profiles`); a straight swing whose quintic fits under
+the inflated corner at speed (:func:`ismpc_core.swing_gate.gated_profiles`); a straight swing whose quintic fits under
 the limit keeps the quintic. The MPC's reach box (:func:`accel_reach_box`) and the timing's
 shortest step (:func:`route_time`) follow the same limit.
 """

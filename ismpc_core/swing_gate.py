@@ -4,35 +4,33 @@ A crossing step's swing foot holds one axis (the *held* one, :func:`ismpc_core.s
 on its outer side until the other (the *lead* axis) has passed the corner's line; then the held
 axis crosses the band. The lead axis runs its own bang-coast-bang profile to the target, at rest
 after ``T_lead`` [s] and passing the line at ``t_c`` [s]; the held axis reaches the corner's
-coordinate at ``t_c`` at a velocity ``v_c`` [m/s] and the target at rest at ``T``. Both choices
-minimise the larger peak acceleration [m/s^2] of the two axes (:class:`Gate`).
+coordinate at ``t_c`` at a velocity ``v_c`` [m/s] and the target at rest at ``T``. Both are chosen
+for a small larger peak acceleration [m/s^2] of the two axes (:class:`Gate`).
 
-Each choice is the minimum of ``max(f, g)`` with ``f`` non-increasing and ``g`` non-decreasing over
-an interval (:func:`minimax_crossing`): at an end, or where they cross, found by a safeguarded
-regula falsi (Illinois) to 1e-10 in a few evaluations. Why the terms are monotone, with ``F(d, v0,
-v1, T)`` = :func:`ismpc_core.swing_profile.min_accel`, the smallest peak covering ``d`` in ``T``
-from ``v0`` to ``v1`` (what a double integrator reaches under a bounded input and speed is a convex
-set of its start and end states, so ``F`` is quasi-convex in each argument):
+``v_c``, for each ``t_c``, exactly: the minimum of ``max(f, g)`` with ``f`` non-increasing and ``g``
+non-decreasing over an interval (:func:`minimax_crossing`), at an end or where they cross, found by
+a safeguarded regula falsi (Illinois) in a few evaluations. Why the terms are monotone, with
+``F(d, v0, v1, T)`` = :func:`ismpc_core.swing_profile.min_accel`, the smallest peak covering ``d``
+in ``T`` from ``v0`` to ``v1`` (what a double integrator reaches under a bounded input and speed is
+a convex set of its start and end states, so ``F`` is quasi-convex in each argument): the held axis
+goes ``D1`` to the corner's coordinate from velocity ``u``, then ``D2`` beyond it (both in the
+crossing's direction); ``F(D1, u, v_c, t_c)`` is smallest at the constant acceleration's arrival
+speed ``2 D1 / t_c - u``, the top of the interval of ``v_c``, so it is non-increasing on it; ``F(D2,
+v_c, 0, T - t_c)`` is smallest at the constant deceleration's ``v_c = 2 D2 / (T - t_c)`` (or the
+speed cap below it), non-decreasing above it. Where it dominates there, that is the minimum; else
+the two cross above it.
 
-* the held axis (``D1`` to the corner's coordinate from velocity ``u``, then ``D2`` beyond it, both
-  in the crossing's direction): ``F(D1, u, v_c, t_c)`` is smallest at the constant acceleration's
-  arrival speed ``2 D1 / t_c - u``, the top of the interval of ``v_c``, so it is non-increasing on
-  it; ``F(D2, v_c, 0, T - t_c)`` is smallest at the constant deceleration's ``v_c = 2 D2 / (T -
-  t_c)`` (or the speed cap below it): non-decreasing above it. Where it dominates there, that is
-  the minimum; else the two cross above it.
-* the lead axis: arriving at rest earlier and waiting is a profile of the longer time too, so its
-  peak is non-increasing in ``T_lead``; a later ``T_lead`` passes the line later and leaves the held
-  axis less time, whose cost then grows (on every crossing step of the DART runs at 0.87x and
-  1.0x, where the two cross). Not always: a held axis that must first stop its motion into the
-  band, or whose lead is held back by the speed cap, needs time before the line too; its cost
-  falls first (or stays flat). Where it dominates at the shortest ``T_lead``, or still falls at the
-  crossing, the minimum is found by a golden-section search (as before, but over the cheap inner
-  minimum; the property tests compare with the nested searches and with a grid).
+``T_lead``: a golden-section search over ``[shortest, T]`` as before (16 iterations), now over
+that exact, cheap inner minimum (it was a nested golden-section search of 20: 2.0 ms per call on
+the DART runs' crossing samples, 0.2 ms now). The outer cost is not unimodal everywhere (a held axis
+that must first stop its motion into the band, or a lead held back by the speed cap, is served
+by a later line first), and the search then often ends at ``T_lead = T``, a gentle lead axis, where
+the minimum of the larger peak lies at a faster lead with up to 4 m/s^2 less on the held axis
+(measured on the 0.87x DART run). The exact minimum (the crossing of the two peaks, falling and
+rising in ``T_lead``) was tried: 20x cheaper again, but in DART at 0.87x the faster lead axis
+(sagittal peaks 11.6 instead of 9.7 m/s^2) costs one fallback sample at touch-down; the gentle
+lead is kept.
 
-The nested golden-section searches this replaces (20 x 24 evaluations, 2.8 ms per sample under
-load) took a third of the controller's time on the crossing steps.
-
-Also here: the reach box past a corner (:func:`crossing_accel_box`), what the gated swing reaches.
 Distances in the stance foot's frame (yaw 0) [m].
 """
 
@@ -44,52 +42,34 @@ from typing import Callable
 
 import numpy as np
 
-from .swing_profile import Profile, bang_bang, golden_min, min_accel, min_time, reach_interval
+from .swing_profile import Profile, bang_bang, golden_min, min_accel, min_time
 from .swing_route import CROSSING_CLEARANCE, held_axis
 
-#: tolerance of the crossing searches, on the argument (s, m/s) and on the terms' difference
-#: (m/s^2): far below a sample's resolution, and reached in about ten evaluations
+#: tolerance of the crossing search, on the argument (m/s) and on the terms' difference (m/s^2):
+#: far below a sample's resolution, and reached in about ten evaluations
 X_TOL, F_TOL = 1e-10, 1e-10
-#: the searches' iteration limit (regula falsi with the Illinois correction converges
+#: the crossing search's iteration limit (regula falsi with the Illinois correction converges
 #: superlinearly; bisection steps take over where a term is infinite)
 MAX_ITER = 60
-#: iterations of the golden-section search where the held axis's cost may fall with the lead time
-#: first (the argument to 1e-8 of its interval)
-GOLDEN_ITER = 40
-#: relative step [of the interval] of the test whether the second term rises
-PROBE = 1e-6
+#: golden-section iterations of the lead axis's time (as the nested searches had)
+LEAD_TIME_ITER = 16
 
 
 def minimax_crossing(terms: Callable[[float], tuple[float, float]], lo: float, hi: float,
-                     x_tol: float = X_TOL, f_tol: float = F_TOL, g_unimodal: bool = False) -> tuple[float, float]:
+                     x_tol: float = X_TOL, f_tol: float = F_TOL) -> tuple[float, float]:
     """``(x, max(f(x), g(x)))`` at the minimum over ``[lo, hi]`` of ``max(f, g)``, where ``terms(x)
     = (f(x), g(x))``, ``f`` non-increasing and ``g`` non-decreasing there (either may be ``inf``):
     at ``hi`` if ``f`` dominates there, at ``lo`` if ``g`` does, else at their crossing (regula
     falsi with the Illinois correction, bisection where a value is infinite; the best point
-    evaluated is returned).
-
-    ``g_unimodal``: ``g`` may also fall (or stay flat) first (quasi-convex): where it dominates at
-    ``lo``, or at the crossing, and does not rise there (a step of ``PROBE``: rising, it rises on),
-    the minimum may be beyond, found by a golden-section search of ``max(f, g)`` (quasi-convex too)
-    over the rest."""
+    evaluated)."""
     f_hi, g_hi = terms(hi)
     if f_hi >= g_hi or hi <= lo:
         return hi, max(f_hi, g_hi)
     f_lo, g_lo = terms(lo)
     if g_lo >= f_lo:
-        end = (lo, g_lo) if g_lo <= g_hi else (hi, g_hi)
-        # g quasi-convex and rising at lo: it does not fall anywhere after (flat or falling: it may)
-        if g_unimodal and not terms(lo + PROBE * (hi - lo))[1] > g_lo:
-            inner = golden_min(lambda x: max(terms(x)), lo, hi, GOLDEN_ITER)
-            return min(end, inner, key=lambda p: p[1])
-        return end
+        return lo, g_lo
     cross = _crossing(terms, lo, hi, f_lo - g_lo, f_hi - g_hi, x_tol, f_tol)
-    best = min((lo, f_lo), cross, (hi, g_hi), key=lambda p: p[1])
-    if g_unimodal:  # g not rising at the crossing: the minimum may be beyond it
-        x = cross[0] + PROBE * (hi - lo)
-        if x < hi and not terms(x)[1] > terms(cross[0])[1]:
-            best = min(best, golden_min(lambda x: max(terms(x)), cross[0], hi, GOLDEN_ITER), key=lambda p: p[1])
-    return best
+    return min((lo, f_lo), cross, (hi, g_hi), key=lambda p: p[1])
 
 
 def _crossing(terms: Callable[[float], tuple[float, float]], a: float, b: float, da: float, db: float,
@@ -178,24 +158,21 @@ class Gate:
     def lead_profile(self, T_lead: float) -> Profile:
         return bang_bang(self.d_lead, self.v_lead, 0.0, T_lead, self.accel, self.cap)
 
-    def lead_terms(self, T_lead: float) -> tuple[float, float]:
-        """(lead axis's peak [m/s^2], the held axis's cost at the instant the lead passes the line)
-        for a lead arriving at rest after ``T_lead`` [s]."""
+    def cost(self, T_lead: float) -> float:
+        """The larger peak acceleration [m/s^2] of the two axes for a lead arriving at rest after
+        ``T_lead`` [s] (the held axis's at the instant the lead passes the line)."""
         p = self.lead_profile(T_lead)
         t_c = p.time_to(self.x_line)
-        return p.peak_accel, math.inf if t_c is None else self.held_cost(t_c)[0]
-
-    def cost(self, T_lead: float) -> float:
-        """The larger peak acceleration [m/s^2] of the two axes for ``T_lead`` [s]."""
-        return max(self.lead_terms(T_lead))
+        return max(p.peak_accel, math.inf if t_c is None else self.held_cost(t_c)[0])
 
     def lead_time_min(self) -> float:
         """The shortest ``T_lead`` [s] under the limit (at most ``T``)."""
         return max(min(min_time(self.d_lead, self.v_lead, 0.0, self.accel, self.cap), self.T), 1e-6)
 
     def best_lead_time(self) -> tuple[float, float]:
-        """``(T_lead [s], cost [m/s^2])`` of the gentlest pass."""
-        return minimax_crossing(self.lead_terms, self.lead_time_min(), self.T, g_unimodal=True)
+        """``(T_lead [s], cost [m/s^2])`` of the pass: a golden-section search of :meth:`cost` (see
+        the module docstring: not always its minimum)."""
+        return golden_min(self.cost, self.lead_time_min(), self.T, LEAD_TIME_ITER)
 
 
 def gate_of(pos: np.ndarray, vel: np.ndarray, target: np.ndarray, stance: np.ndarray, corner: tuple[float, float],

@@ -190,7 +190,8 @@ def bang_bang(d: float, v0: float, v1: float, T: float, accel: float, cap: float
     return Profile(v0c, _fastest(d, v0c, v1c, accel, cap))
 
 
-def fastest_to_rest(d: float, v0: float, accel: float, cap: float = math.inf) -> tuple[float, tuple[tuple[float, float], ...]]:
+def fastest_to_rest(d: float, v0: float, accel: float,
+                    cap: float = math.inf) -> tuple[float, tuple[tuple[float, float], ...]]:
     """``(v0, segments)`` of ``bang_bang(d, v0, 0.0, 0.0, accel, cap)``, the time-optimal profile to
     rest ``d`` [m] away, without building the :class:`Profile` (the same floats)."""
     v0c = _clip(v0, cap)

@@ -169,9 +169,9 @@ def held_axis(
     pos: np.ndarray, target, stance: np.ndarray, corner: tuple[float, float], foot_length: float, foot_width: float,
 ) -> int | None:
     """The axis (0 x, 1 y) that a swing past ``corner`` holds on its outer side until the other
-    has passed the corner's line (:func:`gated_profiles`): one along which the foot is outside the
-    inflated stance sole and the target inside its band (y first); None if there is none, or the
-    foot is already past the other axis's line."""
+    has passed the corner's line (:func:`ismpc_core.swing_gate.gated_profiles`): one along which
+    the foot is outside the inflated stance sole and the target inside its band (y first); None if
+    there is none, or the foot is already past the other axis's line."""
     e = (foot_length + CROSSING_CLEARANCE, foot_width + CROSSING_CLEARANCE)
     rel = [float(pos[a] - stance[a]) for a in (0, 1)]
     for h in (1, 0):

@@ -1,6 +1,7 @@
-"""The gated corner pass's searches (ismpc_core.swing_gate, issue #17): the crossing searches find
-a pass at least as gentle as the nested golden-section searches they replace (and as a dense grid),
-and its profiles reach the corner's line and the target at rest under the limits.
+"""The gated corner pass's searches (ismpc_core.swing_gate, issue #17): the exact corner speed (a
+crossing search) is at least as gentle as the golden-section search it replaces and a dense grid;
+the pass as a whole at least as gentle as the nested golden-section searches; its profiles reach
+the corner's line and the target at rest under the limits.
 
 Tolerance on peaks: 1e-9 relative (the searches stop at 1e-10 on their argument); positions
 1e-9 m, velocities 1e-9 m/s.
@@ -94,17 +95,16 @@ def test_the_held_axis_reaches_the_corner_at_its_speed_and_the_target_at_rest_un
 
 @settings(max_examples=60)
 @given(gate=gates())
-def test_the_lead_time_is_at_least_as_gentle_as_the_golden_section_search(gate):
+def test_the_lead_time_is_at_least_as_gentle_as_the_nested_golden_section_searches(gate):
     """The lead axis's time to rest: in [shortest, T], and its cost (the larger of the two axes'
-    peaks) no more than the golden-section search's (16 iterations, as the swing had) or a 60-point
-    grid's, up to the tolerance, wherever that is within twice the limit (further beyond it the
-    swing stops at the corner, at the limit, whatever the choice: a held axis that must reverse its
-    motion into the band at once, e.g., 1e7 m/s^2 for a line 20 nm ahead)."""
+    peaks) no more than the nested golden-section searches' (16 over the lead time, 20 over the
+    corner speed, as the swing had), up to the tolerance, wherever that is within twice the limit
+    (further beyond it the swing stops at the corner, at the limit, whatever the choice: a held axis
+    that must reverse its motion into the band at once, e.g., 1e7 m/s^2 for a line 20 nm ahead)."""
     T_lead, c = gate.best_lead_time()
-    lo = gate.lead_time_min()
-    assert lo <= T_lead <= gate.T or T_lead == gate.T
+    assert gate.lead_time_min() <= T_lead <= gate.T
     assert c == gate.cost(T_lead)
-    ref = min(golden_min(gate.cost, lo, gate.T, 16)[1], _grid_min(gate.cost, lo, gate.T, 60))
+    ref = _nested_golden_peak(gate)
     event(f"reference within twice the limit: {ref <= 2.0 * gate.accel}")
     if ref <= 2.0 * gate.accel:
         assert c <= ref + _tol(ref), (c, ref)
