@@ -9,9 +9,11 @@ sub-region) for comparison, and the step-timing adaptation's cost: with it on
 where it is never needed (a nominal walk, interleaved with it off), and the
 search itself at the samples of the paper's full push where it runs (in single
 support, and in the double supports after it), against the median non-convex
-iteration and against the iterations that need a fallback QP.
+iteration and against the iterations that need a fallback QP. ``--dart-swing``: the iteration
+with the swing the DART master drives (the bounded crossing swing of issue #17), push_recovery
+at 0.87x and 1.0x on the ideal LIP: median / p90 / max.
 
-    .venv/bin/python benchmarks/bench_mpc.py [--repeat 3] [--only-timing]
+    .venv/bin/python benchmarks/bench_mpc.py [--repeat 3] [--only-timing | --dart-swing]
 """
 
 from __future__ import annotations
@@ -272,14 +274,62 @@ def _timing_cost(repeat=3):
     }
 
 
+def _dart_swing_times(scales=(0.87, 1.0), repeat=3):
+    """The iteration with the swing the DART master drives (issue #17: the tangent crossing route,
+    the bounded-acceleration swing at ``DART_SWING_MAX_ACCEL``) on the ideal LIP, push_recovery at
+    the pushes ``scales``, non-convex: median, p90 and max of ``solve_time_s`` [ms] over all
+    samples, the single-support median, and the CPU time per iteration (``time.thread_time``,
+    what a shared machine's load inflates less), its median and max."""
+    from ismpc_core import controller as ctl
+
+    from cosim.lip_run import run_scenario_lip
+    from cosim.master import DART_CROSSING_SWING, DART_SWING_MAX_ACCEL
+    from cosim.scenario import load_scenario
+
+    params = {"swing_max_accel": DART_SWING_MAX_ACCEL, "crossing_swing": DART_CROSSING_SWING}
+    step, cpu = ctl.ISMPC.step, []
+
+    def cpu_timed_step(self, *args, **kwargs):
+        c0 = time.thread_time()
+        out = step(self, *args, **kwargs)
+        cpu.append(time.thread_time() - c0)
+        return out
+
+    out = {}
+    ctl.ISMPC.step = cpu_timed_step
+    try:
+        for scale in scales:
+            wall, single = [], []
+            cpu.clear()
+            for _ in range(repeat):
+                r = run_scenario_lip(load_scenario("push_recovery").with_pushes_scaled(scale), "nonconvex", params)
+                wall += [o.solve_time_s for o in r.run.outputs]
+                single += [o.solve_time_s for o in r.run.outputs if o.phase == "single"]
+            t, c = 1e3 * np.array(wall), 1e3 * np.array(cpu)
+            out[f"push_{scale}"] = {
+                "median_ms": round(float(np.median(t)), 4), "p90_ms": round(float(np.percentile(t, 90)), 4),
+                "max_ms": round(float(t.max()), 4), "single_support_median_ms": round(1e3 * float(np.median(single)), 4),
+                "cpu_median_ms": round(float(np.median(c)), 4), "cpu_max_ms": round(float(c.max()), 4),
+                "samples": len(t)}
+    finally:
+        ctl.ISMPC.step = step
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--only-timing", action="store_true",
                     help="only the step-timing adaptation's entry (for interleaved runs of two trees)")
+    ap.add_argument("--dart-swing", action="store_true",
+                    help="only the iteration with the DART master's bounded crossing swing, push_recovery at 0.87x "
+                         "and 1.0x on the ideal LIP (for interleaved runs of two trees)")
     a = ap.parse_args()
     if a.only_timing:
         print(json.dumps({"timing_adaptation": _timing_cost(a.repeat)}, indent=2))
+        return
+    if a.dart_swing:
+        print(json.dumps({"dart_swing": _dart_swing_times(repeat=a.repeat)}, indent=2))
         return
     p = ISMPCParams()
     plan = FootstepPlan.from_walk(p, stride_x=0.2, n_steps=12, first_swing="left")
