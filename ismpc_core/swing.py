@@ -37,7 +37,7 @@ frame (yaw 0), ``side`` = +1 if the swing foot is the left one. The crossing geo
 With ``swing_max_accel`` > 0 (issue #17: the swing leg's acceleration shifts the stance CoP,
 which the LIP does not see) the horizontal motion is time-scaled instead, each axis bang-coast-bang
 under the limit (:mod:`ismpc_core.swing_profile`, :func:`bounded_step`): a crossing step passes
-the inflated corner at speed (:func:`gated_profiles`); a straight swing whose quintic fits under
+the inflated corner at speed (:func:`ismpc_core.swing_gate.gated_profiles`); a straight swing whose quintic fits under
 the limit keeps the quintic. The MPC's reach box (:func:`accel_reach_box`) and the timing's
 shortest step (:func:`route_time`) follow the same limit.
 """
@@ -49,7 +49,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .swing_profile import Profile, bang_bang, golden_min, min_accel, min_time, reach_interval
+from .swing_gate import gated_profiles
+from .swing_profile import bang_bang, fastest_to_rest, min_accel, min_time, reach_end, reach_interval, time_to
 from .swing_route import (CORNER_TIME_FLOOR, CROSSING_CLEARANCE, crossing_corner, crossing_route,  # noqa: F401
                           held_axis, keep_soles_apart, needs_crossing, sweeps_stance_sole, tangent_aim)
 
@@ -262,88 +263,6 @@ def bounded_step(
     return new_p, new_v
 
 
-def gated_profiles(
-    pos: np.ndarray, vel: np.ndarray, target: np.ndarray, stance: np.ndarray, corner: tuple[float, float],
-    foot_length: float, foot_width: float, T: float, accel: float, cap: float, strict: bool = True,
-) -> list[Profile] | None:
-    """Per-axis profiles past one ``corner`` of the inflated stance sole without stopping there.
-
-    The *held* axis (along which the foot is outside the inflated sole, and the target inside its
-    band) stays on its outer side until the *lead* axis has passed the corner's line; then it
-    crosses the band. Both pass the corner at the same instant ``t_c``: the lead axis runs its
-    own profile to the target (at rest, in ``T_lead <= T``), the held axis reaches the corner's
-    coordinate at ``t_c`` at a free velocity and the target at rest at ``T``. ``T_lead`` and that
-    velocity are chosen for the smallest peak acceleration of the two (nested golden-section
-    searches); the path rounds the corner outward (it is on or outside both of the corner's
-    lines). Where no velocity at the corner keeps both under ``accel`` (the target is beyond the
-    reach), None if ``strict``, else the held axis stops at the corner's line at ``t_c`` and goes
-    on from rest. None where the geometry is not of this kind (the caller then stops at the
-    corner)."""
-    e = (foot_length + CROSSING_CLEARANCE, foot_width + CROSSING_CLEARANCE)
-    trel = [float(target[a] - stance[a]) for a in (0, 1)]
-    h = held_axis(pos, target, stance, corner, foot_length, foot_width)
-    if h is None:
-        return None
-    lead = 1 - h
-    v = [float(vel[0]), float(vel[1])]
-    d_lead = float(target[lead] - pos[lead])
-    out = 1.0 if corner[lead] > stance[lead] else -1.0
-    # the lead line: the corner's, or a target's within the clearance of the sole (reached at rest
-    # first: the held axis then crosses the band with the soles edge to edge); 1 nm short of it,
-    # which the lead profile reaches despite rounding
-    line = out * (min(e[lead], out * trel[lead]) - 1e-9)
-    x_line = line + float(stance[lead]) - float(pos[lead])
-    d1, d2 = corner[h] - float(pos[h]), float(target[h] - pos[h])
-    if out * d_lead <= 0.0 or out * x_line <= 0.0 or T <= 0.0:
-        return None
-    t_lead_min = min(min_time(d_lead, v[lead], 0.0, accel, cap), T)
-    sgn = 1.0 if d2 >= d1 else -1.0
-
-    def held_cost(t_c: float) -> tuple[float, float]:
-        """(peak, via velocity) of the held axis through the corner's line at t_c."""
-        T2 = T - t_c
-        if T2 <= 1e-9:
-            return math.inf, 0.0
-        vmax = min(cap, 2.0 * abs(d2 - d1) / T2 + abs(v[h]))
-        # no swing outward first, to come back faster (a lateral excursion of up to 10 cm that the
-        # reach box cannot count on): up to the corner the held axis only accelerates towards it
-        vmax = max(min(vmax, 2.0 * sgn * d1 / t_c - sgn * v[h]), 0.0) if t_c > 0.0 else 0.0
-        return golden_min(lambda vc: max(min_accel(d1, v[h], sgn * vc, t_c, cap),
-                                         min_accel(d2 - d1, sgn * vc, 0.0, T2, cap)), 0.0, vmax, 20)[::-1]
-
-    def lead_profile(T_lead: float) -> Profile:
-        return bang_bang(d_lead, v[lead], 0.0, T_lead, accel, cap)
-
-    def cost(T_lead: float) -> float:
-        p = lead_profile(T_lead)
-        t_c = p.time_to(x_line)
-        if t_c is None:
-            return math.inf
-        return max(p.peak_accel, held_cost(t_c)[0])
-
-    free = bang_bang(d2, v[h], 0.0, T, accel, cap)
-    T_lead, _ = golden_min(cost, max(t_lead_min, 1e-6), T, 16)
-    lp = lead_profile(T_lead)
-    t_c = lp.time_to(x_line)
-    if t_c is None:
-        return None
-    # the held axis's own profile, where it stays outside until t_c, is the gentler one
-    if (free.state(t_c)[0] - d1) * sgn <= 0.0 and free.peak_accel <= accel * (1.0 + 1e-9):
-        return _ordered(lead, lp, free)
-    vc_peak, vc = held_cost(t_c)
-    if vc_peak > accel * (1.0 + 1e-9):  # the corner cannot be passed at speed in time: stop at it
-        if strict:
-            return None
-        vc = 0.0
-    a_seg = bang_bang(d1, v[h], sgn * vc, t_c, accel, cap)
-    b_seg = bang_bang(d2 - d1, sgn * vc, 0.0, T - t_c, accel, cap)
-    return _ordered(lead, lp, Profile(a_seg.v0, (*a_seg.segments, *b_seg.segments)))
-
-
-def _ordered(lead: int, lead_profile: Profile, held_profile: Profile) -> list[Profile]:
-    return [lead_profile, held_profile] if lead == 0 else [held_profile, lead_profile]
-
-
 def route_time(
     pos: np.ndarray, target: np.ndarray, stance: np.ndarray, side: float, foot_length: float, foot_width: float,
     route: str, max_speed: float, vel=(0.0, 0.0), max_accel: float = 0.0, cap: float = math.inf,
@@ -471,27 +390,36 @@ def _crossing_accel_box(box: list[float], h: int, pos: np.ndarray, v: tuple[floa
     ``max(t_c, t_h)`` on (:func:`_held_reach`). Of a few ``delta`` (0 to 8 cm) the one whose box covers most of
     ``region`` (without one: the largest box)."""
     lead = 1 - h
-    out = 1.0 if corner[lead] > stance[lead] else -1.0
-    line = corner[lead] - float(pos[lead])  # displacement of the lead axis to the corner's line
-    c_lead, c_h = corner[lead] - float(stance[lead]), corner[h] - float(stance[h])
+    # (Python floats once: the loop below runs for every crossing region of every sample)
+    s_lead, s_h, p_lead, p_h = float(stance[lead]), float(stance[h]), float(pos[lead]), float(pos[h])
+    v_lead, v_h = v[lead], v[h]
+    out = 1.0 if corner[lead] > s_lead else -1.0
+    line = corner[lead] - p_lead  # displacement of the lead axis to the corner's line
+    c_lead, c_h = corner[lead] - s_lead, corner[h] - s_h
     far = box[2 * lead + 1] if out > 0.0 else box[2 * lead]  # the lead axis's reach
-    t_h = min_time(c_h + float(stance[h]) - float(pos[h]), v[h], 0.0, accel, cap)
+    d1 = c_h + s_h - p_h
+    t_h = min_time(d1, v_h, 0.0, accel, cap)
+    # the held extent of the region bounds the held side of every box's covered part
+    held_cover = math.inf if region is None else max(region[2 * h + 1] - region[2 * h], 0.0)
     best = None
     for delta in (0.0, 0.01, 0.02, 0.04, 0.08):
         near = c_lead + out * delta
         if (far - near) * out < 0.0:
             break
-        p = bang_bang(near + float(stance[lead]) - float(pos[lead]), v[lead], 0.0, 0.0, accel, cap)
-        t_c = p.time_to(line)
-        if t_c is None:
-            continue
-        lo, hi = _held_reach(c_h + float(stance[h]) - float(pos[h]), v[h], t_c, t_h, T, accel, cap)
         lead_iv = (near, far) if out > 0.0 else (far, near)
-        held_iv = (c_h + lo, c_h + hi)
         if region is not None:  # the part of the region the box covers
             lead_iv = (max(lead_iv[0], region[2 * lead]), min(lead_iv[1], region[2 * lead + 1]))
+        lead_len = max(lead_iv[1] - lead_iv[0], 0.0)
+        if best is not None and lead_len * held_cover <= best[0]:
+            break  # neither this delta nor a larger one (a shorter lead side) covers more
+        t_c = time_to(*fastest_to_rest(near + s_lead - p_lead, v_lead, accel, cap), line)
+        if t_c is None:
+            continue
+        lo, hi = _held_reach(d1, v_h, t_c, t_h, T, accel, cap)
+        held_iv = (c_h + lo, c_h + hi)
+        if region is not None:
             held_iv = (max(held_iv[0], region[2 * h]), min(held_iv[1], region[2 * h + 1]))
-        area = max(lead_iv[1] - lead_iv[0], 0.0) * max(held_iv[1] - held_iv[0], 0.0)
+        area = lead_len * max(held_iv[1] - held_iv[0], 0.0)
         if best is None or area > best[0]:
             best = (area, near, lo, hi)
     out_box = list(box)
@@ -531,9 +459,9 @@ def _held_reach(d1: float, v: float, t_c: float, t_h: float, T: float, accel: fl
             else:
                 hi_vc = mid
         hi_vc = lo_vc
-    near = reach_interval(0.0, T2, accel, cap)
-    far = reach_interval(s * hi_vc, T2, accel, cap)
-    return (near[0], far[1]) if s > 0.0 else (far[0], near[1])
+    up = s > 0.0  # the interval from the near end of vc = 0's to the far end of vc's
+    near, far = reach_end(0.0, T2, accel, cap, not up), reach_end(s * hi_vc, T2, accel, cap, up)
+    return (near, far) if up else (far, near)
 
 
 def intersect_boxes(a: tuple[float, float, float, float], b: tuple[float, float, float, float],
