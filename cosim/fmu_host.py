@@ -134,6 +134,8 @@ class _Layout:
     """A fixed list of variable names, grouped by type (built once per list)."""
 
     groups: tuple[_Group, ...]
+    #: the groups' names one after the other (the order of the dictionary ``outputs`` returns)
+    names: tuple[str, ...] = ()
 
 
 class FMUComponent:
@@ -238,7 +240,7 @@ class FMUComponent:
                    (_C_TYPES[t] * len(vrs))() if t in _C_TYPES else None, len(pos) == len(names))
             for t, (pos, vrs) in by_type.items()
         )
-        return _Layout(groups)
+        return _Layout(groups, tuple(n for g in groups for n in g.names))
 
     def set(self, values: Mapping[str, Any]) -> None:
         """Set variables of any type by name (the grouping of a set of names is kept for the next
@@ -269,22 +271,23 @@ class FMUComponent:
     def outputs(self) -> dict[str, float]:
         """The watched outputs by name, grouped by type (types in order of first appearance in
         :meth:`watch`'s names): one get call per type into the prebuilt buffers."""
-        out: dict[str, Any] = {}
+        vals: list[Any] = []
         slave = self.slave
-        for g in self._watched.groups:
+        watched = self._watched
+        for g in watched.groups:
             t = g.type
             if t == "Real":
                 slave.fmi2GetReal(slave.component, g.vrs, len(g.vr_list), g.values)
-                vals = g.values[:]  # a list of floats (slicing a ctypes array is cheaper than iterating it)
+                vals += g.values[:]  # a list of floats (slicing a ctypes array is cheaper than iterating it)
             elif t in ("Integer", "Enumeration"):
                 slave.fmi2GetInteger(slave.component, g.vrs, len(g.vr_list), g.values)
-                vals = g.values[:]
+                vals += g.values[:]
             elif t == "Boolean":
-                vals = slave.getBoolean(g.vr_list)
+                vals += slave.getBoolean(g.vr_list)
             else:
-                vals = slave.getString(g.vr_list)
-            out.update(zip(g.names, vals))
-        return out
+                vals += slave.getString(g.vr_list)
+        # one dict from all the values: cheaper than updating it group by group
+        return dict(zip(watched.names, vals))
 
     # -- lifecycle ---------------------------------------------------------------------
     def initialize(self, start_time: float = 0.0) -> None:

@@ -406,7 +406,11 @@ class InverseDynamicsController:
         h = skel.getCoriolisAndGravityForces()
         c = skel.getCOM()
         cd = skel.getCOMLinearVelocity()
-        lay = self._layout((bool(t.lfoot_stance), bool(t.rfoot_stance)))
+        stance = (bool(t.lfoot_stance), bool(t.rfoot_stance))
+        # the cached layout of this contact set, looked up inline (a method call per QP costs more)
+        lay = self._layouts.get(stance) if g is self._layouts_gains else None
+        if lay is None:
+            lay = self._layout(stance)
         k, nf = lay.k, lay.nf
         A, lo, H, grad = lay.A, lay.lo, lay.H, lay.grad
         A_task, b_task = lay.A_task, lay.b_task
@@ -528,8 +532,11 @@ class InverseDynamicsController:
             # an infinite limit gives an infinite bound, clipped to DAQP's "none"
             c2, ahead = 2.0 / (hj * hj), q[6:] + hj * qd[6:]
             nb = nf + n
-            np.clip(c2 * (self._q_hi - ahead), -INF, INF, out=lay.hi_b[nf + 6 : nb])
-            np.clip(c2 * (self._q_lo - ahead), -INF, INF, out=lay.lo_b[nf + 6 : nb])
+            # clip as maximum then minimum (what np.clip computes, NaN included), without np.clip's
+            # Python-level argument handling (~4 us per call)
+            hi_j, lo_j = lay.hi_b[nf + 6 : nb], lay.lo_b[nf + 6 : nb]
+            np.minimum(np.maximum(c2 * (self._q_hi - ahead), -INF, out=hi_j), INF, out=hi_j)
+            np.minimum(np.maximum(c2 * (self._q_lo - ahead), -INF, out=lo_j), INF, out=lo_j)
             x, _fval, exitflag, _info = daqp.solve(H, grad, A, lay.hi_b, lay.lo_b, lay.sense_b)
             exitflag = int(exitflag)
             if exitflag not in (1, 2):  # no solution with the limits: keep the robot controlled without them

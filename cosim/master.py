@@ -116,10 +116,14 @@ def plant_config_of(settings: dict[str, Any]) -> PlantConfig:
 
 
 def measurement_inputs(m: Measurement) -> dict[str, float]:
+    # tolist: the same values as Python floats, cheaper than indexing the arrays element by element
+    cx, cy, cz = m.com_pos.tolist()
+    vx, vy, vz = m.com_vel.tolist()
+    zx, zy = m.zmp.tolist()
     return {
-        "com_x": m.com_pos[0], "com_y": m.com_pos[1], "com_z": m.com_pos[2],
-        "com_vx": m.com_vel[0], "com_vy": m.com_vel[1], "com_vz": m.com_vel[2],
-        "zmp_x": m.zmp[0], "zmp_y": m.zmp[1],
+        "com_x": cx, "com_y": cy, "com_z": cz,
+        "com_vx": vx, "com_vy": vy, "com_vz": vz,
+        "zmp_x": zx, "zmp_y": zy,
     }  # fmt: skip
 
 
@@ -179,17 +183,23 @@ DART_CROSSING_SWING = "tangent"
 DART_SWING_MAX_ACCEL = 16.0
 
 
+#: the FMU outputs of the plant's 3-vector references: CoM position, velocity, acceleration, then
+#: left and right foot position and velocity
+_REFERENCE_KEYS = tuple(tuple(f"{p}_{a}" for a in axes) for p, axes in (
+    ("com_ref", "xyz"), ("com_ref", ("vx", "vy", "vz")), ("com_ref", ("ax", "ay", "az")),
+    ("lfoot_ref", "xyz"), ("lfoot_ref", ("vx", "vy", "vz")), ("rfoot_ref", "xyz"), ("rfoot_ref", ("vx", "vy", "vz"))))
+
+
 def references(out: dict[str, float], eta: float = 0.0) -> TaskReferences:
     """Plant references from the FMU outputs (torso yaw: mean of the feet yaws); with the LIP's
     ``eta`` [1/s], the CoM jerk over the period, eta^2 (com_ref_v - zmp_ref_v) (the ZMP velocity
     is the generator's input, constant over the period: issue #17), else 0."""
-    v = lambda p: [out[f"{p}_{a}"] for a in ("x", "y", "z")]  # noqa: E731
-    dv = lambda p: [out[f"{p}_{a}"] for a in ("vx", "vy", "vz")]  # noqa: E731
+    v = [[out[k] for k in keys] for keys in _REFERENCE_KEYS]  # the names built once (module level)
     ly, ry = out["lfoot_ref_yaw"], out["rfoot_ref_yaw"]
     return TaskReferences(
-        com_pos=v("com_ref"), com_vel=dv("com_ref"), com_acc=[out["com_ref_ax"], out["com_ref_ay"], out["com_ref_az"]],
-        lfoot_pos=v("lfoot_ref"), lfoot_vel=dv("lfoot_ref"), lfoot_yaw=ly,
-        rfoot_pos=v("rfoot_ref"), rfoot_vel=dv("rfoot_ref"), rfoot_yaw=ry,
+        com_pos=v[0], com_vel=v[1], com_acc=v[2],
+        lfoot_pos=v[3], lfoot_vel=v[4], lfoot_yaw=ly,
+        rfoot_pos=v[5], rfoot_vel=v[6], rfoot_yaw=ry,
         torso_yaw=0.5 * (ly + ry),
         com_jerk=[eta * eta * (out["com_ref_vx"] - out["zmp_ref_vx"]),
                   eta * eta * (out["com_ref_vy"] - out["zmp_ref_vy"]), 0.0],

@@ -34,14 +34,20 @@ class Observer(Protocol):
 
 def measured_row(m: Measurement) -> dict[str, float]:
     """The measured columns of ``log.csv`` [m, m/s, 0/1]."""
+    # tolist: the same values as Python floats, cheaper than indexing numpy arrays element by element
+    cx, cy, cz = m.com_pos.tolist()
+    vx, vy, _ = m.com_vel.tolist()
+    zx, zy = m.zmp.tolist()
+    lx, ly, lz = m.lfoot_pos.tolist()
+    rx, ry, rz = m.rfoot_pos.tolist()
     return {
-        "com_x": m.com_pos[0], "com_y": m.com_pos[1], "com_z": m.com_pos[2],
-        "com_vx": m.com_vel[0], "com_vy": m.com_vel[1],
-        "zmp_x": m.zmp[0], "zmp_y": m.zmp[1],
-        "lfoot_x": m.lfoot_pos[0], "lfoot_y": m.lfoot_pos[1], "lfoot_z": m.lfoot_pos[2],
-        "rfoot_x": m.rfoot_pos[0], "rfoot_y": m.rfoot_pos[1], "rfoot_z": m.rfoot_pos[2],
+        "com_x": cx, "com_y": cy, "com_z": cz,
+        "com_vx": vx, "com_vy": vy,
+        "zmp_x": zx, "zmp_y": zy,
+        "lfoot_x": lx, "lfoot_y": ly, "lfoot_z": lz,
+        "rfoot_x": rx, "rfoot_y": ry, "rfoot_z": rz,
         "contact_left": float(m.contact_left), "contact_right": float(m.contact_right),
-        "base_z": m.base_pos[2],
+        "base_z": float(m.base_pos[2]),
     }  # fmt: skip
 
 
@@ -49,9 +55,12 @@ def dcm_prediction_error(m_next: Measurement, out: dict[str, float], eta: float)
     """How far the plant's DCM x_u = c + c_dot / eta at the end of a sample is from the gait
     generator's LIP prediction for it (its CoM references, integrated one sample from the measured
     state) [m]: the plant-model mismatch of that sample (a push shows up here too)."""
+    # on Python floats (the same IEEE operations as on numpy scalars, without creating them)
+    cx, cy, _ = m_next.com_pos.tolist()
+    vx, vy, _ = m_next.com_vel.tolist()
     return {
-        f"dcm_err_{a}": float(m_next.com_pos[i] + m_next.com_vel[i] / eta - out[f"com_ref_{a}"] - out[f"com_ref_v{a}"] / eta)
-        for i, a in enumerate("xy")
+        "dcm_err_x": cx + vx / eta - out["com_ref_x"] - out["com_ref_vx"] / eta,
+        "dcm_err_y": cy + vy / eta - out["com_ref_y"] - out["com_ref_vy"] / eta,
     }
 
 
@@ -73,8 +82,12 @@ class Recorder:
         self._m, self._k = measurement, self._k + 1
 
     def add(self, row: dict[str, float]) -> None:
+        cols = self.columns
         for k, v in row.items():
-            self.columns.setdefault(k, []).append(float(v))
+            try:  # the column exists (every sample after the first): no empty list built per value
+                cols[k].append(float(v))
+            except KeyError:
+                cols[k] = [float(v)]
 
     def array(self, name: str) -> np.ndarray:
         return np.asarray(self.columns.get(name, []), dtype=float)

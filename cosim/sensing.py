@@ -120,10 +120,13 @@ class Sensing:
         res = world.getLastCollisionResult()
         now: set[tuple[str, str]] = set()
         t = float(world.getTime())
-        touching = [False, False]
+        touching_l = touching_r = False
         roles = self._role_cache
-        grf, feet = sums.grf, sums.feet
-        fz_sum, mx_sum, my_sum = sums.fz, sums.mx, sums.my  # locals in the loop, stored back below
+        # every sum is a local in the loop and stored back below (each list-item update costs more);
+        # each one still adds the contacts in contact order, onto the period's sums so far
+        fz_sum, mx_sum, my_sum = sums.fz, sums.mx, sums.my
+        gx, gy, gz = sums.grf
+        (lx, ly, lz), (rx, ry, rz) = sums.feet
         for c in res.getContacts():
             o1, o2 = c.collisionObject1, c.collisionObject2
             r1 = roles[o1] if o1 in roles else self._role(o1)
@@ -143,20 +146,27 @@ class Sensing:
             fz_sum += fz
             mx_sum += px * fz - pz * fx
             my_sum += py * fz - pz * fy
-            side = 0 if sole[1] == "left" else 1
-            touching[side] = True
-            foot = feet[side]
-            foot[0] += fx
-            foot[1] += fy
-            foot[2] += fz
-            grf[0] += fx
-            grf[1] += fy
-            grf[2] += fz
+            if sole[1] == "left":
+                touching_l = True
+                lx += fx
+                ly += fy
+                lz += fz
+            else:
+                touching_r = True
+                rx += fx
+                ry += fy
+                rz += fz
+            gx += fx
+            gy += fy
+            gz += fz
             if env[0] == OBSTACLE:
                 key = (sole[1], f"obstacle_{env[1]}")
                 self._onset(now, key, "obstacle_contact", t, (px, py, pz), f"{sole[1]} sole - obstacle {env[1]}")
         sums.fz, sums.mx, sums.my = fz_sum, mx_sum, my_sum
-        self.touching = (touching[0], touching[1])
+        sums.grf[:] = (gx, gy, gz)
+        sums.feet[0][:] = (lx, ly, lz)
+        sums.feet[1][:] = (rx, ry, rz)
+        self.touching = (touching_l, touching_r)
         res = self._sole_result
         res.clear()
         left, right = self._w.sole_groups
@@ -209,15 +219,17 @@ class Sensing:
         lT = w.lsole.getTransform()
         rT = w.rsole.getTransform()
         bT = w.base.getTransform()
+        # each rotation() is a new copy of the same matrix: one per transform serves both uses
+        lR, rR = lT.rotation(), rT.rotation()
         return Measurement(
             time=float(w.world.getTime()),
             com_pos=skel.getCOM(),  # dartpy returns new arrays (by value): no copies needed
             com_vel=skel.getCOMLinearVelocity(),
             zmp=self._last_zmp.copy(),
-            lfoot_pos=lT.translation() + lT.rotation() @ self._foot_points[0],
-            rfoot_pos=rT.translation() + rT.rotation() @ self._foot_points[1],
-            lfoot_yaw=yaw_of(lT.rotation()),
-            rfoot_yaw=yaw_of(rT.rotation()),
+            lfoot_pos=lT.translation() + lR @ self._foot_points[0],
+            rfoot_pos=rT.translation() + rR @ self._foot_points[1],
+            lfoot_yaw=yaw_of(lR),
+            rfoot_yaw=yaw_of(rR),
             contact_left=self._contact[0],
             contact_right=self._contact[1],
             base_pos=bT.translation(),

@@ -24,6 +24,7 @@ from __future__ import annotations
 import ctypes
 import dataclasses
 import math
+import operator
 import time
 from dataclasses import dataclass
 from typing import Any, Callable, NoReturn
@@ -192,6 +193,10 @@ class NonConvexISMPC(Fmi2Slave):
         self._terminated = False  # lifecycle, not model state: not part of the FMU state
         self._getters: dict[type, dict[int, Callable[[], Any]]] = {}
         self._setters: dict[type, dict[int, Callable[[Any], Any]]] = {}
+        #: value reference -> index in the outputs (``Context.outputs``) of each output variable
+        self._output_index: dict[int, int] = {}
+        #: tuple of value references -> ``operator.itemgetter`` of their outputs (None: not all outputs)
+        self._output_reads: dict[tuple[int, ...], Callable[[list[Any]], tuple[Any, ...]] | None] = {}
 
         for port in PARAMETERS:  # fixed: read once, at fmi2ExitInitializationMode
             self._declare_parameter(port)
@@ -228,11 +233,13 @@ class NonConvexISMPC(Fmi2Slave):
 
     def _declare_output(self, port: Port) -> None:
         variability = Fmi2Variability.continuous if port.type is float else Fmi2Variability.discrete
-        self.register_variable(self._variable(
+        var = self._variable(
             port, causality=Fmi2Causality.output, variability=variability, initial=Fmi2Initial.exact,
             getter=lambda i=OUTPUT_INDEX[port.name]: self._ctx.outputs[i],
             setter=lambda v, n=port.name: self._reject(f"{n}: is an output and cannot be set", Fmi2Status.error),
-        ), nested=False)
+        )
+        self.register_variable(var, nested=False)
+        self._output_index[var.value_reference] = OUTPUT_INDEX[port.name]
 
     def register_variable(self, var: Any, nested: bool = True) -> None:
         super().register_variable(var, nested)
@@ -244,12 +251,37 @@ class NonConvexISMPC(Fmi2Slave):
     # another type raises KeyError instead of TypeError, which pythonfmu reports as fmi2Fatal
     # either way).
     def get_real(self, vrs: list[int]) -> list[float]:
+        read = self._output_read(vrs, float)
+        if read is not None:
+            return list(read(self._ctx.outputs))
         g = self._getters[float]
         return [g[vr]() for vr in vrs]
 
     def get_integer(self, vrs: list[int]) -> list[int]:
+        read = self._output_read(vrs, int)
+        if read is not None:
+            return list(read(self._ctx.outputs))
         g = self._getters[int]
         return [g[vr]() for vr in vrs]
+
+    def _output_read(self, vrs: list[int], kind: type) -> Callable[[list[Any]], tuple[Any, ...]] | None:
+        """For a list of output value references of type ``kind`` (a host reads the same list every
+        step), the ``itemgetter`` of their values in ``Context.outputs``: the getters' values in one C
+        call instead of a lambda call per variable. None when a value reference is not such an output
+        (the getters then answer, or raise for a wrong type as before)."""
+        key = tuple(vrs)
+        try:
+            return self._output_reads[key]
+        except KeyError:
+            pass
+        index, getters = self._output_index, self._getters.get(kind, {})
+        read = None
+        if len(key) >= 2 and all(vr in index and vr in getters for vr in key):  # (1: itemgetter gives no tuple)
+            read = operator.itemgetter(*(index[vr] for vr in key))
+        if len(self._output_reads) >= 64:  # bounded: a host that reads ever other lists
+            self._output_reads.clear()
+        self._output_reads[key] = read
+        return read
 
     def set_real(self, vrs: list[int], values: list[float]) -> None:
         s = self._setters[float]
