@@ -105,6 +105,8 @@ class Sensing:
         self.foot_forces = np.zeros((2, 3))
         # sole-frame offsets of the points the feet are measured at (PlantConfig.feet_at_sole_centre)
         self._foot_points = world.foot_points(config.feet_at_sole_centre)
+        # as arrays once: R @ p converts a tuple p to this same array on every call
+        self._foot_point_arrays = tuple(np.array(p, dtype=float) for p in self._foot_points)
         self.measurement = self.measure()
 
     # ------------------------------------------------------------------ one period
@@ -226,8 +228,8 @@ class Sensing:
             com_pos=skel.getCOM(),  # dartpy returns new arrays (by value): no copies needed
             com_vel=skel.getCOMLinearVelocity(),
             zmp=self._last_zmp.copy(),
-            lfoot_pos=lT.translation() + lR @ self._foot_points[0],
-            rfoot_pos=rT.translation() + rR @ self._foot_points[1],
+            lfoot_pos=lT.translation() + lR @ self._foot_point_arrays[0],
+            rfoot_pos=rT.translation() + rR @ self._foot_point_arrays[1],
             lfoot_yaw=yaw_of(lR),
             rfoot_yaw=yaw_of(rR),
             contact_left=self._contact[0],
