@@ -471,3 +471,22 @@ def test_plain_walk_swing_foot_takes_the_load_at_the_planned_touch_down(fmu):
         landing = "contact_right" if support[i - 1] == Foot.left else "contact_left"
         first = next(j for j in range(i - 1, len(t)) if log[landing][j])
         assert (first - i) * dt <= 2 * dt + 1e-9, f"touch-down planned at {t[i]:.2f} s, contact at {t[first]:.2f} s"
+
+
+def test_the_recorder_appends_each_value_to_its_column_and_starts_a_column_where_its_name_appears():
+    """Recorder.add (log.csv's column store): each value of a row goes, as a float, to the column
+    of its name; a name first seen in a later row starts its column there (columns in first-seen
+    order), and a name a row lacks leaves its column as it is."""
+    from cosim.observers import Recorder
+
+    rows = [{"t": 0.0, "a": 1, "b": np.float64(2.5)}, {"t": 0.01, "b": 3.0, "a": True, "c": -1.0},
+            {"c": np.int64(7), "t": 0.02}]
+    rec = Recorder()
+    for row in rows:
+        rec.add(row)
+    spec: dict[str, list[float]] = {}
+    for row in rows:
+        for name, v in row.items():
+            spec.setdefault(name, []).append(float(v))
+    assert list(rec.columns) == list(spec) == ["t", "a", "b", "c"] and rec.columns == spec
+    assert all(type(v) is float for col in rec.columns.values() for v in col)

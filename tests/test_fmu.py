@@ -536,6 +536,34 @@ def test_reset_gives_a_fresh_instance(md, unzipped):
     host.free()
 
 
+def test_a_list_of_variables_reads_as_each_variable_alone(md, unzipped):
+    """fmi2GetReal / fmi2GetInteger of a list of value references (the slave answers a list of
+    outputs in one call, issue #17's loop speed-up) give, for any list (every variable of the type,
+    the outputs alone, reversed, a repeated one, one variable), each variable's own value: the one
+    a single-variable read gives, before the first doStep, during a walk and after a state restore."""
+    host = Host(md, unzipped, "reads")
+    host.initialize()
+
+    def check():
+        for kind, get in (("Real", host.fmu.getReal), ("Integer", host.fmu.getInteger)):
+            names = [v.name for v in md.modelVariables if v.type == kind]
+            outs = [n for n in names if host.vars[n].causality == "output"]
+            alone = {n: get([host.vars[n].valueReference])[0] for n in names}
+            for lst in (names, names[::-1], outs, outs[::-1], outs[:2], [outs[-1], outs[0], outs[-1]]):
+                assert get([host.vars[n].valueReference for n in lst]) == [alone[n] for n in lst], (kind, lst)
+
+    check()  # the rest outputs
+    fmu_walk(host, 40)
+    check()
+    state = host.fmu.getFMUState()
+    for k in range(40, 45):  # on: the outputs change
+        host.fmu.doStep(k * DELTA, DELTA)
+    host.fmu.setFMUState(state)  # a new context: the reads follow it
+    check()
+    host.fmu.freeFMUState(state)
+    host.free()
+
+
 def test_plan_file_footsteps_match_the_library(md, unzipped, tmp_path):
     steps = [(0.15, -0.1, "right"), (0.3, 0.12, "left"), (0.45, -0.08, "right"), (0.5, 0.1, "left")]
     path = tmp_path / "plan.json"
