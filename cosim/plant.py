@@ -118,6 +118,7 @@ class HRP4Plant:
         # joint position limits [rad or m] of the actuated DoFs (for joint_limit_violation)
         self._q_lo = np.asarray(skel.getPositionLowerLimits(), dtype=float)[6:]
         self._q_hi = np.asarray(skel.getPositionUpperLimits(), dtype=float)[6:]
+        self._q_lo_list, self._q_hi_list = self._q_lo.tolist(), self._q_hi.tolist()
 
     # ------------------------------------------------------------------ parts
     @property
@@ -201,12 +202,21 @@ class HRP4Plant:
         Both controllers keep them within: the torque one with acceleration bounds
         (``IDGains.joint_limit_horizon``), the velocity one by clipping its commands."""
         skel = self._hrp4.skeleton
-        q = skel.getPositions()[6:]
-        excess = np.maximum(self._q_lo - q, q - self._q_hi)
-        i = int(np.argmax(excess))
-        if not excess[i] > 0.0:
+        # per joint np.maximum(q_lo - q, q - q_hi) (NaN if either is) and np.argmax's first largest, on
+        # Python floats: numpy's reductions cost several times more in the loop; a NaN (np.argmax picks
+        # it, and it is not > 0) answers "within the limits", as np.argmax's choice did
+        q = skel.getPositions().tolist()[6:]
+        excess = []
+        for lo, x, hi in zip(self._q_lo_list, q, self._q_hi_list):
+            below, above = lo - x, x - hi
+            excess.append(below if below >= above or below != below else above)
+        if any(e != e for e in excess):
             return 0.0, ""
-        return float(excess[i]), skel.getDof(6 + i).getName()
+        worst = max(excess)
+        if not worst > 0.0:
+            return 0.0, ""
+        i = excess.index(worst)
+        return worst, skel.getDof(6 + i).getName()
 
     def apply_push(self, force: Sequence[float], duration: float, body: str = "torso") -> None:
         """Apply ``force`` [N] (world frame) at the CoM of ``body`` for ``duration`` [s].

@@ -44,7 +44,9 @@ def vectors_3(obj: Any, names: Sequence[str], owner: str) -> np.ndarray:
         stacked = np.array([getattr(obj, name) for name in names], dtype=float)
     except (TypeError, ValueError):
         stacked = None
-    if stacked is not None and stacked.shape == (len(names), 3) and np.isfinite(stacked).all():
+    # finiteness on Python floats: the test np.isfinite(stacked).all() makes, whose numpy reduction
+    # costs several times more in the loop
+    if stacked is not None and stacked.shape == (len(names), 3) and all(map(math.isfinite, stacked.ravel().tolist())):
         return stacked
     return np.array([vec(f"{owner}.{name}", getattr(obj, name), 3) for name in names])
 

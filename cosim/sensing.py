@@ -181,12 +181,14 @@ class Sensing:
         """After the ``n`` DART steps of a period: divergence, averages, ZMP, measurement, fall."""
         self._check_diverged()
         fz, mx, my = sums.fz / n, sums.mx / n, sums.my / n
-        forces = np.array(sums.grf + sums.feet[0] + sums.feet[1]).reshape(3, 3) / n  # total, left, right
+        # the averages on Python floats (the same divisions as an array / n), one array of them
+        avg = [f / n for f in sums.grf + sums.feet[0] + sums.feet[1]]  # total, left, right
+        forces = np.array(avg).reshape(3, 3)
         self.ground_reaction_force, self.foot_forces = forces[0], forces[1:]
         thr = self.config.contact_threshold
         if fz > thr:
             self._last_zmp = np.array([mx / fz, my / fz])
-        self._contact = (bool(self.foot_forces[0, 2] > thr), bool(self.foot_forces[1, 2] > thr))
+        self._contact = (avg[5] > thr, avg[8] > thr)  # the soles' normal forces
         self.measurement = self.measure()
         self._check_fall()
 
@@ -252,9 +254,12 @@ class Sensing:
     def _check_diverged(self) -> None:
         """Raise if DART produced non-finite or absurd states (recording a fall first)."""
         skel = self._w.skeleton
-        q = skel.getPositions()
-        v = skel.getVelocities()
-        if np.isfinite(q).all() and np.abs(v).max() < 1.0e3:  # False for a NaN / inf in v too
+        q = skel.getPositions().tolist()
+        v = skel.getVelocities().tolist()
+        # every q finite and every |v| < 1e3 (False for a NaN / inf in v too), on Python floats: the
+        # same test as np.isfinite(q).all() and np.abs(v).max() < 1e3, whose numpy reductions cost
+        # several times more in the loop
+        if all(map(math.isfinite, q)) and all(-1.0e3 < x < 1.0e3 for x in v):
             return
         t = float(self._w.world.getTime())
         self.record_fall(t, (math.nan,) * 3, "simulation diverged")

@@ -198,14 +198,17 @@ def so3_log_xyz(R: np.ndarray) -> tuple[float, float, float]:
 
 
 def yaw_of(R: np.ndarray) -> float:
-    """Yaw [rad] (ZYX convention) of a rotation matrix."""
-    return math.atan2(R[1, 0], R[0, 0])
+    """Yaw [rad] (ZYX convention) of a rotation matrix (an array)."""
+    # the entries as Python floats (one tolist costs less than two numpy scalar reads)
+    (r00, _, _), (r10, _, _), _ = R.tolist()
+    return math.atan2(r10, r00)
 
 
 def rpy_of(R: np.ndarray) -> np.ndarray:
-    """(roll, pitch, yaw) [rad] with R = Rz(yaw) Ry(pitch) Rx(roll)."""
-    pitch = math.asin(max(-1.0, min(1.0, -R[2, 0])))
-    return np.array([math.atan2(R[2, 1], R[2, 2]), pitch, math.atan2(R[1, 0], R[0, 0])])
+    """(roll, pitch, yaw) [rad] with R = Rz(yaw) Ry(pitch) Rx(roll) (R an array)."""
+    (r00, _, _), (r10, _, _), (r20, r21, r22) = R.tolist()  # (one tolist: cheaper than five scalar reads)
+    pitch = math.asin(max(-1.0, min(1.0, -r20)))
+    return np.array([math.atan2(r21, r22), pitch, math.atan2(r10, r00)])
 
 
 # --------------------------------------------------------------------------- controller
