@@ -98,8 +98,10 @@ class TorqueController:
         # before the first period: feet at rest, the current yaws
         ly = yaw_of(world.lsole.getWorldTransform().rotation())
         ry = yaw_of(world.rsole.getWorldTransform().rotation())
-        self._initial_memory = np.array([0.0] * 6 + [ly, ry, mean_angle(ly, ry)])
-        self._prev_refs = self._initial_memory.copy()
+        # the memory as a list of Python floats: the targets are float arithmetic on it (an array would
+        # be converted back every period)
+        self._initial_memory: list[float] = [0.0] * 6 + [float(ly), float(ry), float(mean_angle(ly, ry))]
+        self._prev_refs = list(self._initial_memory)
         #: per foot: it has swung and not touched the ground since (touchdown_press applies to it alone:
         #: a stance sole that rocks off the ground for a DART step is not pressed into it)
         self._landing = [False, False]
@@ -113,7 +115,7 @@ class TorqueController:
     def restore(self, state: ControllerState) -> None:
         self.enabled = bool(state.enabled)
         mem = state.memory
-        self._prev_refs = np.array(mem[:9], dtype=float) if mem else self._initial_memory.copy()
+        self._prev_refs = [float(x) for x in mem[:9]] if mem else list(self._initial_memory)
         self._landing = [bool(x) for x in mem[9:11]] if mem else [False, False]
 
     def commands(self, refs: CheckedReferences, measurement: Measurement, foot_forces: np.ndarray) -> StepCommands:
@@ -130,7 +132,7 @@ class TorqueController:
         vecs, r, ref = refs.vectors, refs.floats, refs.refs
         # the references' 3-vectors (r) and the memory as Python floats: the targets of each QP are a
         # few element-wise operations on them (numpy calls on 3-vectors cost more)
-        prev = self._prev_refs.tolist()
+        prev = self._prev_refs
         yaws = [float(ref.lfoot_yaw), float(ref.rfoot_yaw), float(ref.torso_yaw)]
         # feed-forward foot accelerations a_f = (v_ref - v_ref,prev) / T and yaw rates (module docstring)
         vel_f = (r["lfoot_vel"], r["rfoot_vel"])
@@ -157,7 +159,7 @@ class TorqueController:
             (frame_origin(r["rfoot_pos"], yaws[1], self._foot_points[1]), vel_f[1], acc_f[1], acc_r, w_r),
         ]
         # the memory of the next period: this period's references
-        self._prev_refs = np.array(vel_f[0] + vel_f[1] + yaws)
+        self._prev_refs = vel_f[0] + vel_f[1] + yaws
 
         def command(i: int, touching: tuple[bool, bool]) -> np.ndarray:
             if i % every == 0:
