@@ -418,6 +418,9 @@ class InverseDynamicsController:
         # feet: a stance foot's Jacobian goes to its equality rows, a swing foot's to a 6D motion task
         # (rows of A_task, targets b = a* - Jdot qd)
         s, row = 0, 0
+        # the targets b of the task rows in row order, written into b_task at once (one conversion
+        # of a list: a slice assignment per task converts a tuple each time)
+        b_rows: list[float] = []
         feet = (
             (t.lfoot_pos, t.lfoot_vel, t.lfoot_acc, t.lfoot_rot, t.lfoot_angvel),
             (t.rfoot_pos, t.rfoot_vel, t.rfoot_acc, t.rfoot_rot, t.rfoot_angvel),
@@ -441,7 +444,7 @@ class InverseDynamicsController:
                 e = so3_log_xyz(rot @ T.rotation().T)
                 kp, kd = g.kp_foot, g.kd_foot
                 p = T.translation().tolist()
-                b_task[row : row + 6] = (
+                b_rows += (
                     kp * e[0] + kd * (w_ref[0] - v[0]) - jd[0],
                     kp * e[1] + kd * (w_ref[1] - v[1]) - jd[1],
                     kp * e[2] + kd * (w_ref[2] - v[2]) - jd[2],
@@ -453,6 +456,7 @@ class InverseDynamicsController:
         # torso and base orientation (angular rows), weights growing with the error
         e0 = math.radians(g.orientation_soft_deg)
         T_base = self._base.getTransform()
+        w_rows: list[float] = []  # their weights, written at once
         for node, R, rot, kp, kd, w in (
             (self._torso, self._torso.getTransform().rotation(), t.torso_rot, g.kp_torso, g.kd_torso, g.w_torso),
             (self._base, T_base.rotation(), t.base_rot, g.kp_base, g.kd_base, g.w_base),
@@ -468,7 +472,7 @@ class InverseDynamicsController:
                 A_task[row : row + 3] = J
                 v = (J @ qd).tolist()
                 jd = (skel.getAngularJacobianDeriv(node, world) @ qd).tolist()
-            b_task[row : row + 3] = (  # Kp e - Kd w - Jdot qd
+            b_rows += (  # Kp e - Kd w - Jdot qd
                 kp * e[0] - kd * v[0] - jd[0],
                 kp * e[1] - kd * v[1] - jd[1],
                 kp * e[2] - kd * v[2] - jd[2],
@@ -476,8 +480,10 @@ class InverseDynamicsController:
             if e0 > 0.0:
                 err = np.array(e)
                 w = w * (1.0 + float(err @ err) / (e0 * e0))
-            lay.w_task[row : row + 3] = w
+            w_rows += (w, w, w)
             row += 3
+        b_task[:] = b_rows  # every row: the swing feet's, the torso's, the base's
+        lay.w_task[row - 6 : row] = w_rows  # (the swing rows' weights are constant, set by the layout)
 
         # cost: motion tasks on qdd; CoM and angular momentum on phi; diagonal terms
         V = lay.views
