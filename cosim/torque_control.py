@@ -48,7 +48,7 @@ from cosim.hrp4_world import HRP4World
 from cosim.id_wbc import IDSolution, IDTargets, InverseDynamicsController
 from cosim.plant_config import PlantConfig
 from cosim.plant_signals import CheckedReferences, Measurement, frame_origin, mean_angle
-from cosim.wbc import rotz_stack, yaw_of
+from cosim.wbc import rotz_entries, yaw_of
 
 __all__ = ["TorqueController"]
 
@@ -180,8 +180,12 @@ class TorqueController:
                         # landed on the plan but not on the ground: aim below it (touchdown_press), or the
                         # foot hovers a fraction of a mm above it, unloaded, for ~0.13 s of the double support
                         flat[11 + 6 * k] -= press
-                com_p, com_v, com_a, lfoot_p, lfoot_v, rfoot_p, rfoot_v = np.array(flat).reshape(7, 3)
-                lfoot_r, rfoot_r, torso_r = rotz_stack([yaws[j] - s * rate[j] for j in range(3)])
+                # then the feet's and the torso's rotations now (as rotz_stack builds them), all in one array:
+                # one conversion per QP
+                flat += rotz_entries([yaws[j] - s * rate[j] for j in range(3)])
+                targets = np.array(flat)
+                com_p, com_v, com_a, lfoot_p, lfoot_v, rfoot_p, rfoot_v = targets[:21].reshape(7, 3)
+                lfoot_r, rfoot_r, torso_r = targets[21:].reshape(3, 3, 3)
                 (_, _, _, lfoot_a, lfoot_w), (_, _, _, rfoot_a, rfoot_w) = feet_refs
                 stance = (still[0] and touching[0], still[1] and touching[1])
                 t = IDTargets(

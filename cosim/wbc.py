@@ -76,6 +76,7 @@ __all__ = [
     "TaskTargets",
     "WholeBodyController",
     "rotz",
+    "rotz_entries",
     "rotz_stack",
     "so3_log",
     "so3_log_xyz",
@@ -144,16 +145,23 @@ def rotz(yaw: float) -> np.ndarray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
+def rotz_entries(yaws: list[float]) -> list[float]:
+    """The entries of the rotation matrices about z of ``yaws`` [rad], row-major, one matrix after
+    the other (9 per yaw): what ``rotz_stack`` converts, for a caller that converts them together
+    with other values."""
+    flat: list[float] = []
+    for yaw in yaws:
+        c, s = math.cos(yaw), math.sin(yaw)
+        flat += (c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0)
+    return flat
+
+
 def rotz_stack(yaws: list[float]) -> np.ndarray:
     """Rotation matrices about z, one per yaw [rad]: (len(yaws), 3, 3), the same as ``rotz`` each.
 
     Built from one flat list (numpy converts nested lists element by element, ~3x slower).
     """
-    flat: list[float] = []
-    for yaw in yaws:
-        c, s = math.cos(yaw), math.sin(yaw)
-        flat += (c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0)
-    return np.array(flat).reshape(len(yaws), 3, 3)
+    return np.array(rotz_entries(yaws)).reshape(len(yaws), 3, 3)
 
 
 def so3_log(R: np.ndarray) -> np.ndarray:
