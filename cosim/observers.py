@@ -67,11 +67,24 @@ def dcm_prediction_error(m_next: Measurement, out: dict[str, float], eta: float)
 class Recorder:
     """Column store of the run, one row per sample, written as ``log.csv``: the sample's start
     time ``t`` [s] and the measurement there, the FMU's outputs of the sample and the DCM
-    prediction error at its end."""
+    prediction error at its end.
+
+    ``columns`` (name -> the column's values, floats, in the order the names first appeared) is
+    complete whenever it is read. Rows with the names of the row before (every sample of a run) are
+    kept as rows and moved into the columns when they are read: one tuple per sample instead of an
+    append per value."""
 
     def __init__(self, initial: Measurement | None = None, sampling_time: float = 0.0, eta: float = 1.0) -> None:
-        self.columns: dict[str, list[float]] = {}
+        self._columns: dict[str, list[float]] = {}
+        self._names: tuple[str, ...] = ()  # the names of the pending rows
+        self._rows: list[tuple[float, ...]] = []  # rows not in the columns yet, values in _names order
         self._m, self._h, self._eta, self._k = initial, sampling_time, eta, 0
+
+    @property
+    def columns(self) -> dict[str, list[float]]:
+        """Name -> the column's values (every row added so far)."""
+        self._flush()
+        return self._columns
 
     def step_finished(self, t: float, plant: Any, measurement: Measurement, outputs: dict[str, float]) -> None:
         if self._m is None:
@@ -82,12 +95,26 @@ class Recorder:
         self._m, self._k = measurement, self._k + 1
 
     def add(self, row: dict[str, float]) -> None:
-        cols = self.columns
-        for k, v in row.items():
-            try:  # the column exists (every sample after the first): no empty list built per value
-                cols[k].append(float(v))
-            except KeyError:
-                cols[k] = [float(v)]
+        """Add a row: each value, as a float, to the column of its name (a new name starts a column)."""
+        values = tuple(map(float, row.values()))
+        names = tuple(row)
+        if names != self._names:
+            self._flush()
+            self._names = names
+        self._rows.append(values)
+
+    def _flush(self) -> None:
+        """Move the pending rows into the columns (column by column, in row order)."""
+        if not self._rows:
+            return
+        cols = self._columns
+        for name, values in zip(self._names, zip(*self._rows)):
+            col = cols.get(name)
+            if col is None:
+                cols[name] = list(values)
+            else:
+                col.extend(values)
+        self._rows = []
 
     def array(self, name: str) -> np.ndarray:
         return np.asarray(self.columns.get(name, []), dtype=float)

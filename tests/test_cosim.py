@@ -479,14 +479,16 @@ def test_the_recorder_appends_each_value_to_its_column_and_starts_a_column_where
     order), and a name a row lacks leaves its column as it is."""
     from cosim.observers import Recorder
 
-    rows = [{"t": 0.0, "a": 1, "b": np.float64(2.5)}, {"t": 0.01, "b": 3.0, "a": True, "c": -1.0},
-            {"c": np.int64(7), "t": 0.02}]
+    rows = [{"t": 0.0, "a": 1, "b": np.float64(2.5)}, {"t": 0.01, "a": 2, "b": 3.0},
+            {"t": 0.02, "b": 3.5, "a": True, "c": -1.0}, {"c": np.int64(7), "t": 0.03}, {"c": 8.0, "t": 0.04},
+            {"t": 0.05, "a": 4, "b": 5.0}]
     rec = Recorder()
-    for row in rows:
-        rec.add(row)
     spec: dict[str, list[float]] = {}
-    for row in rows:
+    for i, row in enumerate(rows):
+        rec.add(row)
         for name, v in row.items():
             spec.setdefault(name, []).append(float(v))
+        if i in (1, 4):  # read while rows keep coming: complete so far, and later rows still land
+            assert rec.columns == spec and len(rec) == len(spec["t"])
     assert list(rec.columns) == list(spec) == ["t", "a", "b", "c"] and rec.columns == spec
-    assert all(type(v) is float for col in rec.columns.values() for v in col)
+    assert all(type(v) is float for col in rec.columns.values() for v in col) and len(rec) == len(rows)
