@@ -92,6 +92,7 @@ class Sensing:
         self._w = world
         self.config = config
         self._role_cache: dict[Any, tuple[str, Any] | None] = {}
+        self._pair_cache: dict[tuple[Any, Any], tuple[bool, bool, tuple[tuple[str, str], str] | None] | None] = {}
         self._sole_option = dart.collision.CollisionOption()
         self._sole_option.maxNumContacts = 1
         self._sole_result = dart.collision.CollisionResult()
@@ -123,32 +124,26 @@ class Sensing:
         now: set[tuple[str, str]] = set()
         t = float(world.getTime())
         touching_l = touching_r = False
-        roles = self._role_cache
+        pairs = self._pair_cache
         # every sum is a local in the loop and stored back below (each list-item update costs more);
         # each one still adds the contacts in contact order, onto the period's sums so far
         fz_sum, mx_sum, my_sum = sums.fz, sums.mx, sums.my
         gx, gy, gz = sums.grf
         (lx, ly, lz), (rx, ry, rz) = sums.feet
         for c in res.getContacts():
-            o1, o2 = c.collisionObject1, c.collisionObject2
-            r1 = roles[o1] if o1 in roles else self._role(o1)
-            r2 = roles[o2] if o2 in roles else self._role(o2)
-            if r1 is None or r2 is None:
+            key = (c.collisionObject1, c.collisionObject2)
+            pair = pairs[key] if key in pairs else self._pair(key)
+            if pair is None:  # not a sole on the environment
                 continue
-            if r1[0] == SOLE:
-                sole, env = r1, r2
-                fx, fy, fz = c.force.tolist()
-            elif r2[0] == SOLE:
-                sole, env = r2, r1
-                fx, fy, fz = c.force.tolist()
+            left, flip, obstacle = pair
+            fx, fy, fz = c.force.tolist()
+            if flip:  # the sole is collisionObject2
                 fx, fy, fz = -fx, -fy, -fz
-            else:
-                continue
             px, py, pz = c.point.tolist()
             fz_sum += fz
             mx_sum += px * fz - pz * fx
             my_sum += py * fz - pz * fy
-            if sole[1] == "left":
+            if left:
                 touching_l = True
                 lx += fx
                 ly += fy
@@ -161,9 +156,8 @@ class Sensing:
             gx += fx
             gy += fy
             gz += fz
-            if env[0] == OBSTACLE:
-                key = (sole[1], f"obstacle_{env[1]}")
-                self._onset(now, key, "obstacle_contact", t, (px, py, pz), f"{sole[1]} sole - obstacle {env[1]}")
+            if obstacle is not None:
+                self._onset(now, obstacle[0], "obstacle_contact", t, (px, py, pz), obstacle[1])
         sums.fz, sums.mx, sums.my = fz_sum, mx_sum, my_sum
         sums.grf[:] = (gx, gy, gz)
         sums.feet[0][:] = (lx, ly, lz)
@@ -191,6 +185,27 @@ class Sensing:
         self._contact = (avg[5] > thr, avg[8] > thr)  # the soles' normal forces
         self.measurement = self.measure()
         self._check_fall()
+
+    def _pair(self, key: tuple[Any, Any]) -> tuple[bool, bool, tuple[tuple[str, str], str] | None] | None:
+        """What a contact between two collision objects is, cached by the pair: None unless a sole
+        touches the environment (ground or obstacle), else (the sole is the left one, the sole is
+        ``collisionObject2``, for an obstacle its event key and detail, else None)."""
+        r1, r2 = self._role(key[0]), self._role(key[1])
+        pair = None
+        if r1 is not None and r2 is not None:
+            if r1[0] == SOLE:
+                sole, env, flip = r1, r2, False
+            elif r2[0] == SOLE:
+                sole, env, flip = r2, r1, True
+            else:
+                sole = None
+            if sole is not None:
+                obstacle = None
+                if env[0] == OBSTACLE:
+                    obstacle = ((sole[1], f"obstacle_{env[1]}"), f"{sole[1]} sole - obstacle {env[1]}")
+                pair = (sole[1] == "left", flip, obstacle)
+        self._pair_cache[key] = pair
+        return pair
 
     def _role(self, obj) -> tuple[str, Any] | None:
         """Role of a collision object (ground / obstacle / sole), cached by object.
