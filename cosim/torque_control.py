@@ -106,6 +106,7 @@ class TorqueController:
         #: a stance sole that rocks off the ground for a DART step is not pressed into it)
         self._landing = [False, False]
         self._zero = np.zeros(skel.getNumDofs())
+        self._tau = np.zeros(skel.getNumDofs())
         # the feet references are at these sole-frame points (PlantConfig.feet_at_sole_centre)
         self._foot_points = world.foot_points(config.feet_at_sole_centre)
 
@@ -150,7 +151,9 @@ class TorqueController:
         # of the period is a_ref - T j, not a_ref
         jerk = r["com_jerk"] if cfg.com_jerk_feedforward else [0.0] * 3
         press = cfg.touchdown_press
-        tau = np.zeros(w.skeleton.getNumDofs())
+        # the commands' buffer, reused (DART copies it at setCommands): its 6 base entries stay 0 and the
+        # joint torques are written at i = 0 before it is first returned
+        tau = self._tau
         # per foot: position and velocity references, feed-forward acceleration (list and array), angular velocity
         ff = acc_f[0] + [0.0, 0.0, rate[0]] + acc_f[1] + [0.0, 0.0, rate[1]]
         acc_l, w_l, acc_r, w_r = np.array(ff).reshape(4, 3)
