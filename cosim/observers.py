@@ -34,14 +34,20 @@ class Observer(Protocol):
 
 def measured_row(m: Measurement) -> dict[str, float]:
     """The measured columns of ``log.csv`` [m, m/s, 0/1]."""
+    # tolist: the same values as Python floats, cheaper than indexing numpy arrays element by element
+    cx, cy, cz = m.com_pos.tolist()
+    vx, vy, _ = m.com_vel.tolist()
+    zx, zy = m.zmp.tolist()
+    lx, ly, lz = m.lfoot_pos.tolist()
+    rx, ry, rz = m.rfoot_pos.tolist()
     return {
-        "com_x": m.com_pos[0], "com_y": m.com_pos[1], "com_z": m.com_pos[2],
-        "com_vx": m.com_vel[0], "com_vy": m.com_vel[1],
-        "zmp_x": m.zmp[0], "zmp_y": m.zmp[1],
-        "lfoot_x": m.lfoot_pos[0], "lfoot_y": m.lfoot_pos[1], "lfoot_z": m.lfoot_pos[2],
-        "rfoot_x": m.rfoot_pos[0], "rfoot_y": m.rfoot_pos[1], "rfoot_z": m.rfoot_pos[2],
+        "com_x": cx, "com_y": cy, "com_z": cz,
+        "com_vx": vx, "com_vy": vy,
+        "zmp_x": zx, "zmp_y": zy,
+        "lfoot_x": lx, "lfoot_y": ly, "lfoot_z": lz,
+        "rfoot_x": rx, "rfoot_y": ry, "rfoot_z": rz,
         "contact_left": float(m.contact_left), "contact_right": float(m.contact_right),
-        "base_z": m.base_pos[2],
+        "base_z": float(m.base_pos[2]),
     }  # fmt: skip
 
 
@@ -49,20 +55,36 @@ def dcm_prediction_error(m_next: Measurement, out: dict[str, float], eta: float)
     """How far the plant's DCM x_u = c + c_dot / eta at the end of a sample is from the gait
     generator's LIP prediction for it (its CoM references, integrated one sample from the measured
     state) [m]: the plant-model mismatch of that sample (a push shows up here too)."""
+    # on Python floats (the same IEEE operations as on numpy scalars, without creating them)
+    cx, cy, _ = m_next.com_pos.tolist()
+    vx, vy, _ = m_next.com_vel.tolist()
     return {
-        f"dcm_err_{a}": float(m_next.com_pos[i] + m_next.com_vel[i] / eta - out[f"com_ref_{a}"] - out[f"com_ref_v{a}"] / eta)
-        for i, a in enumerate("xy")
+        "dcm_err_x": cx + vx / eta - out["com_ref_x"] - out["com_ref_vx"] / eta,
+        "dcm_err_y": cy + vy / eta - out["com_ref_y"] - out["com_ref_vy"] / eta,
     }
 
 
 class Recorder:
     """Column store of the run, one row per sample, written as ``log.csv``: the sample's start
     time ``t`` [s] and the measurement there, the FMU's outputs of the sample and the DCM
-    prediction error at its end."""
+    prediction error at its end.
+
+    ``columns`` (name -> the column's values, floats, in the order the names first appeared) is
+    complete whenever it is read. Rows with the names of the row before (every sample of a run) are
+    kept as rows and moved into the columns when they are read: one tuple per sample instead of an
+    append per value."""
 
     def __init__(self, initial: Measurement | None = None, sampling_time: float = 0.0, eta: float = 1.0) -> None:
-        self.columns: dict[str, list[float]] = {}
+        self._columns: dict[str, list[float]] = {}
+        self._names: tuple[str, ...] = ()  # the names of the pending rows
+        self._rows: list[tuple[float, ...]] = []  # rows not in the columns yet, values in _names order
         self._m, self._h, self._eta, self._k = initial, sampling_time, eta, 0
+
+    @property
+    def columns(self) -> dict[str, list[float]]:
+        """Name -> the column's values (every row added so far)."""
+        self._flush()
+        return self._columns
 
     def step_finished(self, t: float, plant: Any, measurement: Measurement, outputs: dict[str, float]) -> None:
         if self._m is None:
@@ -73,8 +95,26 @@ class Recorder:
         self._m, self._k = measurement, self._k + 1
 
     def add(self, row: dict[str, float]) -> None:
-        for k, v in row.items():
-            self.columns.setdefault(k, []).append(float(v))
+        """Add a row: each value, as a float, to the column of its name (a new name starts a column)."""
+        values = tuple(map(float, row.values()))
+        names = tuple(row)
+        if names != self._names:
+            self._flush()
+            self._names = names
+        self._rows.append(values)
+
+    def _flush(self) -> None:
+        """Move the pending rows into the columns (column by column, in row order)."""
+        if not self._rows:
+            return
+        cols = self._columns
+        for name, values in zip(self._names, zip(*self._rows)):
+            col = cols.get(name)
+            if col is None:
+                cols[name] = list(values)
+            else:
+                col.extend(values)
+        self._rows = []
 
     def array(self, name: str) -> np.ndarray:
         return np.asarray(self.columns.get(name, []), dtype=float)

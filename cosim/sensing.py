@@ -92,6 +92,7 @@ class Sensing:
         self._w = world
         self.config = config
         self._role_cache: dict[Any, tuple[str, Any] | None] = {}
+        self._pair_cache: dict[tuple[Any, Any], tuple[bool, bool, tuple[tuple[str, str], str] | None] | None] = {}
         self._sole_option = dart.collision.CollisionOption()
         self._sole_option.maxNumContacts = 1
         self._sole_result = dart.collision.CollisionResult()
@@ -105,6 +106,8 @@ class Sensing:
         self.foot_forces = np.zeros((2, 3))
         # sole-frame offsets of the points the feet are measured at (PlantConfig.feet_at_sole_centre)
         self._foot_points = world.foot_points(config.feet_at_sole_centre)
+        # as arrays once: R @ p converts a tuple p to this same array on every call
+        self._foot_point_arrays = tuple(np.array(p, dtype=float) for p in self._foot_points)
         self.measurement = self.measure()
 
     # ------------------------------------------------------------------ one period
@@ -120,43 +123,46 @@ class Sensing:
         res = world.getLastCollisionResult()
         now: set[tuple[str, str]] = set()
         t = float(world.getTime())
-        touching = [False, False]
-        roles = self._role_cache
-        grf, feet = sums.grf, sums.feet
-        fz_sum, mx_sum, my_sum = sums.fz, sums.mx, sums.my  # locals in the loop, stored back below
+        touching_l = touching_r = False
+        pairs = self._pair_cache
+        # every sum is a local in the loop and stored back below (each list-item update costs more);
+        # each one still adds the contacts in contact order, onto the period's sums so far
+        fz_sum, mx_sum, my_sum = sums.fz, sums.mx, sums.my
+        gx, gy, gz = sums.grf
+        (lx, ly, lz), (rx, ry, rz) = sums.feet
         for c in res.getContacts():
-            o1, o2 = c.collisionObject1, c.collisionObject2
-            r1 = roles[o1] if o1 in roles else self._role(o1)
-            r2 = roles[o2] if o2 in roles else self._role(o2)
-            if r1 is None or r2 is None:
+            key = (c.collisionObject1, c.collisionObject2)
+            pair = pairs[key] if key in pairs else self._pair(key)
+            if pair is None:  # not a sole on the environment
                 continue
-            if r1[0] == SOLE:
-                sole, env = r1, r2
-                fx, fy, fz = c.force.tolist()
-            elif r2[0] == SOLE:
-                sole, env = r2, r1
-                fx, fy, fz = c.force.tolist()
+            left, flip, obstacle = pair
+            fx, fy, fz = c.force.tolist()
+            if flip:  # the sole is collisionObject2
                 fx, fy, fz = -fx, -fy, -fz
-            else:
-                continue
             px, py, pz = c.point.tolist()
             fz_sum += fz
             mx_sum += px * fz - pz * fx
             my_sum += py * fz - pz * fy
-            side = 0 if sole[1] == "left" else 1
-            touching[side] = True
-            foot = feet[side]
-            foot[0] += fx
-            foot[1] += fy
-            foot[2] += fz
-            grf[0] += fx
-            grf[1] += fy
-            grf[2] += fz
-            if env[0] == OBSTACLE:
-                key = (sole[1], f"obstacle_{env[1]}")
-                self._onset(now, key, "obstacle_contact", t, (px, py, pz), f"{sole[1]} sole - obstacle {env[1]}")
+            if left:
+                touching_l = True
+                lx += fx
+                ly += fy
+                lz += fz
+            else:
+                touching_r = True
+                rx += fx
+                ry += fy
+                rz += fz
+            gx += fx
+            gy += fy
+            gz += fz
+            if obstacle is not None:
+                self._onset(now, obstacle[0], "obstacle_contact", t, (px, py, pz), obstacle[1])
         sums.fz, sums.mx, sums.my = fz_sum, mx_sum, my_sum
-        self.touching = (touching[0], touching[1])
+        sums.grf[:] = (gx, gy, gz)
+        sums.feet[0][:] = (lx, ly, lz)
+        sums.feet[1][:] = (rx, ry, rz)
+        self.touching = (touching_l, touching_r)
         res = self._sole_result
         res.clear()
         left, right = self._w.sole_groups
@@ -169,14 +175,37 @@ class Sensing:
         """After the ``n`` DART steps of a period: divergence, averages, ZMP, measurement, fall."""
         self._check_diverged()
         fz, mx, my = sums.fz / n, sums.mx / n, sums.my / n
-        forces = np.array(sums.grf + sums.feet[0] + sums.feet[1]).reshape(3, 3) / n  # total, left, right
+        # the averages on Python floats (the same divisions as an array / n), one array of them
+        avg = [f / n for f in sums.grf + sums.feet[0] + sums.feet[1]]  # total, left, right
+        forces = np.array(avg).reshape(3, 3)
         self.ground_reaction_force, self.foot_forces = forces[0], forces[1:]
         thr = self.config.contact_threshold
         if fz > thr:
             self._last_zmp = np.array([mx / fz, my / fz])
-        self._contact = (bool(self.foot_forces[0, 2] > thr), bool(self.foot_forces[1, 2] > thr))
+        self._contact = (avg[5] > thr, avg[8] > thr)  # the soles' normal forces
         self.measurement = self.measure()
         self._check_fall()
+
+    def _pair(self, key: tuple[Any, Any]) -> tuple[bool, bool, tuple[tuple[str, str], str] | None] | None:
+        """What a contact between two collision objects is, cached by the pair: None unless a sole
+        touches the environment (ground or obstacle), else (the sole is the left one, the sole is
+        ``collisionObject2``, for an obstacle its event key and detail, else None)."""
+        r1, r2 = self._role(key[0]), self._role(key[1])
+        pair = None
+        if r1 is not None and r2 is not None:
+            if r1[0] == SOLE:
+                sole, env, flip = r1, r2, False
+            elif r2[0] == SOLE:
+                sole, env, flip = r2, r1, True
+            else:
+                sole = None
+            if sole is not None:
+                obstacle = None
+                if env[0] == OBSTACLE:
+                    obstacle = ((sole[1], f"obstacle_{env[1]}"), f"{sole[1]} sole - obstacle {env[1]}")
+                pair = (sole[1] == "left", flip, obstacle)
+        self._pair_cache[key] = pair
+        return pair
 
     def _role(self, obj) -> tuple[str, Any] | None:
         """Role of a collision object (ground / obstacle / sole), cached by object.
@@ -209,15 +238,17 @@ class Sensing:
         lT = w.lsole.getTransform()
         rT = w.rsole.getTransform()
         bT = w.base.getTransform()
+        # each rotation() is a new copy of the same matrix: one per transform serves both uses
+        lR, rR = lT.rotation(), rT.rotation()
         return Measurement(
             time=float(w.world.getTime()),
             com_pos=skel.getCOM(),  # dartpy returns new arrays (by value): no copies needed
             com_vel=skel.getCOMLinearVelocity(),
             zmp=self._last_zmp.copy(),
-            lfoot_pos=lT.translation() + lT.rotation() @ self._foot_points[0],
-            rfoot_pos=rT.translation() + rT.rotation() @ self._foot_points[1],
-            lfoot_yaw=yaw_of(lT.rotation()),
-            rfoot_yaw=yaw_of(rT.rotation()),
+            lfoot_pos=lT.translation() + lR @ self._foot_point_arrays[0],
+            rfoot_pos=rT.translation() + rR @ self._foot_point_arrays[1],
+            lfoot_yaw=yaw_of(lR),
+            rfoot_yaw=yaw_of(rR),
             contact_left=self._contact[0],
             contact_right=self._contact[1],
             base_pos=bT.translation(),
@@ -238,9 +269,12 @@ class Sensing:
     def _check_diverged(self) -> None:
         """Raise if DART produced non-finite or absurd states (recording a fall first)."""
         skel = self._w.skeleton
-        q = skel.getPositions()
-        v = skel.getVelocities()
-        if np.isfinite(q).all() and np.abs(v).max() < 1.0e3:  # False for a NaN / inf in v too
+        q = skel.getPositions().tolist()
+        v = skel.getVelocities().tolist()
+        # every q finite and every |v| < 1e3 (False for a NaN / inf in v too), on Python floats: the
+        # same test as np.isfinite(q).all() and np.abs(v).max() < 1e3, whose numpy reductions cost
+        # several times more in the loop
+        if all(map(math.isfinite, q)) and all(-1.0e3 < x < 1.0e3 for x in v):
             return
         t = float(self._w.world.getTime())
         self.record_fall(t, (math.nan,) * 3, "simulation diverged")

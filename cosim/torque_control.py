@@ -48,7 +48,7 @@ from cosim.hrp4_world import HRP4World
 from cosim.id_wbc import IDSolution, IDTargets, InverseDynamicsController
 from cosim.plant_config import PlantConfig
 from cosim.plant_signals import CheckedReferences, Measurement, frame_origin, mean_angle
-from cosim.wbc import rotz_stack, yaw_of
+from cosim.wbc import rotz_entries, yaw_of
 
 __all__ = ["TorqueController"]
 
@@ -98,12 +98,15 @@ class TorqueController:
         # before the first period: feet at rest, the current yaws
         ly = yaw_of(world.lsole.getWorldTransform().rotation())
         ry = yaw_of(world.rsole.getWorldTransform().rotation())
-        self._initial_memory = np.array([0.0] * 6 + [ly, ry, mean_angle(ly, ry)])
-        self._prev_refs = self._initial_memory.copy()
+        # the memory as a list of Python floats: the targets are float arithmetic on it (an array would
+        # be converted back every period)
+        self._initial_memory: list[float] = [0.0] * 6 + [float(ly), float(ry), float(mean_angle(ly, ry))]
+        self._prev_refs = list(self._initial_memory)
         #: per foot: it has swung and not touched the ground since (touchdown_press applies to it alone:
         #: a stance sole that rocks off the ground for a DART step is not pressed into it)
         self._landing = [False, False]
         self._zero = np.zeros(skel.getNumDofs())
+        self._tau = np.zeros(skel.getNumDofs())
         # the feet references are at these sole-frame points (PlantConfig.feet_at_sole_centre)
         self._foot_points = world.foot_points(config.feet_at_sole_centre)
 
@@ -113,7 +116,7 @@ class TorqueController:
     def restore(self, state: ControllerState) -> None:
         self.enabled = bool(state.enabled)
         mem = state.memory
-        self._prev_refs = np.array(mem[:9], dtype=float) if mem else self._initial_memory.copy()
+        self._prev_refs = [float(x) for x in mem[:9]] if mem else list(self._initial_memory)
         self._landing = [bool(x) for x in mem[9:11]] if mem else [False, False]
 
     def commands(self, refs: CheckedReferences, measurement: Measurement, foot_forces: np.ndarray) -> StepCommands:
@@ -130,7 +133,7 @@ class TorqueController:
         vecs, r, ref = refs.vectors, refs.floats, refs.refs
         # the references' 3-vectors (r) and the memory as Python floats: the targets of each QP are a
         # few element-wise operations on them (numpy calls on 3-vectors cost more)
-        prev = self._prev_refs.tolist()
+        prev = self._prev_refs
         yaws = [float(ref.lfoot_yaw), float(ref.rfoot_yaw), float(ref.torso_yaw)]
         # feed-forward foot accelerations a_f = (v_ref - v_ref,prev) / T and yaw rates (module docstring)
         vel_f = (r["lfoot_vel"], r["rfoot_vel"])
@@ -148,7 +151,9 @@ class TorqueController:
         # of the period is a_ref - T j, not a_ref
         jerk = r["com_jerk"] if cfg.com_jerk_feedforward else [0.0] * 3
         press = cfg.touchdown_press
-        tau = np.zeros(w.skeleton.getNumDofs())
+        # the commands' buffer, reused (DART copies it at setCommands): its 6 base entries stay 0 and the
+        # joint torques are written at i = 0 before it is first returned
+        tau = self._tau
         # per foot: position and velocity references, feed-forward acceleration (list and array), angular velocity
         ff = acc_f[0] + [0.0, 0.0, rate[0]] + acc_f[1] + [0.0, 0.0, rate[1]]
         acc_l, w_l, acc_r, w_r = np.array(ff).reshape(4, 3)
@@ -157,7 +162,7 @@ class TorqueController:
             (frame_origin(r["rfoot_pos"], yaws[1], self._foot_points[1]), vel_f[1], acc_f[1], acc_r, w_r),
         ]
         # the memory of the next period: this period's references
-        self._prev_refs = np.array(vel_f[0] + vel_f[1] + yaws)
+        self._prev_refs = vel_f[0] + vel_f[1] + yaws
 
         def command(i: int, touching: tuple[bool, bool]) -> np.ndarray:
             if i % every == 0:
@@ -178,8 +183,12 @@ class TorqueController:
                         # landed on the plan but not on the ground: aim below it (touchdown_press), or the
                         # foot hovers a fraction of a mm above it, unloaded, for ~0.13 s of the double support
                         flat[11 + 6 * k] -= press
-                com_p, com_v, com_a, lfoot_p, lfoot_v, rfoot_p, rfoot_v = np.array(flat).reshape(7, 3)
-                lfoot_r, rfoot_r, torso_r = rotz_stack([yaws[j] - s * rate[j] for j in range(3)])
+                # then the feet's and the torso's rotations now (as rotz_stack builds them), all in one array:
+                # one conversion per QP
+                flat += rotz_entries([yaws[j] - s * rate[j] for j in range(3)])
+                targets = np.array(flat)
+                com_p, com_v, com_a, lfoot_p, lfoot_v, rfoot_p, rfoot_v = targets[:21].reshape(7, 3)
+                lfoot_r, rfoot_r, torso_r = targets[21:].reshape(3, 3, 3)
                 (_, _, _, lfoot_a, lfoot_w), (_, _, _, rfoot_a, rfoot_w) = feet_refs
                 stance = (still[0] and touching[0], still[1] and touching[1])
                 t = IDTargets(

@@ -76,6 +76,7 @@ __all__ = [
     "TaskTargets",
     "WholeBodyController",
     "rotz",
+    "rotz_entries",
     "rotz_stack",
     "so3_log",
     "so3_log_xyz",
@@ -144,16 +145,23 @@ def rotz(yaw: float) -> np.ndarray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
+def rotz_entries(yaws: list[float]) -> list[float]:
+    """The entries of the rotation matrices about z of ``yaws`` [rad], row-major, one matrix after
+    the other (9 per yaw): what ``rotz_stack`` converts, for a caller that converts them together
+    with other values."""
+    flat: list[float] = []
+    for yaw in yaws:
+        c, s = math.cos(yaw), math.sin(yaw)
+        flat += (c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0)
+    return flat
+
+
 def rotz_stack(yaws: list[float]) -> np.ndarray:
     """Rotation matrices about z, one per yaw [rad]: (len(yaws), 3, 3), the same as ``rotz`` each.
 
     Built from one flat list (numpy converts nested lists element by element, ~3x slower).
     """
-    flat: list[float] = []
-    for yaw in yaws:
-        c, s = math.cos(yaw), math.sin(yaw)
-        flat += (c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0)
-    return np.array(flat).reshape(len(yaws), 3, 3)
+    return np.array(rotz_entries(yaws)).reshape(len(yaws), 3, 3)
 
 
 def so3_log(R: np.ndarray) -> np.ndarray:
@@ -198,14 +206,17 @@ def so3_log_xyz(R: np.ndarray) -> tuple[float, float, float]:
 
 
 def yaw_of(R: np.ndarray) -> float:
-    """Yaw [rad] (ZYX convention) of a rotation matrix."""
-    return math.atan2(R[1, 0], R[0, 0])
+    """Yaw [rad] (ZYX convention) of a rotation matrix (an array)."""
+    # the entries as Python floats (one tolist costs less than two numpy scalar reads)
+    (r00, _, _), (r10, _, _), _ = R.tolist()
+    return math.atan2(r10, r00)
 
 
 def rpy_of(R: np.ndarray) -> np.ndarray:
-    """(roll, pitch, yaw) [rad] with R = Rz(yaw) Ry(pitch) Rx(roll)."""
-    pitch = math.asin(max(-1.0, min(1.0, -R[2, 0])))
-    return np.array([math.atan2(R[2, 1], R[2, 2]), pitch, math.atan2(R[1, 0], R[0, 0])])
+    """(roll, pitch, yaw) [rad] with R = Rz(yaw) Ry(pitch) Rx(roll) (R an array)."""
+    (r00, _, _), (r10, _, _), (r20, r21, r22) = R.tolist()  # (one tolist: cheaper than five scalar reads)
+    pitch = math.asin(max(-1.0, min(1.0, -r20)))
+    return np.array([math.atan2(r21, r22), pitch, math.atan2(r10, r00)])
 
 
 # --------------------------------------------------------------------------- controller
