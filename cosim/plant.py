@@ -68,6 +68,7 @@ from cosim.plant_signals import (
     vec,
 )
 from cosim.sensing import ContactSums, Sensing, SensingState
+from cosim.sole_drift import SoleDriftCorrection
 from cosim.torque_control import TorqueController
 from cosim.velocity_control import VelocityController
 
@@ -113,6 +114,13 @@ class HRP4Plant:
         controller_type = TorqueController if self.config.controller == "torque" else VelocityController
         self._controller: Controller = controller_type(self._hrp4, self.config)
         self._sensing = Sensing(self._hrp4, self.config)
+        w = self._hrp4
+        #: cancels the single-support stance sole's integration drift after each DART step (None: off)
+        self._drift = (
+            SoleDriftCorrection(w.skeleton, (w.lsole, w.rsole), (w.sole_corners(w.lsole), w.sole_corners(w.rsole)),
+                                self.config.internal_dt)
+            if self.config.sole_drift_correction else None
+        )
         self._initial_measurement = self._sensing.measurement
         skel = self._hrp4.skeleton
         # joint position limits [rad or m] of the actuated DoFs (for joint_limit_violation)
@@ -273,10 +281,13 @@ class HRP4Plant:
         w, sensed = self._hrp4, self._sensing
         skel, world = w.skeleton, w.world
         sums = ContactSums()
+        drift = self._drift
         for i in range(n):
             skel.setCommands(command(i, sensed.touching))
             w.apply_pushes()
             world.step(False)
             sensed.add_contacts(sums)
+            if drift is not None:
+                drift.apply(sensed.touching)
         w.clear_external_forces()
         sensed.finish_period(sums, n)

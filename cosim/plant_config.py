@@ -104,6 +104,15 @@ class PlantConfig:
             (tools/fidelity_probe.py): 0.003 m completes 0.87x with every QP
             optimal and 0.89x on 9 fallback samples; 0 completes 0.87x and falls
             at 0.89x (222 fallback samples); 0.001 m falls at 0.89x (6.39 s).
+        sole_drift_correction: after each DART step of a single support, move the
+            robot vertically by the loaded stance sole's integration drift,
+            dt^2 / 2 (Jdot qd)_z, so that it stays where the contact holds it
+            (``cosim.sole_drift``: DART's joint-space Euler step lifts a loaded sole
+            by up to 0.45 mm/s late in the plain walk's single supports, the
+            contact's error reduction only pushes soles out, and the contact is
+            then lost for a DART step: the QP's stance torques slam the foot
+            0.2-1.9 mm into the ground, issue #17). False = DART as it is (before
+            issue #17's round on the plain walk's fidelity).
     """
 
     urdf_path: str | Path | None = None
@@ -131,6 +140,7 @@ class PlantConfig:
     com_jerk_feedforward: bool = True
     feet_at_sole_centre: bool = True
     touchdown_press: float = 0.003
+    sole_drift_correction: bool = False
 
     def __post_init__(self) -> None:
         if self.controller not in CONTROLLERS:
@@ -154,6 +164,8 @@ class PlantConfig:
                 raise ValueError(f"PlantConfig.{name}: must be a finite number, got {v!r}")
             if name in positive and v <= 0.0:
                 raise ValueError(f"PlantConfig.{name}: must be > 0, got {v!r}")
+        if not isinstance(self.sole_drift_correction, bool):
+            raise ValueError(f"PlantConfig.sole_drift_correction: expected a bool, got {self.sole_drift_correction!r}")
         if not isinstance(self.ankle_torque_limit, bool):
             raise ValueError(f"PlantConfig.ankle_torque_limit: expected a bool, got {self.ankle_torque_limit!r}")
         m = self.ankle_cop_margin

@@ -1,0 +1,97 @@
+"""The stance sole's integration drift in DART, and its cancellation (issue #17).
+
+@system SoleDriftCorrection (called by ``cosim.plant.HRP4Plant`` after every DART step)
+    inputs: the skeleton's state after the step (q, qd), which soles DART had in contact in it
+    outputs: the floating base's height moved by -dz (the robot translated vertically as a whole)
+    parameters: the sole frames and their boxes' bottom corners [m],
+        the DART step dt [s]
+    state: none
+
+Why: DART integrates semi-implicitly in joint space, qd+ = qd + dt qdd, q+ = q + dt qd+, so a
+body point p(q) moves by
+
+    p(q + dt qd+) - p(q) = dt J qd+ + dt^2 / 2 (Jdot qd) + O(dt^3),
+
+while the contact constraint only sets its velocity, J qd+ (a loaded sole: the normal velocity is
+DART's error-reduction bias, ERP / dt * depth = 2 depth per second at dt = 5 ms, pushing it out
+of the ground).  The second-order term is not corrected: a loaded stance sole drifts by
+dt^2 / 2 (Jdot qd)_z per step (measured on the plain walk: up to +0.45 mm/s late in each single
+support, matching the measured change of DART's penetration depth to within 5 %).  The error
+reduction can only push a sole out, so an outward drift lifts it until DART loses the contact
+for a DART step: the whole-body QP's torques, computed for a supported foot, then slam it
+0.2-1.9 mm into the ground and the DCM error of that sample is 0.4-0.8 mm (the single supports of
+the plain walk above 2 mm, issue #17).  Whether it happens in a single support depends on the
+depth at touch-down, which is anywhere between 0 and the landing speed times dt.
+
+The correction: after each DART step of a single support, the floating base is moved vertically
+by the mean of -dt^2 / 2 (Jdot qd)_z over the loaded sole's corners that are in the ground (below
+z = 0, DART's box-box contacts), which cancels their drift (the whole robot moves by a few
+micrometres; joint angles and all velocities are unchanged).  The corners, not the sole's centre:
+a sole rocking on an edge rotates, and only the corners on the ground are held by the contact
+(measured on push_recovery, the centre's term gives the same results).  In double support the
+two soles drift differently and one translation cannot cancel both: nothing is done there
+(measured, with IDGains.w_com 1000: correcting by their mean or maximum leaves the plain walk as
+it is and costs 0.87x one fallback sample).
+
+The point term: for a point r (world, from the sole origin) of a body with angular velocity w,
+(Jdot qd)_p = (Jdot qd)_lin + (Jdot qd)_ang x r + w x (w x r).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import dartpy as dart
+import numpy as np
+
+__all__ = ["SoleDriftCorrection", "corner_drifts"]
+
+
+def corner_drifts(skeleton, sole, corners: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """The corners' world heights z (4,) [m] and vertical integration drifts dz = dt^2 / 2
+    (Jdot qd)_z (4,) [m] over one DART step of dt [s] at the skeleton's current velocities;
+    ``corners`` (4, 3) [m] in the sole frame."""
+    T = sole.getWorldTransform()
+    R, o = T.rotation(), T.translation()
+    r = corners @ R.T  # corner offsets from the sole origin, world
+    jd = skeleton.getJacobianClassicDeriv(sole, dart.dynamics.Frame.World()) @ skeleton.getVelocities()
+    w = np.asarray(sole.getAngularVelocity(), dtype=float)
+    acc = jd[3:6] + np.cross(jd[0:3], r) + np.cross(w, np.cross(w, r))
+    return o[2] + r[:, 2], 0.5 * dt * dt * acc[:, 2]
+
+
+class SoleDriftCorrection:
+    """Cancel the single-support stance sole's vertical integration drift (module docstring).
+
+    Args:
+        skeleton: the robot (a FreeJoint root whose positions 3..5 are its world translation).
+        soles: the (left, right) sole body nodes.
+        corners: the (left, right) bottom corners of the sole boxes, (4, 3) each [m], sole frames.
+        dt: the DART step [s].
+    """
+
+    def __init__(self, skeleton, soles: Sequence, corners: Sequence[np.ndarray], dt: float) -> None:
+        if not isinstance(skeleton.getRootJoint(), dart.dynamics.FreeJoint):
+            raise ValueError("SoleDriftCorrection: the skeleton's root joint must be a FreeJoint")
+        if not dt > 0.0:
+            raise ValueError(f"SoleDriftCorrection: dt must be > 0, got {dt!r}")
+        self._skel = skeleton
+        self._soles = tuple(soles)
+        self._corners = tuple(np.asarray(c, dtype=float).reshape(4, 3) for c in corners)
+        self._dt = float(dt)
+
+    def apply(self, touching: tuple[bool, bool]) -> float:
+        """After a DART step with ``touching`` (per sole: DART had it in contact): if exactly one
+        sole touched, move the base by -dz, dz the mean drift of its corners in the ground (the
+        lowest corner if none is: DART's contact may be from the step's start); return dz [m]
+        (0 otherwise)."""
+        if touching[0] == touching[1]:
+            return 0.0
+        k = 0 if touching[0] else 1
+        z, drift = corner_drifts(self._skel, self._soles[k], self._corners[k], self._dt)
+        down = z < 0.0
+        dz = float(drift[down].mean()) if down.any() else float(drift[int(np.argmin(z))])
+        q = self._skel.getPositions()
+        q[5] -= dz  # FreeJoint: positions 3..5 are the root's world translation
+        self._skel.setPositions(q)
+        return dz
