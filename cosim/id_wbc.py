@@ -147,6 +147,16 @@ class IDGains:
     residuals (the angular-momentum one divided by the mass, see the module
     docstring).  The CoM weight is by far the largest: the generator's CoM
     acceleration (LIP behaviour) comes first, the other tasks give way.
+    ``w_com`` 5000 (1000 before issue #17's last round): measured on
+    push_recovery, nonconvex, with ``PlantConfig.sole_drift_correction``
+    (tools/fidelity_probe.py), 1000 / 2000 / 3000 / 5000 / 10000 give at 0.89x
+    a fall (6.36 s, 215 fallback samples) / 11 / 0 / 0 / 0 fallback samples and
+    at 0.9x a fall / 21 / 12 / 2 / 1, the largest per-single-support DCM-error
+    sum at 0.89x 54 / 15 / 10 / 7.4 / 5.9 mm: the upper body, the swing foot and
+    the angular momentum give way to the LIP's CoM acceleration sooner; 5000:
+    0.9x's fallback samples down from 12 to 2, 10000 adds little.  Without the
+    drift correction 5000 completes 0.87x, 0.89x and 0.9x with every QP optimal
+    (21 / 33 / 27 mm) but the plain walk keeps its contact-loss events (2.5 mm).
 
     Attributes (besides the PD gains and weights):
         k_momentum: centroidal angular momentum damping, Ldot* = -k L [1/s].
@@ -189,7 +199,7 @@ class IDGains:
     kp_posture: float = 100.0
     kd_posture: float = 20.0
     k_stance: float = 10.0
-    w_com: float = 1000.0
+    w_com: float = 5000.0
     w_momentum: float = 0.1
     w_swing: float = 1.0
     w_torso: float = 0.02

@@ -36,7 +36,9 @@ One control period (``step``): the references are checked against the last measu
 into the commands of each DART step (``Controller.commands``); ``control_period / internal_dt``
 DART steps (default 0.01 / 0.005 = 2) are simulated, each one with its commands and the active
 pushes, and its contacts are added to the period's sums; the sensing then averages them into the
-measurement and checks for a fall.  The torque controller's stance feet are the soles that
+measurement and checks for a fall.  Around each DART step of a single support
+``cosim.sole_drift.SoleDriftCorrection`` cancels the stance sole's vertical integration drift
+(``PlantConfig.sole_drift_correction``).  The torque controller's stance feet are the soles that
 touched in the DART step before (``Sensing.touching``), so that too is part of the saved state,
 and a restore replays bit-identically.
 """
@@ -115,7 +117,7 @@ class HRP4Plant:
         self._controller: Controller = controller_type(self._hrp4, self.config)
         self._sensing = Sensing(self._hrp4, self.config)
         w = self._hrp4
-        #: cancels the single-support stance sole's integration drift after each DART step (None: off)
+        #: cancels the single-support stance sole's integration drift around each DART step (None: off)
         self._drift = (
             SoleDriftCorrection(w.skeleton, (w.lsole, w.rsole), (w.sole_corners(w.lsole), w.sole_corners(w.rsole)),
                                 self.config.internal_dt)
@@ -283,11 +285,14 @@ class HRP4Plant:
         sums = ContactSums()
         drift = self._drift
         for i in range(n):
-            skel.setCommands(command(i, sensed.touching))
+            tau = command(i, sensed.touching)
+            # before setCommands, which makes DART recompute what the drift query needs (~0.17 ms)
+            dz = drift.drift(sensed.touching) if drift is not None else 0.0
+            skel.setCommands(tau)
             w.apply_pushes()
             world.step(False)
             sensed.add_contacts(sums)
-            if drift is not None:
-                drift.apply(sensed.touching)
+            if dz:
+                drift.shift(dz)
         w.clear_external_forces()
         sensed.finish_period(sums, n)

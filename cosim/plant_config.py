@@ -103,7 +103,10 @@ class PlantConfig:
             on push_recovery, nonconvex, with the swing limit
             (tools/fidelity_probe.py): 0.003 m completes 0.87x with every QP
             optimal and 0.89x on 9 fallback samples; 0 completes 0.87x and falls
-            at 0.89x (222 fallback samples); 0.001 m falls at 0.89x (6.39 s).
+            at 0.89x (222 fallback samples); 0.001 m falls at 0.89x (6.39 s)
+            (measured before ``sole_drift_correction`` and ``IDGains.w_com`` 5000; with
+            both, 0 / 0.001 / 0.003 / 0.005 m: 0.89x on 144 / 0 / 0 / 0 fallback
+            samples; 0 leaves one plain-walk single support at 1.6 mm).
         sole_drift_correction: after each DART step of a single support, move the
             robot vertically by the loaded stance sole's integration drift,
             dt^2 / 2 (Jdot qd)_z, so that it stays where the contact holds it
@@ -111,8 +114,11 @@ class PlantConfig:
             by up to 0.45 mm/s late in the plain walk's single supports, the
             contact's error reduction only pushes soles out, and the contact is
             then lost for a DART step: the QP's stance torques slam the foot
-            0.2-1.9 mm into the ground, issue #17). False = DART as it is (before
-            issue #17's round on the plain walk's fidelity).
+            0.2-1.9 mm into the ground, issue #17). Measured (with ``IDGains.w_com``
+            5000): the plain walk's per-single-support DCM-error sums 0.75-2.51 ->
+            0.71-1.08 mm; push_recovery 0.87x / 0.89x's largest 21 / 33 -> 7.3 / 7.4 mm
+            (every QP optimal either way), 0.9x 27 -> 17 mm but on 2 fallback
+            samples instead of none. False = DART as it is (before issue #17's last round).
     """
 
     urdf_path: str | Path | None = None
@@ -140,7 +146,7 @@ class PlantConfig:
     com_jerk_feedforward: bool = True
     feet_at_sole_centre: bool = True
     touchdown_press: float = 0.003
-    sole_drift_correction: bool = False
+    sole_drift_correction: bool = True
 
     def __post_init__(self) -> None:
         if self.controller not in CONTROLLERS:

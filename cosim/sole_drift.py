@@ -1,7 +1,7 @@
 """The stance sole's integration drift in DART, and its cancellation (issue #17).
 
-@system SoleDriftCorrection (called by ``cosim.plant.HRP4Plant`` after every DART step)
-    inputs: the skeleton's state after the step (q, qd), which soles DART had in contact in it
+@system SoleDriftCorrection (called by ``cosim.plant.HRP4Plant`` around every DART step)
+    inputs: the skeleton's state before the step (q, qd), which soles DART had in contact in the last one
     outputs: the floating base's height moved by -dz (the robot translated vertically as a whole)
     parameters: the sole frames and their boxes' bottom corners [m],
         the DART step dt [s]
@@ -51,17 +51,23 @@ def corner_drifts(skeleton, sole, corners: np.ndarray, dt: float) -> tuple[np.nd
     """The corners' world heights z (4,) [m] and vertical integration drifts dz = dt^2 / 2
     (Jdot qd)_z (4,) [m] over one DART step of dt [s] at the skeleton's current velocities;
     ``corners`` (4, 3) [m] in the sole frame."""
-    T = sole.getWorldTransform()
-    R, o = T.rotation(), T.translation()
-    r = corners @ R.T  # corner offsets from the sole origin, world
-    jd = skeleton.getJacobianClassicDeriv(sole, dart.dynamics.Frame.World()) @ skeleton.getVelocities()
-    w = np.asarray(sole.getAngularVelocity(), dtype=float)
-    acc = jd[3:6] + np.cross(jd[0:3], r) + np.cross(w, np.cross(w, r))
-    return o[2] + r[:, 2], 0.5 * dt * dt * acc[:, 2]
+    T = sole.getTransform()  # = getWorldTransform() (world is the default frame), cheaper in dartpy
+    r = corners @ T.rotation().T  # corner offsets from the sole origin, world
+    a = (skeleton.getJacobianClassicDeriv(sole, dart.dynamics.Frame.World()) @ skeleton.getVelocities()).tolist()
+    wx, wy, wz = sole.getAngularVelocity().tolist()
+    # z of a_lin + alpha x r + w x (w x r), with w x (w x r) = w (w . r) - r |w|^2, as one (3,) row
+    # of coefficients on r (np.cross costs ~50 us per call here)
+    k = np.array([wz * wx - a[1], wz * wy + a[0], wz * wz - (wx * wx + wy * wy + wz * wz)])
+    return T.translation()[2] + r[:, 2], (0.5 * dt * dt) * (a[5] + r @ k)
 
 
 class SoleDriftCorrection:
     """Cancel the single-support stance sole's vertical integration drift (module docstring).
+
+    Per DART step: ``drift`` before it, on the state the whole-body controller has just read (so
+    DART's kinematics are up to date and the query costs ~5 us: after the step it would cost a
+    kinematics update, ~0.15 ms), with the velocities before the step instead of after it (the
+    stance chain's accelerations change them by ~1 % per step); ``shift`` after it.
 
     Args:
         skeleton: the robot (a FreeJoint root whose positions 3..5 are its world translation).
@@ -80,18 +86,20 @@ class SoleDriftCorrection:
         self._corners = tuple(np.asarray(c, dtype=float).reshape(4, 3) for c in corners)
         self._dt = float(dt)
 
-    def apply(self, touching: tuple[bool, bool]) -> float:
-        """After a DART step with ``touching`` (per sole: DART had it in contact): if exactly one
-        sole touched, move the base by -dz, dz the mean drift of its corners in the ground (the
-        lowest corner if none is: DART's contact may be from the step's start); return dz [m]
-        (0 otherwise)."""
+    def drift(self, touching: tuple[bool, bool]) -> float:
+        """dz [m] of the next DART step: if exactly one sole is ``touching`` (DART had it in contact
+        in the last step), the mean drift of its corners in the ground (its lowest corner if none
+        is below z = 0); 0 otherwise."""
         if touching[0] == touching[1]:
             return 0.0
         k = 0 if touching[0] else 1
         z, drift = corner_drifts(self._skel, self._soles[k], self._corners[k], self._dt)
         down = z < 0.0
-        dz = float(drift[down].mean()) if down.any() else float(drift[int(np.argmin(z))])
-        q = self._skel.getPositions()
-        q[5] -= dz  # FreeJoint: positions 3..5 are the root's world translation
-        self._skel.setPositions(q)
-        return dz
+        return float(drift[down].mean()) if down.any() else float(drift[int(np.argmin(z))])
+
+    def shift(self, dz: float) -> None:
+        """Move the robot by -dz [m] vertically (the floating base; joints and velocities as they are)."""
+        if dz:
+            q = self._skel.getPositions()
+            q[5] -= dz  # FreeJoint: positions 3..5 are the root's world translation
+            self._skel.setPositions(q)

@@ -236,13 +236,25 @@ def test_reduced_push_torque_plant_standard_hits_infeasibility_or_falls(fmu):
 # 24 / 38 m/s^2, and the swing leg's acceleration pinned the stance CoP at the sole's edges. With the
 # swing time-scaled under cosim.master.DART_SWING_MAX_ACCEL (16 m/s^2; the corner passed at speed,
 # the reach box following the limit) it recovers (measured: every QP optimal, per-single-support
-# dcm_err max 27 mm; 38 mm with the touch-down press, PlantConfig.touchdown_press, which keeps 0.89x
-# on 9 fallback samples where the limit alone falls).
+# dcm_err max 27 mm; 38 mm with the touch-down press, PlantConfig.touchdown_press, which kept 0.89x
+# on 9 fallback samples where the limit alone fell). With the stance sole's integration drift
+# cancelled (PlantConfig.sole_drift_correction) and the CoM task weighted 5x more (IDGains.w_com
+# 5000): max 7.3 mm at 0.87x, and every QP optimal up to 0.89x (7.4 mm; 0.9x: 2 fallback samples,
+# where the ideal LIP with DART's swing needs 6).
 FIDELITY_SCALE = 0.87
 
 
 def test_push_of_087_torque_plant_nonconvex_recovers_with_every_qp_optimal(fmu):
     s = _summary(fmu, "push_recovery", "nonconvex", FIDELITY_SCALE, "torque")
+    assert s["completed"] and not s["fell"] and s["qp_infeasible_count"] == 0
+    assert s["joint_limit_violation"]["max_rad"] < 0.02
+    assert any(f["region_kind"] in ("K2", "K3") and f["qp"] == FallbackQP.none.name for f in s["footsteps"] if f["t"] > 4.0)
+
+
+def test_push_of_089_torque_plant_nonconvex_recovers_with_every_qp_optimal(fmu):
+    """Issue #17's band: "for nonconvex at least up to 0.89x" (the ideal LIP with DART's swing needs 2
+    fallback samples there; DART none)."""
+    s = _summary(fmu, "push_recovery", "nonconvex", 0.89, "torque")
     assert s["completed"] and not s["fell"] and s["qp_infeasible_count"] == 0
     assert s["joint_limit_violation"]["max_rad"] < 0.02
     assert any(f["region_kind"] in ("K2", "K3") and f["qp"] == FallbackQP.none.name for f in s["footsteps"] if f["t"] > 4.0)
@@ -447,10 +459,12 @@ def test_plain_walk_drifts_from_the_lip_by_less_than_2_mm_per_step_on_average(fm
     assert fid["total_m"] / len(fid["per_single_support"]) < PLAIN_WALK_FIDELITY
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "issue #17: in some single supports of the plain walk the stance sole rocks onto an edge for a few "
-    "samples at the swing's lift-off or touch-down (the whole-body QP's CoP stays inside; DART's contact "
-    "does not follow it), 0.1-0.6 mm per sample: those single supports sum to 2-2.5 mm (measured with the touch-down press)"))
+# Issue #17: every single support of the plain walk below 2 mm. Measured: 0.71-1.08 mm per single
+# support. Before the stance sole's integration drift was cancelled (PlantConfig.sole_drift_correction,
+# cosim/sole_drift.py) 0.75-2.51 mm: DART's joint-space Euler step lifted the loaded stance sole by up
+# to 0.45 mm/s late in each single support until its contact was lost for a DART step, and the QP's
+# stance torques then slammed the foot 0.2-1.9 mm into the ground (0.4-0.8 mm of DCM error in that
+# sample); whether it happened depended on the depth at touch-down.
 def test_plain_walk_drifts_from_the_lip_by_less_than_2_mm_in_every_step(fmu):
     assert _plain_walk(fmu)["max_m"] < PLAIN_WALK_FIDELITY
 
