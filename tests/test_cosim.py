@@ -35,12 +35,15 @@ def fmu(tmp_path_factory) -> Path:
 _runs: dict = {}
 
 
-def _summary(fmu: Path, scenario: str, mode: str, push_scale: float = 1.0, controller: str | None = None) -> dict:
-    key = (scenario, mode, push_scale, controller)
+def _summary(fmu: Path, scenario: str, mode: str, push_scale: float = 1.0, controller: str | None = None,
+             timing: bool = False) -> dict:
+    key = (scenario, mode, push_scale, controller, timing)
     if key not in _runs:
         sc = load_scenario(scenario).with_pushes_scaled(push_scale)
         if controller is not None:
             sc = sc.with_settings(plant={"controller": controller})
+        if timing:
+            sc = sc.with_settings(params={"timing_adaptation": True})
         run = run_cosim(sc, mode=mode, fmu_path=fmu)
         _runs[key] = summarize(run)
         _logs[key] = {c: run.log.array(c) for c in ("t", "dcm_err_x", "dcm_err_y", "phase", "support_foot",
@@ -207,6 +210,29 @@ def test_push_recovery_nonconvex_recovers_with_a_crossing_step(fmu):
 def test_mixed_nonconvex_recovers_and_avoids_the_obstacle(fmu):
     s = _summary(fmu, "mixed", "nonconvex")
     assert s["completed"] and not s["fell"] and s["obstacle_contacts"] == 0
+
+
+# Issue #12's DART goal: the joint choice (step timing with the sub-region) recovers the full pushes
+# on the ideal LIP (tests/test_timing_claims.py), not on the DART HRP-4. The crossing swing the LIP
+# needs for every QP optimal (about 40 m/s^2 under the DART master's tangent route) asks for about
+# three times the CoP shift the stance sole allows (0.89 cm per m/s^2 of swing acceleration, measured:
+# tools/swing_budget.py; README: Results). Under DART's 16 m/s^2 limit the search finds no timing for
+# the first samples after the push, and both runs fall.
+DART_TIMING_NOT_REPRODUCED = "issue #12's DART goal: the full push's crossing swing exceeds the HRP-4's sole (README)"
+
+
+@pytest.mark.xfail(strict=True, reason=DART_TIMING_NOT_REPRODUCED)
+def test_push_recovery_nonconvex_timing_recovers_the_full_push_with_a_crossing_step(fmu):
+    s = _summary(fmu, "push_recovery", "nonconvex", timing=True)
+    assert s["completed"] and not s["fell"] and s["joint_limit_violation"]["max_rad"] < 0.02
+    assert any(f["region_kind"] in ("K2", "K3") for f in s["footsteps"] if f["t"] > 4.0)
+
+
+@pytest.mark.xfail(strict=True, reason=DART_TIMING_NOT_REPRODUCED)
+def test_mixed_nonconvex_timing_recovers_the_full_pushes_without_touching_the_obstacle(fmu):
+    s = _summary(fmu, "mixed", "nonconvex", timing=True)
+    assert s["completed"] and not s["fell"] and s["obstacle_contacts"] == 0
+    assert s["joint_limit_violation"]["max_rad"] < 0.02
 
 
 # The mechanism of Sect. V-A, reproduced in DART at a reduced push: with the torque-level plant, the
