@@ -93,13 +93,13 @@ class Horizon:
         """The model at plan time ``t_k`` [s]; ``held = (m, s)``: with ramp ``m`` starting ``s``
         seconds later than planned (a shortening decided in double support, docs/timing.md)."""
         st = self.stability
-        a, b = self.centres.columns(t_k, held), st.columns(t_k, held)
+        M, a = self.centres.rows_and_columns(t_k, held)
+        t_row, b = st.tail_row_and_columns(t_k, held)
         if b.stop <= b.start:
             span = a
         else:
             span = slice(min(a.start, b.start), max(a.stop, b.stop))
-        return HorizonTiming(self.centres.rows(t_k, held), st.alpha, st.g, st.tail_row(t_k, held), self.w0, self.w,
-                             self.box_gain, span)
+        return HorizonTiming(M, st.alpha, st.g, t_row, self.w0, self.w, self.box_gain, span)
 
 
 @dataclass

@@ -118,18 +118,52 @@ class StabilityConstraint:
     def tail_row(self, t_k: float, held: Held = None) -> np.ndarray:
         """``t`` at ``t_k`` [s]: the tail's coefficients of the footstep vector ``p`` (zero unless
         the tail is anticipative): ``eta int_{T_c}^inf exp(-eta tau) mc_tail(tau) dtau``."""
-        pr = self.params
+        return self.tail_row_and_columns(t_k, held)[0]
+
+    def tail_row_and_columns(self, t_k: float, held: Held = None) -> tuple[np.ndarray, slice]:
+        """:meth:`tail_row` and :meth:`columns` at ``t_k`` from one look-up of the window."""
         out = np.zeros(self.n_p)
-        if pr.tail != "anticipative":
-            return out
-        Tc, Tp = pr.control_horizon, pr.preview_horizon
+        if self.params.tail != "anticipative":
+            return out, slice(0, 0)
         lo, hi, starts = self._ramps(t_k, held)
         c0, c1, first, steps = self.terms.blocks(lo, hi)
-        s = starts - t_k
-        d = self.ramp_durations[lo:hi]
-        integ = exp_ramp_integrals(s, d, Tc, Tp, pr.eta)
-        hold = self.hold_factor * clip((Tp - s) / d, 0.0, 1.0)
-        out[c0:c1] = self.complete_factor * first + (integ + hold) @ steps  # a_0 and the complete ramps: a_lo
+        coef = self._ramp_coefficients(starts.tolist(), self.ramp_durations[lo:hi].tolist(), t_k)
+        out[c0:c1] = self.complete_factor * first + np.array(coef) @ steps  # a_0 and the complete ramps: a_lo
+        return out, slice(c0, c1)
+
+    def _ramp_coefficients(self, starts: list[float], durations: list[float], t_k: float) -> list[float]:
+        """Per ramp of the window (absolute ``starts`` [s], ``durations`` [s]), its tail
+        coefficient: :func:`exp_ramp_integrals` on ``[T_c, T_p]`` plus the hold after ``T_p``.
+
+        The same operations in the same order on Python floats (IEEE: the same bits; the clips as
+        ``np.maximum``/``np.minimum`` choose) and one ``np.exp`` over both ends of every ramp
+        (numpy's exp, not ``math.exp``, whose last bit may differ): the 2-4 ramps of a window cost
+        ~25 ufunc calls on tiny arrays otherwise, several times the arithmetic."""
+        pr = self.params
+        Tc, Tp, eta = pr.control_horizon, pr.preview_horizon, pr.eta
+        neg_eta, k = -eta, 1.0 / eta
+        rel, los, his = [], [], []
+        for st, d in zip(starts, durations):
+            s = st - t_k
+            lo = s if s > Tc else Tc
+            lo = lo if lo < Tp else Tp
+            hi = s + d
+            hi = hi if hi > Tc else Tc
+            hi = hi if hi < Tp else Tp
+            rel.append(s)
+            los.append(lo)
+            his.append(hi)
+        n = len(rel)
+        e = np.exp(np.array([neg_eta * x for x in los] + [neg_eta * x for x in his])).tolist()
+        e_b = self.hold_factor  # exp(-eta T_p): the same np.exp of the same argument
+        out = []
+        for i, (s, d, lo, hi) in enumerate(zip(rel, durations, los, his)):
+            e_lo, e_hi = e[i], e[n + i]
+            integ = (e_lo * ((lo - s) + k) - e_hi * ((hi - s) + k)) / d + (e_hi - e_b)
+            f = (Tp - s) / d
+            f = f if f > 0.0 else 0.0
+            f = f if f < 1.0 else 1.0
+            out.append(integ + self.hold_factor * f)
         return out
 
     def columns(self, t_k: float, held: Held = None) -> slice:

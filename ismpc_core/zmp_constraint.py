@@ -244,13 +244,18 @@ class MovingBoxCentres:
     def rows(self, t_k: float, held: Held = None) -> np.ndarray:
         """``M`` at ``t_k`` [-], (C, n_p): the same as :func:`centre_rows` at ``t_k + i delta``
         (``held``: see :meth:`_ramps`)."""
+        return self.rows_and_columns(t_k, held)[0]
+
+    def rows_and_columns(self, t_k: float, held: Held = None) -> tuple[np.ndarray, slice]:
+        """:meth:`rows` and :meth:`columns` at ``t_k`` from one look-up of the window (the horizon's
+        model needs both at every sample)."""
         t = t_k + self.sample_offsets
         lo, hi, starts = self._ramps(t_k, held)
         c0, c1, first, steps = self.terms.blocks(lo, hi)
         sigma = np.minimum(np.maximum((t[:, None] - starts) / self.ramp_durations[lo:hi], 0.0), 1.0)
         M = np.zeros((len(t), self.n_p))
         M[:, c0:c1] = first + sigma @ steps  # a_lo: the complete ramps folded into the first anchor
-        return M
+        return M, slice(c0, c1)
 
     def weighted_row(self, t_k: float, w: np.ndarray, held: Held = None) -> np.ndarray:
         """``w . M(t_k)`` (n_p,) [-] for sample weights ``w`` (C,), without forming ``M``."""

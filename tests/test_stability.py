@@ -77,3 +77,41 @@ def test_periodic_tail_matches_integration():
     tt = d * np.arange(C * periods + 1)
     expected = _integrate(p, lambda t: np.interp(t, tt, knots), tt[-1], tt)
     assert alpha * 0.02 + g @ zdot == pytest.approx(expected, abs=1e-7)
+
+
+def _tail_row_arrays(st, t_k, held):
+    """The tail row with the array formula (:func:`exp_ramp_integrals`, numpy clips): what
+    ``StabilityConstraint.tail_row`` computed before its Python-float path."""
+    from ismpc_core.stability import clip, exp_ramp_integrals
+
+    pr = st.params
+    out = np.zeros(st.n_p)
+    lo, hi, starts = st._ramps(t_k, held)
+    c0, c1, first, steps = st.terms.blocks(lo, hi)
+    s, d = starts - t_k, st.ramp_durations[lo:hi]
+    integ = exp_ramp_integrals(s, d, pr.control_horizon, pr.preview_horizon, pr.eta)
+    hold = st.hold_factor * clip((pr.preview_horizon - s) / d, 0.0, 1.0)
+    out[c0:c1] = st.complete_factor * first + (integ + hold) @ steps
+    return out
+
+
+def test_tail_row_float_path_is_bit_identical_to_the_array_formula():
+    """The tail row's Python-float path (a speed-up, issue #17) gives the array formula's bits at
+    every sample of a walk, between the samples, exactly at the ramps' starts and ends shifted by
+    T_c and T_p (where the clips switch), and with the running ramp held back."""
+    from ismpc_core.axis_model import Horizon
+
+    p = ISMPCParams()
+    plan = FootstepPlan.from_walk(p, stride_x=0.2, n_steps=8, first_swing="left")
+    st = Horizon(p, plan.anchor_rows, plan.ramp_starts, plan.ramp_durations).stability
+    edges = [e - T for s, d in zip(plan.ramp_starts, plan.ramp_durations) for e in (s, s + d)
+             for T in (p.control_horizon, p.preview_horizon)]
+    times = [t for t in (list(np.arange(0.0, plan.end_time, p.sampling_time))
+                         + list(np.random.default_rng(3).uniform(0.0, plan.end_time, 400))
+                         + [e + x for e in edges for x in (-1e-12, 0.0, 1e-12)]) if 0.0 <= t < plan.end_time]
+    for t in times:
+        n = min(plan.step_index_at(t), plan.n_steps - 1)
+        for held in (None, (n, 0.03)):
+            assert np.array_equal(st.tail_row(t, held), _tail_row_arrays(st, t, held)), (t, held)
+            row, cols = st.tail_row_and_columns(t, held)
+            assert cols == st.columns(t, held)
