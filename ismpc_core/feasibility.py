@@ -33,6 +33,10 @@ from .axis_model import AxisModel
 from .regions import ConvexRegion, convex_hull, halfspaces
 
 
+#: below this many terms numpy's float64 sums run left to right (pairwise summation from 8 on)
+_FLOAT_SUM_MAX = 8
+
+
 @dataclass(frozen=True)
 class AxisFeasibility:
     """x_u range of one axis without the first footstep's term, and that term's coefficient."""
@@ -70,8 +74,11 @@ class AxisFeasibility:
         """``const``: x_u's part from the current ZMP and the fixed footsteps; ``cf``: the
         coefficients ``d x_u / d f_j`` of the decision footsteps."""
         spread = half_box * gain
-        if len(cf) == 0:
+        F = len(cf)
+        if F == 0:
             return cls(const - spread, const + spread, 0.0, gain)
+        if F < _FLOAT_SUM_MAX:
+            return cls._of_floats(const, cf.tolist(), stance, kin_lo.tolist(), kin_hi.tolist(), spread, gain)
         # coefficient of every footstep, then of every displacement (reverse cumulative sum)
         # (np.add.reduce / accumulate: what .sum() / np.cumsum compute, without their Python wrappers)
         const += float(np.add.reduce(cf)) * stance
@@ -80,6 +87,30 @@ class AxisFeasibility:
         lo = float(np.add.reduce(np.minimum(at_lo, at_hi)))
         hi = float(np.add.reduce(np.maximum(at_lo, at_hi)))
         return cls(const - spread + lo, const + spread + hi, float(c[0]), gain)
+
+    @classmethod
+    def _of_floats(
+        cls, const: float, cf: list[float], stance: float, kin_lo: list[float], kin_hi: list[float], spread: float,
+        gain: float,
+    ) -> "AxisFeasibility":
+        """:meth:`_of` for fewer than ``_FLOAT_SUM_MAX`` decision footsteps (2-3 in a walk) in Python
+        floats: the same operations in numpy's order, so the same bits, for ~1/3 of the time of ~10
+        ufunc calls on 2-element arrays. Under 8 elements ``np.add.reduce`` adds left to right onto
+        +0.0 and ``np.add.accumulate`` runs in order; ``np.minimum(a, b)`` is ``a if a < b else
+        b``, ``np.maximum`` alike (the second operand on ties, which keeps the sign of a zero)."""
+        total = 0.0
+        for x in cf:
+            total += x
+        const += total * stance
+        c = list(cf)  # reverse cumulative sum: c_j = cf_j + c_{j+1}, from the last one
+        for j in range(len(c) - 2, -1, -1):
+            c[j] = c[j + 1] + c[j]
+        lo = hi = 0.0
+        for cj, kl, kh in zip(c[1:], kin_lo[1:], kin_hi[1:]):
+            a, b = cj * kl, cj * kh
+            lo += a if a < b else b
+            hi += a if a > b else b
+        return cls(const - spread + lo, const + spread + hi, c[0], gain)
 
 
 @dataclass(frozen=True)
