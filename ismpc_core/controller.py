@@ -233,7 +233,7 @@ class ISMPC(StepTimingSearch):
 
     def _reach(
         self, n: int, stance: np.ndarray, clock: tuple[float, float], region: ConvexRegion | None = None,
-        shortened: bool = True,
+        shortened: bool = True, memo: dict | None = None,
     ) -> tuple[float, float, float, float]:
         """The swing-reach box (:func:`ismpc_core.swing.reach_box`) for the swing clock ``clock``;
         with ``region``, of a ``shortened`` step (the running one, or one the timing search
@@ -241,7 +241,7 @@ class ISMPC(StepTimingSearch):
         there (:func:`ismpc_core.swing.crossing_reach_box`, through the corners of
         :func:`ismpc_core.swing.crossing_route`). With ``swing_max_accel``, cut to what the limited
         swing reaches (:func:`ismpc_core.swing.accel_reach_box`; with ``region``, past the corner
-        its route passes)."""
+        its route passes). ``memo``: shared by one sample's sub-regions (what does not depend on them)."""
         pr, s = self.params, self.plan.steps[n]
         foot = self.state.feet_pos[s.swing_foot]
         box = None
@@ -259,10 +259,16 @@ class ISMPC(StepTimingSearch):
         if box is None:
             box = reach_box(foot, stance, clock[0], clock[1], pr.swing_max_speed, pr.min_region_size)
         if pr.swing_max_accel > 0.0:  # what the bounded swing reaches from its position and velocity
-            acc_box = accel_reach_box(foot, self.state.feet_vel[s.swing_foot], stance, clock[0], clock[1],
-                                      pr.swing_max_accel, SPEED_CAP_FACTOR * pr.swing_max_speed / math.sqrt(2.0),
-                                      pr.min_region_size, corners[0] if len(corners) == 1 else None,
-                                      pr.foot_length, pr.foot_width, None if region is None else region.bounds)
+            corner = corners[0] if len(corners) == 1 else None
+            # without a corner the box does not depend on the sub-region: once per sample
+            acc_box = None if memo is None or corner is not None else memo.get("accel")
+            if acc_box is None:  # (``memo`` also keeps the box before the corner)
+                acc_box = accel_reach_box(foot, self.state.feet_vel[s.swing_foot], stance, clock[0], clock[1],
+                                          pr.swing_max_accel, SPEED_CAP_FACTOR * pr.swing_max_speed / math.sqrt(2.0),
+                                          pr.min_region_size, corner, pr.foot_length, pr.foot_width,
+                                          None if region is None else region.bounds, memo)
+            if memo is not None and corner is None:
+                memo["accel"] = acc_box
             box = intersect_boxes(box, acc_box, pr.min_region_size)
         return box
 
@@ -275,7 +281,8 @@ class ISMPC(StepTimingSearch):
         clock = self._swing_clock(n, t_k)
         adapted = self.state.adapted_step == n
         if adapted or pr.swing_max_accel > 0.0:  # per region: routes through corners
-            boxes = [self._reach(n, stance, clock, r, adapted) for r in regions]
+            memo: dict = {}  # what the sub-regions share (the same swing state and clock)
+            boxes = [self._reach(n, stance, clock, r, adapted, memo) for r in regions]
         else:
             boxes = [self._reach(n, stance, clock)] * len(regions)
         if all(x0 <= b[0] and b[1] <= x1 and y0 <= b[2] and b[3] <= y1
@@ -303,13 +310,9 @@ class ISMPC(StepTimingSearch):
         key = "relaxed" if relaxed else ("sole" if max(growth) > 0.0 else "nominal")
         use_dual = key == "sole"
         if region is None or region.is_box:
-            if region is None:
-                bx = by = None
-            else:
-                x0, x1, y0, y1 = region.bounds
-                bx, by = (x0, x1), (y0, y1)
-            out = []
-            sols = []
+            rb = None if region is None else region.bounds
+            bx, by = (None, None) if rb is None else ((rb[0], rb[1]), (rb[2], rb[3]))
+            out, sols = [], []
             for axis, (m, b) in enumerate(((mx, bx), (my, by))):
                 prob = self._qp.build(m, float(u[axis]), b if m.F else None, relaxed, growth[axis])
                 name = f"{key}{axis}"
@@ -384,17 +387,16 @@ class ISMPC(StepTimingSearch):
     ) -> Iteration:
         """Steps 1-4 of the iteration at the current time, without changing the state."""
         pr, plan, st = self.params, self.plan, self.state
-        c = np.asarray(com_pos, dtype=float).reshape(-1)
-        cv = np.asarray(com_vel, dtype=float).reshape(-1)
+        c, cv = np.asarray(com_pos, dtype=float).reshape(-1), np.asarray(com_vel, dtype=float).reshape(-1)
         if c.shape != (3,) or cv.shape != (3,):
             raise ValueError("com_pos and com_vel: expected 3 numbers each [m], [m/s]")
         z = st.zmp.copy() if zmp is None else np.asarray(zmp, dtype=float).reshape(-1)
         if z.shape != (2,):
             raise ValueError("zmp: expected 2 numbers (x, y) [m] or None")
-        # fast path: a NaN or inf makes the sum non-finite (np.add.reduce: .sum() without its wrapper)
-        if not math.isfinite(np.add.reduce(c) + np.add.reduce(cv) + np.add.reduce(z)):
+        # fast path: a NaN or inf makes the sum non-finite (on Python floats: 3 ufunc calls cost more)
+        if not math.isfinite(sum(c.tolist()) + sum(cv.tolist()) + sum(z.tolist())):
             for name, v in (("com_pos", c), ("com_vel", cv), ("zmp", z)):
-                if not np.all(np.isfinite(v)):
+                if not all(math.isfinite(x) for x in v.tolist()):
                     raise ValueError(f"{name}: must be finite, got {v.tolist()}")
         t_k, n, phase, held = self.plan_clock()
         N = plan.n_steps
@@ -529,8 +531,7 @@ class ISMPC(StepTimingSearch):
         self._update_feet(it.n, it.t_k, it.phase, it.stance, steps_xy)
         st.zmp = zmp_ref.copy()
         st.k += 1
-        N = self.plan.n_steps
-        steps = self.plan.steps
+        N, steps = self.plan.n_steps, self.plan.steps
         return MPCOutput(
             time=t_real,
             com_pos_ref=com_ref,

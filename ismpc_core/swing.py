@@ -351,7 +351,7 @@ def crossing_reach_box(
 def accel_reach_box(
     pos: np.ndarray, vel: np.ndarray, stance: np.ndarray, t_ss: float, T_ss: float, max_accel: float, cap: float,
     min_size: float, corner: tuple[float, float] | None = None, foot_length: float = 0.0, foot_width: float = 0.0,
-    region: tuple[float, float, float, float] | None = None,
+    region: tuple[float, float, float, float] | None = None, memo: dict | None = None,
 ) -> tuple[float, float, float, float]:
     """Displacements ``f^1 - f^0`` (support frame, yaw 0) [m] the bounded swing (acceleration
     under ``max_accel`` [m/s^2], speed under ``cap`` [m/s], per axis) can reach and stop at by
@@ -362,11 +362,18 @@ def accel_reach_box(
     from the corner's coordinate, at rest there, in the time left once the lead axis can have
     passed the corner's line (of the inner boxes :func:`_crossing_accel_box` offers, the one that
     covers most of ``region``, a sub-region's bounds in the same frame). Each side at least
-    ``min_size``."""
+    ``min_size``. ``memo``: a dict shared by the calls of one sample (the same swing state, clock and
+    limits; only ``corner`` and ``region`` differ), which keeps the box before the corner, the same
+    for every sub-region."""
     T = max(T_ss - max(t_ss, H_START * T_ss), 0.0)
     v = (float(vel[0]), float(vel[1]))
-    rel = (float(pos[0] - stance[0]), float(pos[1] - stance[1]))
-    box = [rel[a] + r for a in (0, 1) for r in reach_interval(v[a], T, max_accel, cap)]
+    base = None if memo is None else memo.get("accel_base")
+    if base is None:
+        rel = (float(pos[0] - stance[0]), float(pos[1] - stance[1]))
+        base = [rel[a] + r for a in (0, 1) for r in reach_interval(v[a], T, max_accel, cap)]
+        if memo is not None:
+            memo["accel_base"] = base
+    box = list(base)
     if corner is not None:
         # the held axis: the band is inside the corner's coordinate on that axis
         target_inside = (float(stance[0]), float(stance[1]))
