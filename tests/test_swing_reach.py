@@ -101,3 +101,33 @@ def test_planned_footstep_is_reachable_from_the_swing_foot_at_a_low_swing_max_sp
     assert max(excess) <= 1e-6, f"planned footstep {max(excess):.4f} m beyond the swing foot's reach"
     if eps < 0:
         assert bound_reached > 0  # the cut did bind: the test is about the bound, not far from it
+
+
+def test_reach_boxes_shared_across_subregions_equal_the_per_region_ones():
+    """The bounded swing's reach boxes (the DART master's swing, issue #17) computed once per sample
+    for what the sub-regions share (``_reach(memo=...)``) equal the ones computed afresh for each
+    sub-region, at every single-support sample of the 0.87x push (crossing regions included)."""
+    from cosim.lip_run import run_scenario_lip
+    from cosim.master import DART_CROSSING_SWING, DART_SWING_MAX_ACCEL
+    from cosim.scenario import load_scenario
+    from ismpc_core import controller as ctl
+
+    reachable, checked = ctl.ISMPC._reachable, []
+
+    def compared(self, regions, n, t_k, stance):
+        clock = self._swing_clock(n, t_k)
+        adapted = self.state.adapted_step == n
+        memo: dict = {}
+        shared = [self._reach(n, stance, clock, r, adapted, memo) for r in regions]
+        alone = [self._reach(n, stance, clock, r, adapted) for r in regions]
+        assert shared == alone, (t_k, shared, alone)
+        checked.append(len(regions))
+        return reachable(self, regions, n, t_k, stance)
+
+    params = {"swing_max_accel": DART_SWING_MAX_ACCEL, "crossing_swing": DART_CROSSING_SWING}
+    ctl.ISMPC._reachable = compared
+    try:
+        run_scenario_lip(load_scenario("push_recovery").with_pushes_scaled(0.87), "nonconvex", params)
+    finally:
+        ctl.ISMPC._reachable = reachable
+    assert len(checked) > 300 and max(checked) >= 3  # every single support, with the crossing regions
