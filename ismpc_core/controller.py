@@ -312,9 +312,12 @@ class ISMPC(StepTimingSearch):
         if region is None or region.is_box:
             rb = None if region is None else region.bounds
             bx, by = (None, None) if rb is None else ((rb[0], rb[1]), (rb[2], rb[3]))
-            out, sols = [], []
+            out, sols, A = [], [], None
+            # the y QP shares the x QP's A (the same decision columns and stability row: see build)
+            same = mx.Md is my.Md and mx.tD is my.tD and mx.g is my.g and (bx is None) == (by is None)
             for axis, (m, b) in enumerate(((mx, bx), (my, by))):
-                prob = self._qp.build(m, float(u[axis]), b if m.F else None, relaxed, growth[axis])
+                prob = self._qp.build(m, float(u[axis]), b if m.F else None, relaxed, growth[axis], A)
+                A = prob.A if same else None
                 name = f"{key}{axis}"
                 warm = st.warm.get(name) if self.warm_start else None
                 if warm is not None and len(warm) != len(prob.q):

@@ -182,25 +182,29 @@ class AxisQPBuilder:
 
     def build(
         self, m: AxisModel, x_u: float, first: tuple[float, float] | None, relaxed: bool = False,
-        box_growth: float = 0.0,
+        box_growth: float = 0.0, shared_A: np.ndarray | None = None,
     ) -> QPProblem:
         """QP of one axis. ``first``: bounds of ``f_1 - f_0`` (None: left for a coupling row).
 
         ``relaxed``: stability slack (last variable); ``box_growth``: the ZMP box is that much
-        wider on each side [m] (the fallbacks)."""
+        wider on each side [m] (the fallbacks). ``shared_A``: the ``A`` of the other axis' QP of
+        this sample with the same ``F``, ``relaxed`` and ``first is None``, used as it is: ``A``
+        holds only ``g``, ``tD``, ``-Md`` and constants, which both axes' models share
+        (:class:`~ismpc_core.axis_model.DecisionColumns`; the caller checks it by identity). That
+        saves a copy of the ~100 x 100 template per sample (daqp only reads ``A``)."""
         C, F = self.C, m.F
         n = C + F + (1 if relaxed else 0)
-        A = self._template(F, relaxed, first is not None).copy()
+        A = self._template(F, relaxed, first is not None).copy() if shared_A is None else shared_A
         rows = len(A)
         lb = np.empty(rows)
         ub = np.empty(rows)
-        # stability (equality)
-        A[0, :C] = m.g
-        A[0, C : C + F] = m.tD
+        if shared_A is None:
+            A[0, :C] = m.g  # stability (equality)
+            A[0, C : C + F] = m.tD
+            np.negative(m.Md, out=A[1 : 1 + C, C : C + F])  # moving ZMP box
         lb[0] = ub[0] = m.stability_rhs(x_u)
         # moving ZMP box
         half = m.half_box + box_growth
-        np.negative(m.Md, out=A[1 : 1 + C, C : C + F])
         offset = m.m_known - m.z0
         np.subtract(offset, half, out=lb[1 : 1 + C])
         np.add(offset, half, out=ub[1 : 1 + C])
