@@ -111,3 +111,25 @@ def test_the_shared_stability_gains_are_read_only():
     assert not sc.g.flags.writeable
     with pytest.raises(ValueError):
         sc.g[0] = 0.0
+
+
+def test_shared_constraint_matrix_gives_the_same_qp_as_building_it():
+    """The y axis' QP built on the x axis' ``A`` (``AxisQPBuilder.build(shared_A=...)``, a speed-up,
+    issue #17) is the QP built from scratch, bit for bit, for the nominal, sole and relaxed layouts,
+    with and without the first-footstep row, in double and single support and after the plan."""
+    from helpers import mpc_at
+
+    p = ISMPCParams()
+    for k in (0, 30, 75, 120, 400, 900):
+        mpc = mpc_at(p, k, mode="nonconvex")
+        it = mpc.prepare([0.0, 0.0, p.com_height], [0.1, 0.05, 0.0], None)
+        mx, my = it.models
+        assert mx.Md is my.Md and mx.tD is my.tD and mx.g is my.g  # what ISMPC._solve checks
+        for first, relaxed, growth in (((-0.1, 0.3), False, 0.0), ((-0.1, 0.3), False, 0.01),
+                                       ((-0.1, 0.3), True, 0.02), (None, False, 0.0), (None, True, 0.0)):
+            first = first if my.F else None
+            px = mpc._qp.build(mx, float(it.dcm[0]), first, relaxed, growth)
+            alone = mpc._qp.build(my, float(it.dcm[1]), first, relaxed, growth)
+            shared = mpc._qp.build(my, float(it.dcm[1]), first, relaxed, growth, px.A)
+            for name in ("H", "q", "A", "lb", "ub"):
+                assert np.array_equal(getattr(alone, name), getattr(shared, name)), (k, first, relaxed, name)
