@@ -30,6 +30,8 @@ import argparse
 import csv
 import json
 import math
+import os
+import struct
 import subprocess
 import sys
 from pathlib import Path
@@ -51,25 +53,56 @@ SUMMARY_TIMING_FIELDS = {"mpc_ms", "fmu_step_ms", "plant_step_ms", "real_time_fa
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _run(module: str, *args: str) -> None:
-    """``python -m module args`` from the checkout's root, so that the checkout's packages are
-    imported (the console scripts put their own folder first on sys.path and would import the
-    editable install's checkout instead, whichever checkout this is)."""
-    subprocess.run([sys.executable, "-m", module, *args], check=True, stdout=subprocess.DEVNULL, cwd=ROOT)
+#: what ``record`` runs in the recorded tree (python -c from its root, so that its packages are imported): the
+#: CLI's own ``_run_one`` (the same log.csv and summary.json as ``ismpc-cosim run``), and beside them
+#: ``exact.json``: every log column's float64 bytes (hex, in row order), the plant events and the footsteps with
+#: every float as its repr (the shortest string that reads back to the same bits), so that ``compare`` proves
+#: bit identity where log.csv's 9 significant digits cannot
+_RECORD_SNIPPET = """
+import json, sys
+from pathlib import Path
+import numpy as np
+from cosim.cli import _run_one
+from cosim.scenario import load_scenario
+from dataclasses import asdict, is_dataclass
+def exact(v):
+    if is_dataclass(v):
+        v = asdict(v)
+    if isinstance(v, dict):
+        return {str(k): exact(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [exact(x) for x in v]
+    if isinstance(v, (float, np.floating)):
+        return repr(float(v))
+    if isinstance(v, np.ndarray):
+        return exact(v.tolist())
+    if isinstance(v, np.integer):
+        return int(v)
+    return v if isinstance(v, (int, str, bool, type(None))) else repr(v)
+for sc, mode in json.loads(sys.argv[1]):
+    d = Path(sys.argv[2]) / f"{sc}_{mode}"
+    run = _run_one(load_scenario(sc), mode, d, None, False)["run"]
+    cols = {k: np.asarray(v, dtype="<f8").tobytes().hex() for k, v in run.log.columns.items()}
+    (d / "exact.json").write_text(json.dumps({"log": cols, "events": exact(run.events),
+                                              "footsteps": exact(run.footsteps)}))
+    print(f"recorded {d}", flush=True)
+"""
 
 
-def record(out: Path) -> None:
+def record(out: Path, root: Path = ROOT) -> None:
     out.mkdir(parents=True, exist_ok=True)
-    out = out.resolve()
-    commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, cwd=ROOT).stdout.strip()
+    out, root = out.resolve(), root.resolve()
+    commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, cwd=root).stdout.strip()
     (out / "commit.txt").write_text(commit + "\n")
-    for sc, mode in RUNS:
-        d = out / f"{sc}_{mode}"
-        _run("cosim.cli", "run", sc, "--mode", mode, "--no-plots", "--out", str(d))
-        print(f"recorded {d}")
+    # python -c / -m from the tree's root, so that its packages are imported (the console scripts put their own
+    # folder first on sys.path and would import the editable install's checkout, whichever checkout this is);
+    # TQDM_DISABLE: no progress bars
+    env = {**os.environ, "TQDM_DISABLE": "1"}
+    subprocess.run([sys.executable, "-c", _RECORD_SNIPPET, json.dumps(RUNS), str(out)], check=True, cwd=root, env=env)
     demo = out / "lip_demo"
     demo.mkdir(exist_ok=True)
-    _run("ismpc_core.demo", "--out", str(demo))
+    subprocess.run([sys.executable, "-m", "ismpc_core.demo", "--out", str(demo)], check=True,
+                   stdout=subprocess.DEVNULL, cwd=root)
     print(f"recorded {demo}")
 
 
@@ -188,10 +221,39 @@ def _log(path: Path) -> list[dict[str, str]]:
                 for row in csv.DictReader(f)]
 
 
+def _exact_difference(base: Path, new: Path) -> str | None:
+    """The first bit-level difference of two ``exact.json`` (log columns as float64 bytes, events, footsteps)."""
+    a, b = json.loads(base.read_text()), json.loads(new.read_text())
+    skip = LOG_TIMING_COLUMNS | ADDED_LOG_COLUMNS
+    la = {k: v for k, v in a["log"].items() if k not in skip}
+    lb = {k: v for k, v in b["log"].items() if k not in skip}
+    if la.keys() != lb.keys():
+        return f"exact.json: log columns {sorted(la.keys() ^ lb.keys())} in one only"
+    for k in la:
+        if la[k] != lb[k]:
+            x, y = bytes.fromhex(la[k]), bytes.fromhex(lb[k])
+            if len(x) != len(y):
+                return f"exact.json: column {k} has {len(x) // 8} vs {len(y) // 8} rows"
+            i = next(i for i in range(0, len(x), 8) if x[i : i + 8] != y[i : i + 8])
+            u, v = struct.unpack("<d", x[i : i + 8])[0], struct.unpack("<d", y[i : i + 8])[0]
+            return f"exact.json: column {k} row {i // 8}: {u!r} vs {v!r} (bits)"
+    for key in ("events", "footsteps"):
+        d = _first_difference(a[key], b[key], f"exact.json {key}")
+        if d:
+            return d
+    return None
+
+
 def compare(base: Path, new: Path) -> int:
+    """Run by run: identical (bit for bit where both recordings have ``exact.json``) or the first difference."""
     bad = 0
     for d in sorted(p.name for p in base.iterdir() if p.is_dir()):
         diffs = []
+        exact = (base / d / "exact.json").exists() and (new / d / "exact.json").exists()
+        if exact:
+            diff = _exact_difference(base / d / "exact.json", new / d / "exact.json")
+            if diff:
+                diffs.append(diff)
         for name, load in (("summary.json", _summary), ("log.csv", _log)):
             if not (base / d / name).exists():
                 continue
@@ -202,15 +264,17 @@ def compare(base: Path, new: Path) -> int:
             if diff:
                 diffs.append(diff)
         bad += bool(diffs)
-        print(f"{d:26s} {'identical' if not diffs else 'DIFFERENT: ' + '; '.join(diffs)}")
+        same = "identical (bit for bit)" if exact else "identical"
+        print(f"{d:26s} {same if not diffs else 'DIFFERENT: ' + '; '.join(diffs)}")
     return 1 if bad else 0
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     sub = ap.add_subparsers(dest="cmd", required=True)
-    r = sub.add_parser("record")
+    r = sub.add_parser("record", help="the DART runs (RUNS) and the LIP demo")
     r.add_argument("out", type=Path)
+    r.add_argument("--root", type=Path, default=ROOT, help="the tree whose code runs (default: this checkout)")
     c = sub.add_parser("compare")
     c.add_argument("base", type=Path)
     c.add_argument("new", type=Path)
@@ -219,7 +283,7 @@ def main(argv: list[str] | None = None) -> int:
     rl.add_argument("--root", type=Path, default=ROOT, help="the tree whose code runs (default: this checkout)")
     args = ap.parse_args(argv)
     if args.cmd == "record":
-        record(args.out)
+        record(args.out, args.root)
         return 0
     if args.cmd == "record-lip":
         record_lip(args.out, args.root)
