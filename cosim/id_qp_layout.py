@@ -91,6 +91,7 @@ class QPViews:
     J_ang: np.ndarray  # J_stance[:, 0:3]: the angular rows
     Jc4: np.ndarray  # Jc as (n_stance, 4, 3, n)
     Jc_base_T: np.ndarray  # Jc[:, 0:6].T
+    bounds_j: np.ndarray  # (2, n_j) view of (hi_b, lo_b)[:, nf + 6 : nf + n]: the joint accelerations' bounds
 
 
 
@@ -124,7 +125,11 @@ def build_layout(
     n_task = 6 * (2 - ns) + 6
     A = np.zeros((n_eq + 5 * k, nx))
     # simple bounds on x first (only the joint accelerations' are finite: set per call), then the rows
-    lo_b, hi_b = np.full(nx + n_eq + 5 * k, -INF), np.full(nx + n_eq + 5 * k, INF)
+    # hi_b and lo_b as the two rows of one buffer: the joint accelerations' bounds of both are then one
+    # (2, n_j) view (QPViews.bounds_j), written by 4 numpy calls per QP instead of 8
+    bounds = np.empty((2, nx + n_eq + 5 * k))
+    hi_b, lo_b = bounds[0], bounds[1]
+    hi_b[:], lo_b[:] = INF, -INF
     lo, hi = lo_b[nx:], hi_b[nx:]
     lo[:], hi[:] = 0.0, 0.0
     for j in range(k):
@@ -158,7 +163,7 @@ def build_layout(
         lo_base=lo[0:6], lo_stance=lo[6:n_eq], lo_eq=lo[:n_eq], hi_eq=hi[:n_eq],
         w_col=w_task[:, None], WA=np.zeros((n_task, n)), R_stance_T=R_stance.transpose(0, 2, 1),
         p_col=p_stance[:, None, :], J_lin=J_stance[:, None, 3:6], J_ang=J_stance[:, 0:3],
-        Jc4=Jc.reshape(ns, 4, 3, n), Jc_base_T=Jc[:, 0:6].T,
+        Jc4=Jc.reshape(ns, 4, 3, n), Jc_base_T=Jc[:, 0:6].T, bounds_j=bounds[:, nf + 6 : nx],
     )  # fmt: skip
     return QPLayout(
         stance=stance, k=k, nf=nf, n_eq=n_eq,

@@ -118,6 +118,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields
+from typing import Union
 
 import daqp
 import dartpy as dart
@@ -229,23 +230,35 @@ class IDGains:
             raise ValueError("IDGains: w_qdd and w_force must be > 0 (the QP Hessian must be positive definite)")
 
 
+#: a 3-vector target: a list of 3 Python floats (what ``compute`` computes with) or a (3,) array
+Vec3 = Union[list[float], np.ndarray]  # noqa: UP007 (a runtime alias)
+
+
+def _floats(x: Vec3) -> list[float]:
+    """A 3-vector target as Python floats (a list as it is: ``cosim.torque_control`` builds them so)."""
+    return x if type(x) is list else np.asarray(x, dtype=float).tolist()
+
+
 @dataclass
 class IDTargets:
-    """Desired task quantities at the current time (world frame, SI units)."""
+    """Desired task quantities at the current time (world frame, SI units).
 
-    com_pos: np.ndarray
-    com_vel: np.ndarray
-    com_acc: np.ndarray
-    lfoot_pos: np.ndarray
-    lfoot_vel: np.ndarray
-    lfoot_acc: np.ndarray
+    The 3-vectors are lists of 3 floats or (3,) arrays (``compute`` works on Python floats: lists
+    save a conversion each way); the rotations are (3, 3) arrays (``compute`` multiplies them)."""
+
+    com_pos: Vec3
+    com_vel: Vec3
+    com_acc: Vec3
+    lfoot_pos: Vec3
+    lfoot_vel: Vec3
+    lfoot_acc: Vec3
     lfoot_rot: np.ndarray
-    lfoot_angvel: np.ndarray
-    rfoot_pos: np.ndarray
-    rfoot_vel: np.ndarray
-    rfoot_acc: np.ndarray
+    lfoot_angvel: Vec3
+    rfoot_pos: Vec3
+    rfoot_vel: Vec3
+    rfoot_acc: Vec3
     rfoot_rot: np.ndarray
-    rfoot_angvel: np.ndarray
+    rfoot_angvel: Vec3
     torso_rot: np.ndarray
     base_rot: np.ndarray
     lfoot_stance: bool = True
@@ -340,6 +353,7 @@ class InverseDynamicsController:
         self._q_hi = np.asarray(skeleton.getPositionUpperLimits(), dtype=float)[6:]
         if np.any(self._q_lo > self._q_hi):
             raise ValueError("skeleton: a joint has a position lower limit above its upper limit")
+        self._q_lim = np.stack([self._q_hi, self._q_lo])  # (2, n_j): the rows of QPViews.bounds_j
         self._tau_min = -self._tau_max
         self._mu = float(friction)
         self._world = dart.dynamics.Frame.World()
@@ -398,6 +412,24 @@ class InverseDynamicsController:
             self._layouts[stance] = hit
         return hit
 
+    def _orientation_rows(self, node, R: np.ndarray, rot: np.ndarray, kp: float, kd: float, w: float, e0: float,
+                          qd: np.ndarray, A_task: np.ndarray, row: int, b_rows: list[float],
+                          w_rows: list[float]) -> int:
+        """The 3 angular task rows of a body's orientation (J into ``A_task`` at ``row``, the targets
+        Kp e - Kd w - Jdot qd onto ``b_rows``, the error-grown weight onto ``w_rows``); the next row."""
+        skel, world = self._skel, self._world
+        e = so3_log_xyz(rot @ R.T)
+        J = skel.getAngularJacobian(node, world)
+        A_task[row : row + 3] = J
+        v = (J @ qd).tolist()
+        jd = (skel.getAngularJacobianDeriv(node, world) @ qd).tolist()
+        b_rows += (kp * e[0] - kd * v[0] - jd[0], kp * e[1] - kd * v[1] - jd[1], kp * e[2] - kd * v[2] - jd[2])
+        if e0 > 0.0:
+            err = np.array(e)
+            w = w * (1.0 + float(err @ err) / (e0 * e0))
+        w_rows += (w, w, w)
+        return row + 3
+
     def compute(self, t: IDTargets) -> IDSolution:
         """Solve the QP for the current skeleton state; return torques, accelerations and forces.
 
@@ -431,10 +463,6 @@ class InverseDynamicsController:
         # the targets b of the task rows in row order, written into b_task at once (one conversion
         # of a list: a slice assignment per task converts a tuple each time)
         b_rows: list[float] = []
-        feet = (
-            (t.lfoot_pos, t.lfoot_vel, t.lfoot_acc, t.lfoot_rot, t.lfoot_angvel),
-            (t.rfoot_pos, t.rfoot_vel, t.rfoot_acc, t.rfoot_rot, t.rfoot_angvel),
-        )
         for i, node in enumerate(self._feet):
             T = node.getTransform()  # = getWorldTransform() (world is the default frame), cheaper in dartpy
             if lay.stance[i]:
@@ -445,8 +473,12 @@ class InverseDynamicsController:
             else:
                 J = skel.getWorldJacobian(node)
                 A_task[row : row + 6] = J
-                pos, vel, acc, rot, w_ref = feet[i]
-                pos, vel, acc, w_ref = pos.tolist(), vel.tolist(), acc.tolist(), w_ref.tolist()
+                # (the swing foot's targets read here only: a stance foot has none)
+                pos, vel, acc, rot, w_ref = (
+                    (t.lfoot_pos, t.lfoot_vel, t.lfoot_acc, t.lfoot_rot, t.lfoot_angvel) if i == 0
+                    else (t.rfoot_pos, t.rfoot_vel, t.rfoot_acc, t.rfoot_rot, t.rfoot_angvel)
+                )  # fmt: skip
+                pos, vel, acc, w_ref = _floats(pos), _floats(vel), _floats(acc), _floats(w_ref)
                 # b = [Kp log(R_ref R^T) + Kd (w_ref - w); a_ref + Kp (p_ref - p) + Kd (v_ref - v)] - Jdot qd,
                 # element by element on Python floats (6- and 3-vectors: one numpy call each costs more)
                 jd = (skel.getJacobianClassicDeriv(node, world) @ qd).tolist()
@@ -463,35 +495,30 @@ class InverseDynamicsController:
                     acc[2] + kp * (pos[2] - p[2]) + kd * (vel[2] - v[5]) - jd[5],
                 )
                 row += 6
-        # torso and base orientation (angular rows), weights growing with the error
+        # torso and base orientation (angular rows), weights growing with the error; the base is the
+        # second of the two, unrolled (the loop's tuple of per-task arguments cost ~3 us per QP)
         e0 = math.radians(g.orientation_soft_deg)
         T_base = self._base.getTransform()
         w_rows: list[float] = []  # their weights, written at once
-        for node, R, rot, kp, kd, w in (
-            (self._torso, self._torso.getTransform().rotation(), t.torso_rot, g.kp_torso, g.kd_torso, g.w_torso),
-            (self._base, T_base.rotation(), t.base_rot, g.kp_base, g.kd_base, g.w_base),
-        ):
-            e = so3_log_xyz(rot @ R.T)
-            if node is self._base and self._world_twist:
-                # the root's velocities are the base's world twist: w = qd[0:3], J = [I 0] (set by
-                # _layout), Jdot = 0 (DART's own products R R^T give these up to ~1e-13 round-off)
-                v = qd[0:3].tolist()
-                jd = (0.0, 0.0, 0.0)
-            else:
-                J = skel.getAngularJacobian(node, world)
-                A_task[row : row + 3] = J
-                v = (J @ qd).tolist()
-                jd = (skel.getAngularJacobianDeriv(node, world) @ qd).tolist()
-            b_rows += (  # Kp e - Kd w - Jdot qd
-                kp * e[0] - kd * v[0] - jd[0],
-                kp * e[1] - kd * v[1] - jd[1],
-                kp * e[2] - kd * v[2] - jd[2],
-            )
+        torso = self._torso
+        row = self._orientation_rows(torso, torso.getTransform().rotation(), t.torso_rot, g.kp_torso, g.kd_torso,
+                                     g.w_torso, e0, qd, A_task, row, b_rows, w_rows)
+        if self._world_twist:
+            # the root's velocities are the base's world twist: w = qd[0:3], J = [I 0] (set by
+            # _layout), Jdot = 0 (DART's own products R R^T give these up to ~1e-13 round-off;
+            # x - 0.0 is x, so the Jdot qd term is left out)
+            e = so3_log_xyz(t.base_rot @ T_base.rotation().T)
+            v = qd[0:3].tolist()
+            kp, kd, w = g.kp_base, g.kd_base, g.w_base
+            b_rows += (kp * e[0] - kd * v[0], kp * e[1] - kd * v[1], kp * e[2] - kd * v[2])  # Kp e - Kd w
             if e0 > 0.0:
                 err = np.array(e)
                 w = w * (1.0 + float(err @ err) / (e0 * e0))
             w_rows += (w, w, w)
             row += 3
+        else:
+            row = self._orientation_rows(self._base, T_base.rotation(), t.base_rot, g.kp_base, g.kd_base, g.w_base,
+                                         e0, qd, A_task, row, b_rows, w_rows)
         b_task[:] = b_rows  # every row: the swing feet's, the torso's, the base's
         lay.w_task[row - 6 : row] = w_rows  # (the swing rows' weights are constant, set by the layout)
 
@@ -513,7 +540,7 @@ class InverseDynamicsController:
             # CoM acceleration (Newton: cdd = sum phi + g) and angular momentum rate (Euler, / m);
             # -2 w_com (cdd* - g) with cdd* = a_ref + Kp (c_ref - c) + Kd (cd_ref - cd), on Python floats
             w2, kp, kd = -2.0 * g.w_com, g.kp_com, g.kd_com
-            a, p, v, ci, vi = t.com_acc.tolist(), t.com_pos.tolist(), t.com_vel.tolist(), c.tolist(), cd.tolist()
+            a, p, v, ci, vi = _floats(t.com_acc), _floats(t.com_pos), _floats(t.com_vel), c.tolist(), cd.tolist()
             com_grad = (
                 w2 * (a[0] + kp * (p[0] - ci[0]) + kd * (v[0] - vi[0]) - _G[0]),
                 w2 * (a[1] + kp * (p[1] - ci[1]) + kd * (v[1] - vi[1]) - _G[1]),
@@ -547,12 +574,13 @@ class InverseDynamicsController:
             # 2 (q_lim - q - h qd) / h^2 on the joint accelerations (the last n_j variables);
             # an infinite limit gives an infinite bound, clipped to DAQP's "none"
             c2, ahead = 2.0 / (hj * hj), q[6:] + hj * qd[6:]
-            nb = nf + n
-            # clip as maximum then minimum (what np.clip computes, NaN included), without np.clip's
+            # both bounds at once, (hi; lo) rows of one view, element by element as c2 * (q_lim - ahead);
+            # clipped as maximum then minimum (what np.clip computes, NaN included), without np.clip's
             # Python-level argument handling (~4 us per call)
-            hi_j, lo_j = lay.hi_b[nf + 6 : nb], lay.lo_b[nf + 6 : nb]
-            np.minimum(np.maximum(c2 * (self._q_hi - ahead), -INF, out=hi_j), INF, out=hi_j)
-            np.minimum(np.maximum(c2 * (self._q_lo - ahead), -INF, out=lo_j), INF, out=lo_j)
+            lim = V.bounds_j
+            np.subtract(self._q_lim, ahead, out=lim)
+            np.multiply(c2, lim, out=lim)
+            np.minimum(np.maximum(lim, -INF, out=lim), INF, out=lim)
             x, _fval, exitflag, _info = daqp.solve(H, grad, A, lay.hi_b, lay.lo_b, lay.sense_b)
             exitflag = int(exitflag)
             if exitflag not in (1, 2):  # no solution with the limits: keep the robot controlled without them

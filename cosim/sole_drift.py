@@ -44,21 +44,47 @@ from collections.abc import Sequence
 import dartpy as dart
 import numpy as np
 
-__all__ = ["SoleDriftCorrection", "corner_drifts"]
+__all__ = ["SoleDriftCorrection", "corner_drifts", "step_drift"]
 
 
 def corner_drifts(skeleton, sole, corners: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
     """The corners' world heights z (4,) [m] and vertical integration drifts dz = dt^2 / 2
     (Jdot qd)_z (4,) [m] over one DART step of dt [s] at the skeleton's current velocities;
     ``corners`` (4, 3) [m] in the sole frame."""
+    z, dz = _corner_drift_lists(skeleton, sole, corners, dt)
+    return np.array(z), np.array(dz)
+
+
+def _corner_drift_lists(skeleton, sole, corners: np.ndarray, dt: float) -> tuple[list[float], list[float]]:
+    """``corner_drifts`` as lists of Python floats (what ``SoleDriftCorrection.drift`` reduces: numpy's
+    comparisons, ``any``, boolean indexing and ``mean`` on 4 values cost ~8 us per DART step)."""
     T = sole.getTransform()  # = getWorldTransform() (world is the default frame), cheaper in dartpy
-    r = corners @ T.rotation().T  # corner offsets from the sole origin, world
+    r = corners @ T.rotation().T  # corner offsets from the sole origin, world (a matrix product: stays numpy)
     a = (skeleton.getJacobianClassicDeriv(sole, dart.dynamics.Frame.World()) @ skeleton.getVelocities()).tolist()
     wx, wy, wz = sole.getAngularVelocity().tolist()
     # z of a_lin + alpha x r + w x (w x r), with w x (w x r) = w (w . r) - r |w|^2, as one (3,) row
     # of coefficients on r (np.cross costs ~50 us per call here)
     k = np.array([wz * wx - a[1], wz * wy + a[0], wz * wz - (wx * wx + wy * wy + wz * wz)])
-    return T.translation()[2] + r[:, 2], (0.5 * dt * dt) * (a[5] + r @ k)
+    # element-wise sums and products on floats: the same IEEE operations as numpy's on the arrays
+    tz, h, az = T.translation()[2], 0.5 * dt * dt, a[5]
+    return [tz + x for x in r[:, 2].tolist()], [h * (az + x) for x in (r @ k).tolist()]
+
+
+def step_drift(z: list[float], drift: list[float]) -> float:
+    """The step's drift [m] from the corners' heights ``z`` and drifts: the mean over the corners in
+    the ground (z < 0), else the lowest corner's; bit for bit ``drift[z < 0].mean()`` if any, else
+    ``drift[np.argmin(z)]`` on the arrays (without their ~8 us of numpy calls per DART step)."""
+    down = [d for zi, d in zip(z, drift) if zi < 0.0]
+    if down:
+        # numpy's mean of the (up to 4) corners' values: the sum from 0.0 in order, then / count (its
+        # pairwise summation is this plain loop below 8 values; tests/test_sole_drift.py checks the bits)
+        total = 0.0
+        for d in down:
+            total += d
+        return total / len(down)
+    # np.argmin: the first minimum, a NaN counting as the minimum
+    nan = [i for i, zi in enumerate(z) if zi != zi]
+    return drift[nan[0] if nan else z.index(min(z))]
 
 
 class SoleDriftCorrection:
@@ -93,9 +119,7 @@ class SoleDriftCorrection:
         if touching[0] == touching[1]:
             return 0.0
         k = 0 if touching[0] else 1
-        z, drift = corner_drifts(self._skel, self._soles[k], self._corners[k], self._dt)
-        down = z < 0.0
-        return float(drift[down].mean()) if down.any() else float(drift[int(np.argmin(z))])
+        return step_drift(*_corner_drift_lists(self._skel, self._soles[k], self._corners[k], self._dt))
 
     def shift(self, dz: float) -> None:
         """Move the robot by -dz [m] vertically (the floating base; joints and velocities as they are)."""

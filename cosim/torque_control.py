@@ -154,12 +154,11 @@ class TorqueController:
         # the commands' buffer, reused (DART copies it at setCommands): its 6 base entries stay 0 and the
         # joint torques are written at i = 0 before it is first returned
         tau = self._tau
-        # per foot: position and velocity references, feed-forward acceleration (list and array), angular velocity
-        ff = acc_f[0] + [0.0, 0.0, rate[0]] + acc_f[1] + [0.0, 0.0, rate[1]]
-        acc_l, w_l, acc_r, w_r = np.array(ff).reshape(4, 3)
+        # per foot: position and velocity references, feed-forward acceleration, angular velocity
+        # (IDTargets takes the 3-vectors as lists of floats: what the QP computes with)
         feet_refs = [
-            (frame_origin(r["lfoot_pos"], yaws[0], self._foot_points[0]), vel_f[0], acc_f[0], acc_l, w_l),
-            (frame_origin(r["rfoot_pos"], yaws[1], self._foot_points[1]), vel_f[1], acc_f[1], acc_r, w_r),
+            (frame_origin(r["lfoot_pos"], yaws[0], self._foot_points[0]), vel_f[0], acc_f[0], [0.0, 0.0, rate[0]]),
+            (frame_origin(r["rfoot_pos"], yaws[1], self._foot_points[1]), vel_f[1], acc_f[1], [0.0, 0.0, rate[1]]),
         ]
         # the memory of the next period: this period's references
         self._prev_refs = vel_f[0] + vel_f[1] + yaws
@@ -174,7 +173,7 @@ class TorqueController:
                 # the QP's torques are held for `every` DART steps: aim at the mean of the (linearly
                 # changing) acceleration over them, the value half-way, not the one at their start
                 flat[6:9] = [x + 0.5 * every * dt * y for x, y in zip(flat[6:9], jerk)]
-                for p, v, af, _, _ in feet_refs:
+                for p, v, af, _ in feet_refs:
                     flat += _shifted(p, v, af, s, h)
                 for k in (0, 1):
                     if touching[k]:
@@ -183,18 +182,17 @@ class TorqueController:
                         # landed on the plan but not on the ground: aim below it (touchdown_press), or the
                         # foot hovers a fraction of a mm above it, unloaded, for ~0.13 s of the double support
                         flat[11 + 6 * k] -= press
-                # then the feet's and the torso's rotations now (as rotz_stack builds them), all in one array:
-                # one conversion per QP
-                flat += rotz_entries([yaws[j] - s * rate[j] for j in range(3)])
-                targets = np.array(flat)
-                com_p, com_v, com_a, lfoot_p, lfoot_v, rfoot_p, rfoot_v = targets[:21].reshape(7, 3)
-                lfoot_r, rfoot_r, torso_r = targets[21:].reshape(3, 3, 3)
-                (_, _, _, lfoot_a, lfoot_w), (_, _, _, rfoot_a, rfoot_w) = feet_refs
+                # then the feet's and the torso's rotations now (as rotz_stack builds them), in one array (the
+                # QP multiplies them); the 3-vectors stay lists of floats, which the QP computes with (an
+                # array of them would cost a conversion each way and a view per vector, ~10 us per QP)
+                lfoot_r, rfoot_r, torso_r = np.array(rotz_entries([yaws[j] - s * rate[j] for j in range(3)])).reshape(
+                    3, 3, 3)
+                (_, _, lfoot_a, lfoot_w), (_, _, rfoot_a, rfoot_w) = feet_refs
                 stance = (still[0] and touching[0], still[1] and touching[1])
                 t = IDTargets(
-                    com_p, com_v, com_a,
-                    lfoot_p, lfoot_v, lfoot_a, lfoot_r, lfoot_w,
-                    rfoot_p, rfoot_v, rfoot_a, rfoot_r, rfoot_w,
+                    flat[0:3], flat[3:6], flat[6:9],
+                    flat[9:12], flat[12:15], lfoot_a, lfoot_r, lfoot_w,
+                    flat[15:18], flat[18:21], rfoot_a, rfoot_r, rfoot_w,
                     torso_rot=torso_r, base_rot=torso_r, lfoot_stance=stance[0], rfoot_stance=stance[1],
                 )  # fmt: skip
                 self.last_solution = self.whole_body.compute(t)

@@ -19,7 +19,7 @@ from hypothesis import strategies as st  # noqa: E402
 
 from cosim.hrp4_world import HRP4World  # noqa: E402
 from cosim.plant_config import PlantConfig  # noqa: E402
-from cosim.sole_drift import SoleDriftCorrection, corner_drifts  # noqa: E402
+from cosim.sole_drift import SoleDriftCorrection, corner_drifts, step_drift  # noqa: E402
 
 # joint velocities of a walking HRP-4 reach ~3 rad/s at the swing hip; the base ~1 m/s, ~1 rad/s
 QD_MAX = 3.0
@@ -114,3 +114,21 @@ def test_rejects_a_bad_time_step(world):
 def test_plant_config_flag_is_checked():
     with pytest.raises(ValueError, match="sole_drift_correction"):
         PlantConfig(sole_drift_correction=1)
+
+
+# corner heights at and around the ground (z = 0 decides which corners count), with signed zeros and NaN
+_Z = st.one_of(st.sampled_from([0.0, -0.0, 5e-324, -5e-324, float("nan")]),
+               st.floats(-1e-3, 1e-3, allow_nan=False), st.floats(allow_nan=False, allow_infinity=True))
+_DZ = st.one_of(st.floats(-1e-6, 1e-6), st.floats(allow_nan=True, allow_infinity=True), st.just(-0.0))
+
+
+@settings(max_examples=500, deadline=None)
+@given(z=st.lists(_Z, min_size=4, max_size=4), dz=st.lists(_DZ, min_size=4, max_size=4))
+def test_step_drift_is_numpys_reduction_bit_for_bit(z, dz):
+    """The float reduction is what the arrays gave: drift[z < 0].mean() if any corner is in the ground,
+    else drift[argmin(z)], the same float64 bits (a refactor for speed, issue #17)."""
+    za, da = np.array(z), np.array(dz)
+    down = za < 0.0
+    expected = float(da[down].mean()) if down.any() else float(da[int(np.argmin(za))])
+    got = step_drift(list(z), list(dz))
+    assert np.array([got]).tobytes() == np.array([expected]).tobytes()
