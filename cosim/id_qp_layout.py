@@ -61,8 +61,8 @@ class QPLayout:
     H_force: np.ndarray  # (nf, nf) constant part of the force Hessian: 2 w_com S^T S
     diag: np.ndarray  # (nx,) regularisation and posture diagonal of H
     A_task: np.ndarray  # (n_task, n) motion-task rows: 6 per swing foot, 3 torso, 3 base
-    b_task: np.ndarray  # (n_task,) their targets
-    w_task: np.ndarray  # (n_task,) their weights (torso / base rewritten per call)
+    nb_task: np.ndarray  # (n_task,) their targets, negated: -b
+    w2_task: np.ndarray  # (n_task,) twice their weights, 2 w (torso / base rewritten per call)
     Jc: np.ndarray  # (nf, n) contact-point linear Jacobians
     views: QPViews  # named views of the blocks above that ``compute`` writes
 
@@ -83,8 +83,8 @@ class QPViews:
     lo_stance: np.ndarray  # lo[6:n_eq]
     lo_eq: np.ndarray  # lo[:n_eq]
     hi_eq: np.ndarray  # hi[:n_eq]
-    w_col: np.ndarray  # w_task[:, None]
-    WA: np.ndarray  # (n_task, n) buffer: the weighted task rows
+    w2_col: np.ndarray  # w2_task[:, None]
+    WA2: np.ndarray  # (n_task, n) buffer: the task rows weighted by 2 w
     R_stance_T: np.ndarray  # R_stance transposed per foot (n_stance, 3, 3)
     p_col: np.ndarray  # p_stance[:, None, :]
     J_lin: np.ndarray  # J_stance[:, None, 3:6]: the linear rows, broadcast over the 4 corners
@@ -146,8 +146,8 @@ def build_layout(
     sense = sense_b[nx:]
     sense[:n_eq] = 5  # equality
     S = np.tile(np.eye(3), (1, k))  # the CoM task: sum phi = S phi
-    w_task = np.zeros(n_task)
-    w_task[: 6 * (2 - ns)] = g.w_swing
+    w2_task = np.zeros(n_task)
+    w2_task[: 6 * (2 - ns)] = 2.0 * g.w_swing
     H = np.zeros((nx, nx))
     A_task = np.zeros((n_task, n))  # rows: swing foot (6, if any), torso (3), base (3)
     if world_twist:  # the base's angular Jacobian is constant: [I 0] (see InverseDynamicsController.compute)
@@ -161,7 +161,7 @@ def build_layout(
         H_phi=H[:nf, :nf], H_qdd=H[nf:, nf:], grad_phi=grad[:nf].reshape(k, 3), grad_qdd=grad[nf:],
         grad_joints=grad[nf + 6 :], A_base_phi=A[0:6, :nf], A_base_qdd=A[0:6, nf:], A_stance_qdd=A[6:n_eq, nf:],
         lo_base=lo[0:6], lo_stance=lo[6:n_eq], lo_eq=lo[:n_eq], hi_eq=hi[:n_eq],
-        w_col=w_task[:, None], WA=np.zeros((n_task, n)), R_stance_T=R_stance.transpose(0, 2, 1),
+        w2_col=w2_task[:, None], WA2=np.zeros((n_task, n)), R_stance_T=R_stance.transpose(0, 2, 1),
         p_col=p_stance[:, None, :], J_lin=J_stance[:, None, 3:6], J_ang=J_stance[:, 0:3],
         Jc4=Jc.reshape(ns, 4, 3, n), Jc_base_T=Jc[:, 0:6].T, bounds_j=bounds[:, nf + 6 : nx],
     )  # fmt: skip
@@ -174,5 +174,5 @@ def build_layout(
         lo=lo, hi=hi, sense=sense, lo_b=lo_b, hi_b=hi_b, sense_b=sense_b,
         H_force=2.0 * g.w_com * (S.T @ S),
         diag=2.0 * np.concatenate([np.full(nf, g.w_force), np.full(6, g.w_qdd), w_posture + g.w_qdd]),
-        A_task=A_task, b_task=np.zeros(n_task), w_task=w_task, Jc=Jc, views=views,
+        A_task=A_task, nb_task=np.zeros(n_task), w2_task=w2_task, Jc=Jc, views=views,
     )  # fmt: skip

@@ -413,21 +413,23 @@ class InverseDynamicsController:
         return hit
 
     def _orientation_rows(self, node, R: np.ndarray, rot: np.ndarray, kp: float, kd: float, w: float, e0: float,
-                          qd: np.ndarray, A_task: np.ndarray, row: int, b_rows: list[float],
-                          w_rows: list[float]) -> int:
+                          qd: np.ndarray, A_task: np.ndarray, row: int, nb_rows: list[float],
+                          w2_rows: list[float]) -> int:
         """The 3 angular task rows of a body's orientation (J into ``A_task`` at ``row``, the targets
-        Kp e - Kd w - Jdot qd onto ``b_rows``, the error-grown weight onto ``w_rows``); the next row."""
+        Kp e - Kd w - Jdot qd, negated, onto ``nb_rows``, twice the error-grown weight onto ``w2_rows``); the
+        next row."""
         skel, world = self._skel, self._world
         e = so3_log_xyz(rot @ R.T)
         J = skel.getAngularJacobian(node, world)
         A_task[row : row + 3] = J
         v = (J @ qd).tolist()
         jd = (skel.getAngularJacobianDeriv(node, world) @ qd).tolist()
-        b_rows += (kp * e[0] - kd * v[0] - jd[0], kp * e[1] - kd * v[1] - jd[1], kp * e[2] - kd * v[2] - jd[2])
+        nb_rows += (-(kp * e[0] - kd * v[0] - jd[0]), -(kp * e[1] - kd * v[1] - jd[1]), -(kp * e[2] - kd * v[2] - jd[2]))
         if e0 > 0.0:
             err = np.array(e)
             w = w * (1.0 + float(err @ err) / (e0 * e0))
-        w_rows += (w, w, w)
+        w2 = 2.0 * w
+        w2_rows += (w2, w2, w2)
         return row + 3
 
     def compute(self, t: IDTargets) -> IDSolution:
@@ -455,14 +457,15 @@ class InverseDynamicsController:
             lay = self._layout(stance)
         k, nf = lay.k, lay.nf
         A, lo, H, grad = lay.A, lay.lo, lay.H, lay.grad
-        A_task, b_task = lay.A_task, lay.b_task
+        A_task, nb_task = lay.A_task, lay.nb_task
 
         # feet: a stance foot's Jacobian goes to its equality rows, a swing foot's to a 6D motion task
         # (rows of A_task, targets b = a* - Jdot qd)
         s, row = 0, 0
-        # the targets b of the task rows in row order, written into b_task at once (one conversion
-        # of a list: a slice assignment per task converts a tuple each time)
-        b_rows: list[float] = []
+        # the targets b of the task rows in row order, negated (-b: the gradient's sign, see the cost
+        # below), written into nb_task at once (one conversion of a list: a slice assignment per task
+        # converts a tuple each time)
+        nb_rows: list[float] = []
         for i, node in enumerate(self._feet):
             T = node.getTransform()  # = getWorldTransform() (world is the default frame), cheaper in dartpy
             if lay.stance[i]:
@@ -486,23 +489,23 @@ class InverseDynamicsController:
                 e = so3_log_xyz(rot @ T.rotation().T)
                 kp, kd = g.kp_foot, g.kd_foot
                 p = T.translation().tolist()
-                b_rows += (
-                    kp * e[0] + kd * (w_ref[0] - v[0]) - jd[0],
-                    kp * e[1] + kd * (w_ref[1] - v[1]) - jd[1],
-                    kp * e[2] + kd * (w_ref[2] - v[2]) - jd[2],
-                    acc[0] + kp * (pos[0] - p[0]) + kd * (vel[0] - v[3]) - jd[3],
-                    acc[1] + kp * (pos[1] - p[1]) + kd * (vel[1] - v[4]) - jd[4],
-                    acc[2] + kp * (pos[2] - p[2]) + kd * (vel[2] - v[5]) - jd[5],
+                nb_rows += (
+                    -(kp * e[0] + kd * (w_ref[0] - v[0]) - jd[0]),
+                    -(kp * e[1] + kd * (w_ref[1] - v[1]) - jd[1]),
+                    -(kp * e[2] + kd * (w_ref[2] - v[2]) - jd[2]),
+                    -(acc[0] + kp * (pos[0] - p[0]) + kd * (vel[0] - v[3]) - jd[3]),
+                    -(acc[1] + kp * (pos[1] - p[1]) + kd * (vel[1] - v[4]) - jd[4]),
+                    -(acc[2] + kp * (pos[2] - p[2]) + kd * (vel[2] - v[5]) - jd[5]),
                 )
                 row += 6
         # torso and base orientation (angular rows), weights growing with the error; the base is the
         # second of the two, unrolled (the loop's tuple of per-task arguments cost ~3 us per QP)
         e0 = math.radians(g.orientation_soft_deg)
         T_base = self._base.getTransform()
-        w_rows: list[float] = []  # their weights, written at once
+        w2_rows: list[float] = []  # twice their weights, written at once
         torso = self._torso
         row = self._orientation_rows(torso, torso.getTransform().rotation(), t.torso_rot, g.kp_torso, g.kd_torso,
-                                     g.w_torso, e0, qd, A_task, row, b_rows, w_rows)
+                                     g.w_torso, e0, qd, A_task, row, nb_rows, w2_rows)
         if self._world_twist:
             # the root's velocities are the base's world twist: w = qd[0:3], J = [I 0] (set by
             # _layout), Jdot = 0 (DART's own products R R^T give these up to ~1e-13 round-off;
@@ -510,26 +513,32 @@ class InverseDynamicsController:
             e = so3_log_xyz(t.base_rot @ T_base.rotation().T)
             v = qd[0:3].tolist()
             kp, kd, w = g.kp_base, g.kd_base, g.w_base
-            b_rows += (kp * e[0] - kd * v[0], kp * e[1] - kd * v[1], kp * e[2] - kd * v[2])  # Kp e - Kd w
+            nb_rows += (-(kp * e[0] - kd * v[0]), -(kp * e[1] - kd * v[1]), -(kp * e[2] - kd * v[2]))  # Kp e - Kd w
             if e0 > 0.0:
                 err = np.array(e)
                 w = w * (1.0 + float(err @ err) / (e0 * e0))
-            w_rows += (w, w, w)
+            w2 = 2.0 * w
+            w2_rows += (w2, w2, w2)
             row += 3
         else:
             row = self._orientation_rows(self._base, T_base.rotation(), t.base_rot, g.kp_base, g.kd_base, g.w_base,
-                                         e0, qd, A_task, row, b_rows, w_rows)
-        b_task[:] = b_rows  # every row: the swing feet's, the torso's, the base's
-        lay.w_task[row - 6 : row] = w_rows  # (the swing rows' weights are constant, set by the layout)
+                                         e0, qd, A_task, row, nb_rows, w2_rows)
+        nb_task[:] = nb_rows  # every row: the swing feet's, the torso's, the base's
+        lay.w2_task[row - 6 : row] = w2_rows  # (the swing rows' weights are constant, set by the layout)
 
         # cost: motion tasks on qdd; CoM and angular momentum on phi; diagonal terms
         V = lay.views
-        WA = np.multiply(A_task, V.w_col, out=V.WA)
-        np.multiply(A_task.T @ WA, 2.0, out=V.H_qdd)  # 2 A^T W A
-        np.multiply(WA.T @ b_task, -2.0, out=V.grad_qdd)  # -2 A^T W b
+        # 2 A^T W A and -2 A^T W b as A^T (2W A) and (2W A)^T (-b): scaling by 2 and negating are
+        # exact in floating point (the products and sums scale with them; no subnormal weighted entries
+        # here), so the same bits with 2 numpy calls fewer; matmul writes into the views with BLAS
+        WA2 = np.multiply(A_task, V.w2_col, out=V.WA2)
+        np.matmul(A_task.T, WA2, out=V.H_qdd)
+        np.matmul(WA2.T, nb_task, out=V.grad_qdd)
         if k:
             # stance feet: J qdd = -Jdot qd - k_stance v
-            np.subtract(-(lay.Jd_stance @ qd), g.k_stance * (V.A_stance_qdd @ qd), out=V.lo_stance)
+            # (element by element on floats: the same operations as -(a) - k b on the arrays, 3 numpy calls fewer)
+            ks = g.k_stance
+            V.lo_stance[:] = [-a - ks * b for a, b in zip((lay.Jd_stance @ qd).tolist(), (V.A_stance_qdd @ qd).tolist())]
             r = lay.corners @ V.R_stance_T  # (n_stance, 4, 3) corner offsets, world
             points = (V.p_col + r).reshape(k, 3)
             # linear Jacobian of each corner: J_v - [r]x J_w

@@ -292,7 +292,11 @@ def main(argv: list[str] | None = None) -> int:
     if any(p.is_dir() for p in args.base.iterdir()):
         rc = compare(args.base, args.new)
     if (args.base / "lip_timing.json").exists():
-        rc = max(rc, compare_lip(args.base / "lip_timing.json", args.new / "lip_timing.json"))
+        if (args.new / "lip_timing.json").exists():
+            rc = max(rc, compare_lip(args.base / "lip_timing.json", args.new / "lip_timing.json"))
+        else:
+            print(f"lip_timing.json: missing in {args.new} (record-lip it)")
+            rc = 1
     return rc
 
 
