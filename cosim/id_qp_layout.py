@@ -79,10 +79,8 @@ class QPViews:
     A_base_phi: np.ndarray  # A[0:6, :nf]
     A_base_qdd: np.ndarray  # A[0:6, nf:]
     A_stance_qdd: np.ndarray  # A[6:n_eq, nf:] (= J_stance as (6 n_stance, n))
-    lo_base: np.ndarray  # lo[0:6]
-    lo_stance: np.ndarray  # lo[6:n_eq]
-    lo_eq: np.ndarray  # lo[:n_eq]
-    hi_eq: np.ndarray  # hi[:n_eq]
+    eq_base: np.ndarray  # (2, 6) view of (hi, lo)[:, 0:6]: both bounds of the floating-base rows (equalities)
+    eq_stance: np.ndarray  # (2, 6 n_stance) view of (hi, lo)[:, 6:n_eq]: both bounds of the stance rows
     w2_col: np.ndarray  # w2_task[:, None]
     WA2: np.ndarray  # (n_task, n) buffer: the task rows weighted by 2 w
     R_stance_T: np.ndarray  # R_stance transposed per foot (n_stance, 3, 3)
@@ -160,7 +158,7 @@ def build_layout(
     views = QPViews(
         H_phi=H[:nf, :nf], H_qdd=H[nf:, nf:], grad_phi=grad[:nf].reshape(k, 3), grad_qdd=grad[nf:],
         grad_joints=grad[nf + 6 :], A_base_phi=A[0:6, :nf], A_base_qdd=A[0:6, nf:], A_stance_qdd=A[6:n_eq, nf:],
-        lo_base=lo[0:6], lo_stance=lo[6:n_eq], lo_eq=lo[:n_eq], hi_eq=hi[:n_eq],
+        eq_base=bounds[:, nx : nx + 6], eq_stance=bounds[:, nx + 6 : nx + n_eq],
         w2_col=w2_task[:, None], WA2=np.zeros((n_task, n)), R_stance_T=R_stance.transpose(0, 2, 1),
         p_col=p_stance[:, None, :], J_lin=J_stance[:, None, 3:6], J_ang=J_stance[:, 0:3],
         Jc4=Jc.reshape(ns, 4, 3, n), Jc_base_T=Jc[:, 0:6].T, bounds_j=bounds[:, nf + 6 : nx],

@@ -538,7 +538,8 @@ class InverseDynamicsController:
             # stance feet: J qdd = -Jdot qd - k_stance v
             # (element by element on floats: the same operations as -(a) - k b on the arrays, 3 numpy calls fewer)
             ks = g.k_stance
-            V.lo_stance[:] = [-a - ks * b for a, b in zip((lay.Jd_stance @ qd).tolist(), (V.A_stance_qdd @ qd).tolist())]
+            # (into both bounds at once: an equality; hi and lo are the rows of one buffer)
+            V.eq_stance[:] = [-a - ks * b for a, b in zip((lay.Jd_stance @ qd).tolist(), (V.A_stance_qdd @ qd).tolist())]
             r = lay.corners @ V.R_stance_T  # (n_stance, 4, 3) corner offsets, world
             points = (V.p_col + r).reshape(k, 3)
             # linear Jacobian of each corner: J_v - [r]x J_w
@@ -573,9 +574,8 @@ class InverseDynamicsController:
         # constraints: floating base (6 rows), then the stance feet (written above), then friction (constant)
         np.negative(V.Jc_base_T, out=V.A_base_phi)
         np.divide(M[0:6], m, out=V.A_base_qdd)
-        np.divide(h[0:6], -m, out=V.lo_base)  # = -h_b / m exactly
+        np.divide(h[0:6], -m, out=V.eq_base)  # = -h_b / m exactly, into both bounds (broadcast over the 2 rows)
         hi = lay.hi
-        V.hi_eq[:] = V.lo_eq
         Jc = lay.Jc
         hj = g.joint_limit_horizon
         limited = hj > 0.0
