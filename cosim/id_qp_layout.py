@@ -61,8 +61,8 @@ class QPLayout:
     H_force: np.ndarray  # (nf, nf) constant part of the force Hessian: 2 w_com S^T S
     diag: np.ndarray  # (nx,) regularisation and posture diagonal of H
     A_task: np.ndarray  # (n_task, n) motion-task rows: 6 per swing foot, 3 torso, 3 base
-    b_task: np.ndarray  # (n_task,) their targets
-    w_task: np.ndarray  # (n_task,) their weights (torso / base rewritten per call)
+    nb_task: np.ndarray  # (n_task,) their targets, negated: -b
+    w2_task: np.ndarray  # (n_task,) twice their weights, 2 w (torso / base rewritten per call)
     Jc: np.ndarray  # (nf, n) contact-point linear Jacobians
     views: QPViews  # named views of the blocks above that ``compute`` writes
 
@@ -79,18 +79,17 @@ class QPViews:
     A_base_phi: np.ndarray  # A[0:6, :nf]
     A_base_qdd: np.ndarray  # A[0:6, nf:]
     A_stance_qdd: np.ndarray  # A[6:n_eq, nf:] (= J_stance as (6 n_stance, n))
-    lo_base: np.ndarray  # lo[0:6]
-    lo_stance: np.ndarray  # lo[6:n_eq]
-    lo_eq: np.ndarray  # lo[:n_eq]
-    hi_eq: np.ndarray  # hi[:n_eq]
-    w_col: np.ndarray  # w_task[:, None]
-    WA: np.ndarray  # (n_task, n) buffer: the weighted task rows
+    eq_base: np.ndarray  # (2, 6) view of (hi, lo)[:, 0:6]: both bounds of the floating-base rows (equalities)
+    eq_stance: np.ndarray  # (2, 6 n_stance) view of (hi, lo)[:, 6:n_eq]: both bounds of the stance rows
+    w2_col: np.ndarray  # w2_task[:, None]
+    WA2: np.ndarray  # (n_task, n) buffer: the task rows weighted by 2 w
     R_stance_T: np.ndarray  # R_stance transposed per foot (n_stance, 3, 3)
     p_col: np.ndarray  # p_stance[:, None, :]
     J_lin: np.ndarray  # J_stance[:, None, 3:6]: the linear rows, broadcast over the 4 corners
     J_ang: np.ndarray  # J_stance[:, 0:3]: the angular rows
     Jc4: np.ndarray  # Jc as (n_stance, 4, 3, n)
     Jc_base_T: np.ndarray  # Jc[:, 0:6].T
+    bounds_j: np.ndarray  # (2, n_j) view of (hi_b, lo_b)[:, nf + 6 : nf + n]: the joint accelerations' bounds
 
 
 
@@ -124,7 +123,11 @@ def build_layout(
     n_task = 6 * (2 - ns) + 6
     A = np.zeros((n_eq + 5 * k, nx))
     # simple bounds on x first (only the joint accelerations' are finite: set per call), then the rows
-    lo_b, hi_b = np.full(nx + n_eq + 5 * k, -INF), np.full(nx + n_eq + 5 * k, INF)
+    # hi_b and lo_b as the two rows of one buffer: the joint accelerations' bounds of both are then one
+    # (2, n_j) view (QPViews.bounds_j), written by 4 numpy calls per QP instead of 8
+    bounds = np.empty((2, nx + n_eq + 5 * k))
+    hi_b, lo_b = bounds[0], bounds[1]
+    hi_b[:], lo_b[:] = INF, -INF
     lo, hi = lo_b[nx:], hi_b[nx:]
     lo[:], hi[:] = 0.0, 0.0
     for j in range(k):
@@ -141,8 +144,8 @@ def build_layout(
     sense = sense_b[nx:]
     sense[:n_eq] = 5  # equality
     S = np.tile(np.eye(3), (1, k))  # the CoM task: sum phi = S phi
-    w_task = np.zeros(n_task)
-    w_task[: 6 * (2 - ns)] = g.w_swing
+    w2_task = np.zeros(n_task)
+    w2_task[: 6 * (2 - ns)] = 2.0 * g.w_swing
     H = np.zeros((nx, nx))
     A_task = np.zeros((n_task, n))  # rows: swing foot (6, if any), torso (3), base (3)
     if world_twist:  # the base's angular Jacobian is constant: [I 0] (see InverseDynamicsController.compute)
@@ -155,10 +158,10 @@ def build_layout(
     views = QPViews(
         H_phi=H[:nf, :nf], H_qdd=H[nf:, nf:], grad_phi=grad[:nf].reshape(k, 3), grad_qdd=grad[nf:],
         grad_joints=grad[nf + 6 :], A_base_phi=A[0:6, :nf], A_base_qdd=A[0:6, nf:], A_stance_qdd=A[6:n_eq, nf:],
-        lo_base=lo[0:6], lo_stance=lo[6:n_eq], lo_eq=lo[:n_eq], hi_eq=hi[:n_eq],
-        w_col=w_task[:, None], WA=np.zeros((n_task, n)), R_stance_T=R_stance.transpose(0, 2, 1),
+        eq_base=bounds[:, nx : nx + 6], eq_stance=bounds[:, nx + 6 : nx + n_eq],
+        w2_col=w2_task[:, None], WA2=np.zeros((n_task, n)), R_stance_T=R_stance.transpose(0, 2, 1),
         p_col=p_stance[:, None, :], J_lin=J_stance[:, None, 3:6], J_ang=J_stance[:, 0:3],
-        Jc4=Jc.reshape(ns, 4, 3, n), Jc_base_T=Jc[:, 0:6].T,
+        Jc4=Jc.reshape(ns, 4, 3, n), Jc_base_T=Jc[:, 0:6].T, bounds_j=bounds[:, nf + 6 : nx],
     )  # fmt: skip
     return QPLayout(
         stance=stance, k=k, nf=nf, n_eq=n_eq,
@@ -169,5 +172,5 @@ def build_layout(
         lo=lo, hi=hi, sense=sense, lo_b=lo_b, hi_b=hi_b, sense_b=sense_b,
         H_force=2.0 * g.w_com * (S.T @ S),
         diag=2.0 * np.concatenate([np.full(nf, g.w_force), np.full(6, g.w_qdd), w_posture + g.w_qdd]),
-        A_task=A_task, b_task=np.zeros(n_task), w_task=w_task, Jc=Jc, views=views,
+        A_task=A_task, nb_task=np.zeros(n_task), w2_task=w2_task, Jc=Jc, views=views,
     )  # fmt: skip
