@@ -79,6 +79,15 @@ class AxisFeasibility:
             return cls(const - spread, const + spread, 0.0, gain)
         if F < _FLOAT_SUM_MAX:
             return cls._of_floats(const, cf.tolist(), stance, kin_lo.tolist(), kin_hi.tolist(), spread, gain)
+        return cls._of_arrays(const, cf, stance, kin_lo, kin_hi, spread, gain)
+
+    @classmethod
+    def _of_arrays(
+        cls, const: float, cf: np.ndarray, stance: float, kin_lo: np.ndarray, kin_hi: np.ndarray, spread: float,
+        gain: float,
+    ) -> "AxisFeasibility":
+        """:meth:`_of` on numpy arrays (from ``_FLOAT_SUM_MAX`` decision footsteps on, where numpy
+        sums pairwise; the reference the float path is tested against)."""
         # coefficient of every footstep, then of every displacement (reverse cumulative sum)
         # (np.add.reduce / accumulate: what .sum() / np.cumsum compute, without their Python wrappers)
         const += float(np.add.reduce(cf)) * stance

@@ -181,19 +181,6 @@ def test_box_growth_needed_for_a_polygonal_fk_matches_bisection(u, gx, gy, rx, r
     assert abs(t - hi) < 1e-6 * max(1.0, hi)
 
 
-def _of_arrays(const, cf, stance, kin_lo, kin_hi, half_box, gain):
-    """``AxisFeasibility._of`` with numpy's reductions (what it computed before its float path)."""
-    from ismpc_core.feasibility import AxisFeasibility
-
-    spread = half_box * gain
-    const += float(np.add.reduce(cf)) * stance
-    c = np.add.accumulate(cf[::-1])[::-1]
-    at_lo, at_hi = c[1:] * kin_lo[1:], c[1:] * kin_hi[1:]
-    lo = float(np.add.reduce(np.minimum(at_lo, at_hi)))
-    hi = float(np.add.reduce(np.maximum(at_lo, at_hi)))
-    return AxisFeasibility(const - spread + lo, const + spread + hi, float(c[0]), gain)
-
-
 _mag = st.sampled_from([0.0, -0.0, 1e-300, 1e-9, 0.01, 0.3, 1.0, 7.5, 1e6])
 _val = st.builds(lambda m, s, f: s * m * f, _mag, st.sampled_from([1.0, -1.0]), st.floats(0.5, 2.0))
 
@@ -210,6 +197,6 @@ def test_axis_feasibility_float_path_is_bit_identical_to_numpy(F, data):
     hi = lo + np.abs(arr()) if data.draw(st.booleans()) else arr()  # ordered boxes, or any (ties included)
     const, stance, half, gain = (data.draw(_val) for _ in range(4))
     got = AxisFeasibility._of(const, cf, stance, lo, hi, half, gain)
-    want = _of_arrays(const, cf, stance, lo, hi, half, gain)
+    want = AxisFeasibility._of_arrays(const, cf, stance, lo, hi, half * gain, gain)  # numpy's reductions
     for a, b in zip((got.base_min, got.base_max, got.c1), (want.base_min, want.base_max, want.c1)):
         assert np.float64(a).tobytes() == np.float64(b).tobytes(), (got, want)
