@@ -200,3 +200,17 @@ def test_axis_feasibility_float_path_is_bit_identical_to_numpy(F, data):
     want = AxisFeasibility._of_arrays(const, cf, stance, lo, hi, half * gain, gain)  # numpy's reductions
     for a, b in zip((got.base_min, got.base_max, got.c1), (want.base_min, want.base_max, want.c1)):
         assert np.float64(a).tobytes() == np.float64(b).tobytes(), (got, want)
+
+
+@pytest.mark.parametrize("cf", [[1.0, 1e-16, 1e-16], [1e-16, 1e-16, 1.0], [1.0, -1.0, 1e-16, 3e-17], [0.3, 0.1, 0.2, 1e-17]])
+def test_axis_feasibility_float_path_sums_in_numpys_order(cf):
+    """Where the order of the sums changes the rounding (1 + 1e-16 + 1e-16 is 1 left to right, not
+    right to left), the float path still has the numpy formula's bits: it adds in numpy's order."""
+    from ismpc_core.feasibility import AxisFeasibility
+
+    cf = np.array(cf)
+    lo, hi = -np.linspace(0.1, 0.4, len(cf)), np.linspace(0.2, 0.5, len(cf))
+    got = AxisFeasibility._of(0.0, cf, 1.0, lo, hi, 0.05, 1.0)
+    want = AxisFeasibility._of_arrays(0.0, cf, 1.0, lo, hi, 0.05, 1.0)
+    for a, b in zip((got.base_min, got.base_max, got.c1), (want.base_min, want.base_max, want.c1)):
+        assert np.float64(a).tobytes() == np.float64(b).tobytes(), (got, want)
