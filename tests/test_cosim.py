@@ -37,7 +37,7 @@ _runs: dict = {}
 
 def _summary(fmu: Path, scenario: str, mode: str, push_scale: float = 1.0, controller: str | None = None,
              timing: bool = False) -> dict:
-    key = (scenario, mode, push_scale, controller, timing)
+    key = (scenario, mode, push_scale, controller) + (("timing",) if timing else ())  # _logs' keys: 4 without
     if key not in _runs:
         sc = load_scenario(scenario).with_pushes_scaled(push_scale)
         if controller is not None:
