@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 if TYPE_CHECKING:
-    from cosim.id_wbc import IDGains
+    from cosim.id_gains import IDGains
 
 __all__ = ["INF", "QPLayout", "QPViews", "build_layout"]
 
