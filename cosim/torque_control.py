@@ -130,7 +130,7 @@ class TorqueController:
         cfg = self.config
         T, dt = cfg.control_period, cfg.internal_dt
         every = cfg.id_gains.qp_every
-        vecs, r, ref = refs.vectors, refs.floats, refs.refs
+        r, ref = refs.floats, refs.refs
         # the references' 3-vectors (r) and the memory as Python floats: the targets of each QP are a
         # few element-wise operations on them (numpy calls on 3-vectors cost more)
         prev = self._prev_refs
