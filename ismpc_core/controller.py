@@ -575,8 +575,7 @@ class ISMPC(StepTimingSearch):
         """Advance the feet references to t_k + delta; record touch-downs."""
         pr, plan, st = self.params, self.plan, self.state
         if n >= plan.n_steps or phase == "double" or len(steps_xy) == 0:
-            for f in ("left", "right"):
-                st.feet_vel[f] = np.zeros(3)
+            st.feet_vel.update(left=np.zeros(3), right=np.zeros(3))
             return
         s = plan.steps[n]
         if st.swing_step_index != n:
