@@ -33,6 +33,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from cosim.lip_run import run_scenario_lip  # noqa: E402
 from cosim.scenario import load_scenario  # noqa: E402
+from tools.swing_cop import swing_reference_accel  # noqa: E402
 
 GRAVITY = 9.81  # [m/s^2]
 #: the DART master's crossing route (cosim.master.DART_CROSSING_SWING), set here for the LIP runs
@@ -94,12 +95,10 @@ def dart_slope() -> dict:
         t = L.array("t")
         dt = float(np.median(np.diff(t)))
         single = (L.array("phase") == 1) & (t > 0.5)
-        left_support = L.array("support_foot") == 1  # then the right foot swings
         com_acc = np.convolve(np.gradient(L.array(f"com_v{ax}"), dt), np.ones(3) / 3, mode="same")
         lip_cop = L.array(f"com_{ax}") - L.array("com_z") / GRAVITY * com_acc
         shift = L.array(f"zmp_{ax}") - lip_cop
-        swing_acc = np.where(left_support, np.gradient(L.array(f"rfoot_ref_v{ax}"), dt),
-                             np.gradient(L.array(f"lfoot_ref_v{ax}"), dt))
+        swing_acc = swing_reference_accel(L.array, dt)[ax]
         m = single & np.isfinite(shift) & np.isfinite(swing_acc)
         slope, _ = np.polyfit(swing_acc[m], shift[m], 1)
         out[ax] = {"slope_m_per_mps2": float(slope), "corr": float(np.corrcoef(swing_acc[m], shift[m])[0, 1]),

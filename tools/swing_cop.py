@@ -18,6 +18,7 @@ import argparse
 import csv
 import json
 import math
+from collections.abc import Callable
 
 import numpy as np
 
@@ -31,12 +32,20 @@ def load(path: str) -> dict[str, np.ndarray]:
     return {k: np.array([num(r[k]) for r in rows]) for k in rows[0]}
 
 
+def swing_reference_accel(column: Callable[[str], np.ndarray], dt: float) -> dict[str, np.ndarray]:
+    """Per axis ("x", "y"), the swing foot reference's acceleration [m/s^2] of each sample: the
+    finite difference of the logged reference velocity of the foot that is not the support foot
+    (``column(name)`` gives a log column, ``dt`` [s] the sample time)."""
+    left_stance = column("support_foot") == 1  # Foot.left = 1: the right foot swings
+    return {a: np.where(left_stance, np.gradient(column(f"rfoot_ref_v{a}"), dt),
+                        np.gradient(column(f"lfoot_ref_v{a}"), dt)) for a in "xy"}
+
+
 def single_supports(D: dict[str, np.ndarray], foot_length: float, foot_width: float, edge: float) -> list[dict]:
     t = D["t"]
     dt = float(np.median(np.diff(t)))
     left_stance = D["support_foot"] == 1  # Foot.left = 1: the right foot swings
-    acc = {a: np.where(left_stance, np.gradient(D[f"rfoot_ref_v{a}"], dt), np.gradient(D[f"lfoot_ref_v{a}"], dt))
-           for a in "xy"}
+    acc = swing_reference_accel(D.__getitem__, dt)
     out = []
     ss = D["phase"] == 1
     idx = np.where(ss)[0]
