@@ -86,7 +86,31 @@ __all__ = [
     "PlantState",
     "TaskReferences",
     "default_urdf_path",
+    "joint_limit_excess",
 ]
+
+
+def joint_limit_excess(q_lo: list[float], q: list[float], q_hi: list[float]) -> tuple[float, int]:
+    """The largest excess of the positions ``q`` over their limits [rad or m] and its index, or
+    (0.0, -1) when every one is within (or an excess is NaN).
+
+    Bit for bit what np.maximum(q_lo - q, q - q_hi) and np.argmax's first largest answer on the
+    arrays (a NaN, which np.argmax picks and which is not > 0, answers "within"), on Python floats:
+    numpy's reductions cost several times more in the loop.  The common case first: every q in
+    [lo, hi] (False for a NaN) means every excess is <= 0; one chained comparison per joint costs
+    a third of the element-wise excesses."""
+    if all(lo <= x <= hi for lo, x, hi in zip(q_lo, q, q_hi)):
+        return 0.0, -1
+    excess = []
+    for lo, x, hi in zip(q_lo, q, q_hi):
+        below, above = lo - x, x - hi
+        excess.append(below if below >= above or below != below else above)
+    if any(e != e for e in excess):
+        return 0.0, -1
+    worst = max(excess)
+    if not worst > 0.0:
+        return 0.0, -1
+    return worst, excess.index(worst)
 
 
 @dataclass(frozen=True)
@@ -212,21 +236,8 @@ class HRP4Plant:
         Both controllers keep them within: the torque one with acceleration bounds
         (``IDGains.joint_limit_horizon``), the velocity one by clipping its commands."""
         skel = self._hrp4.skeleton
-        # per joint np.maximum(q_lo - q, q - q_hi) (NaN if either is) and np.argmax's first largest, on
-        # Python floats: numpy's reductions cost several times more in the loop; a NaN (np.argmax picks
-        # it, and it is not > 0) answers "within the limits", as np.argmax's choice did
-        q = skel.getPositions().tolist()[6:]
-        excess = []
-        for lo, x, hi in zip(self._q_lo_list, q, self._q_hi_list):
-            below, above = lo - x, x - hi
-            excess.append(below if below >= above or below != below else above)
-        if any(e != e for e in excess):
-            return 0.0, ""
-        worst = max(excess)
-        if not worst > 0.0:
-            return 0.0, ""
-        i = excess.index(worst)
-        return worst, skel.getDof(6 + i).getName()
+        worst, i = joint_limit_excess(self._q_lo_list, skel.getPositions().tolist()[6:], self._q_hi_list)
+        return (worst, skel.getDof(6 + i).getName()) if i >= 0 else (0.0, "")
 
     def apply_push(self, force: Sequence[float], duration: float, body: str = "torso") -> None:
         """Apply ``force`` [N] (world frame) at the CoM of ``body`` for ``duration`` [s].

@@ -49,7 +49,28 @@ from cosim.plant_config import PlantConfig
 from cosim.plant_signals import Measurement, PlantEvent, copy_measurement
 from cosim.wbc import rpy_of, yaw_of
 
-__all__ = ["ContactSums", "Sensing", "SensingState"]
+__all__ = ["MAX_SANE_VELOCITY", "ContactSums", "Sensing", "SensingState", "state_is_sane"]
+
+
+#: a DART velocity at or above this magnitude [m/s or rad/s] is a divergence
+MAX_SANE_VELOCITY = 1.0e3
+
+
+def state_is_sane(q: list[float], v: list[float]) -> bool:
+    """Every position finite and every |velocity| < ``MAX_SANE_VELOCITY`` (False for a NaN or an inf).
+
+    The test np.isfinite(q).all() and np.abs(v).max() < 1e3 makes, on Python floats (numpy's
+    reductions cost several times more in the loop), and through the sums first (~1 us less per
+    sample than element by element): an inf or a NaN makes a sum non-finite, so a finite sum of q
+    means every q is finite; a sum of v that is not NaN means v has no NaN, and then its max and min
+    bound every element.  Only when a sum fails are the elements tested one by one."""
+    lim = MAX_SANE_VELOCITY
+    if not (math.isfinite(sum(q)) or all(map(math.isfinite, q))):
+        return False
+    sv = sum(v)
+    if sv == sv:
+        return not v or (max(v) < lim and min(v) > -lim)
+    return all(-lim < x < lim for x in v)
 
 
 @dataclass
@@ -271,10 +292,7 @@ class Sensing:
         skel = self._w.skeleton
         q = skel.getPositions().tolist()
         v = skel.getVelocities().tolist()
-        # every q finite and every |v| < 1e3 (False for a NaN / inf in v too), on Python floats: the
-        # same test as np.isfinite(q).all() and np.abs(v).max() < 1e3, whose numpy reductions cost
-        # several times more in the loop
-        if all(map(math.isfinite, q)) and all(-1.0e3 < x < 1.0e3 for x in v):
+        if state_is_sane(q, v):
             return
         t = float(self._w.world.getTime())
         self.record_fall(t, (math.nan,) * 3, "simulation diverged")

@@ -124,6 +124,8 @@ class SoleDriftCorrection:
     def shift(self, dz: float) -> None:
         """Move the robot by -dz [m] vertically (the floating base; joints and velocities as they are)."""
         if dz:
-            q = self._skel.getPositions()
-            q[5] -= dz  # FreeJoint: positions 3..5 are the root's world translation
-            self._skel.setPositions(q)
+            # FreeJoint: positions 3..5 are the root's world translation.  One DoF set to the same float
+            # q_5 - dz as on the array: getPositions + setPositions of the whole vector cost ~20 us per
+            # call in the loop, this ~14 (most of either is DART marking the bodies' kinematics dirty)
+            skel = self._skel
+            skel.setPosition(5, skel.getPosition(5) - dz)

@@ -100,6 +100,9 @@ def test_drift_is_the_stance_corners_mean_in_single_support_only_and_shift_moves
             assert a[2] - b[2] == pytest.approx(-dz, abs=1e-15)
             assert np.array_equal(a[:2], b[:2])
         assert np.array_equal(skel.getPositions()[6:], q0[6:])  # joint angles untouched
+        expected = q0.copy()
+        expected[5] -= dz  # the base height moved by exactly -dz: the subtraction on the array, same bits
+        assert np.array_equal(skel.getPositions(), expected)
         assert np.array_equal(skel.getVelocities(), qd)  # velocities untouched
     finally:
         skel.setPositions(q0)
