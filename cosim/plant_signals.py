@@ -106,14 +106,23 @@ class TaskReferences:
     #: the ZMP velocity is); 0 = the acceleration held (``PlantConfig.com_jerk_feedforward``)
     com_jerk: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
+    # the record of what construction checked lives in a slot, outside the instance's __dict__ (which
+    # holds the fields only: TaskReferences(**refs.__dict__) rebuilds references)
+    __slots__ = ("_checked", "__dict__")
+
     _VECTORS = ("com_pos", "com_vel", "com_acc", "lfoot_pos", "lfoot_vel", "rfoot_pos", "rfoot_vel", "com_jerk")
     _SCALARS = ("lfoot_yaw", "rfoot_yaw", "torso_yaw")
 
     def __post_init__(self) -> None:
-        for name, v in zip(self._VECTORS, vectors_3(self, self._VECTORS, "TaskReferences")):
+        stacked = vectors_3(self, self._VECTORS, "TaskReferences")
+        rows = tuple(stacked)
+        for name, v in zip(self._VECTORS, rows):
             setattr(self, name, v)
         for name in self._SCALARS:
             setattr(self, name, scalar(f"TaskReferences.{name}", getattr(self, name)))
+        # what was checked here: the fields' arrays and their values (check_references takes them as
+        # checked while every field is still that array with those values)
+        self._checked = (rows, stacked.tolist())
 
     @classmethod
     def standing(cls, m: Measurement) -> "TaskReferences":
@@ -187,21 +196,26 @@ def mean_angle(a: float, b: float) -> float:
 class CheckedReferences(NamedTuple):
     """One period's references after ``check_references``.
 
-    ``vectors``: the 7 vectors by name as (3,) arrays; ``floats``: the same as lists of Python
-    floats (the magnitudes and the torque controller's targets are float arithmetic, cheaper than
-    numpy calls on 3-vectors).
+    ``floats``: the vectors by name as lists of Python floats (the magnitudes and the torque
+    controller's targets are float arithmetic, cheaper than numpy calls on 3-vectors); ``vectors``:
+    the same as (3,) arrays (new ones, built when asked: the velocity controller's targets).
     """
 
     refs: TaskReferences
-    vectors: dict[str, np.ndarray]
     floats: dict[str, list[float]]
+
+    @property
+    def vectors(self) -> dict[str, np.ndarray]:
+        return {name: np.array(v) for name, v in self.floats.items()}
 
 
 def check_references(r: TaskReferences, m: Measurement, cfg: PlantConfig) -> CheckedReferences:
     """Check the references (types, finiteness, magnitudes against the measurement ``m``).
 
-    The fields were checked on construction but may have been replaced since, so they are checked
-    again (``vectors_3``: one numpy conversion for the 7 vectors).
+    The fields were checked on construction but may have been replaced or changed in place since:
+    they are taken as checked only while every one is still the array construction made, with the
+    values it had then, and checked again otherwise (``vectors_3``: one numpy conversion for the 8
+    vectors; the identity and value test costs half of it).
 
     Raises:
         ValueError: naming the field and the ``PlantConfig.max_reference_*`` limit it breaks.
@@ -209,9 +223,13 @@ def check_references(r: TaskReferences, m: Measurement, cfg: PlantConfig) -> Che
     if not isinstance(r, TaskReferences):
         raise ValueError(f"step: expected TaskReferences, got {type(r).__name__}")
     names = TaskReferences._VECTORS
-    stacked = vectors_3(r, names, "TaskReferences")
-    vecs = dict(zip(names, stacked))
-    floats = dict(zip(names, stacked.tolist()))
+    rows, values = getattr(r, "_checked", ((), None))
+    current = None
+    if values is not None and all(getattr(r, n) is x for n, x in zip(names, rows)):
+        current = [x.tolist() for x in rows]  # new lists (what a consumer changes is not the record)
+    if current is None or current != values:
+        current = vectors_3(r, names, "TaskReferences").tolist()
+    floats = dict(zip(names, current))
     for name in TaskReferences._SCALARS:
         y = scalar(f"TaskReferences.{name}", getattr(r, name))
         if abs(y) > 1.0e3:
@@ -236,4 +254,4 @@ def check_references(r: TaskReferences, m: Measurement, cfg: PlantConfig) -> Che
             f"TaskReferences.com_acc: |a| = {a:.3g} m/s^2 exceeds "
             f"PlantConfig.max_reference_acceleration = {cfg.max_reference_acceleration} m/s^2"
         )
-    return CheckedReferences(r, vecs, floats)
+    return CheckedReferences(r, floats)

@@ -40,6 +40,7 @@ push_recovery).
 from __future__ import annotations
 
 import math
+import struct
 
 import numpy as np
 
@@ -51,6 +52,9 @@ from cosim.plant_signals import CheckedReferences, Measurement, frame_origin, me
 from cosim.wbc import rotz_entries, yaw_of
 
 __all__ = ["TorqueController"]
+
+#: the bytes of 3 float64 yaws (a key that tells -0.0 from 0.0, unlike ==)
+_PACK_YAWS = struct.Struct("3d").pack
 
 #: a landed foot's reference is within this of the ground [m] (soles' bottom faces; flat ground at z = 0)
 TOUCHDOWN_HEIGHT = 1e-3
@@ -105,6 +109,9 @@ class TorqueController:
         #: per foot: it has swung and not touched the ground since (touchdown_press applies to it alone:
         #: a stance sole that rocks off the ground for a DART step is not pressed into it)
         self._landing = [False, False]
+        #: the QP's rotation targets (left foot, right foot, torso) and the bytes of the yaws they are of
+        self._rot: tuple[np.ndarray, ...] = ()
+        self._rot_key = b""
         self._zero = np.zeros(skel.getNumDofs())
         self._tau = np.zeros(skel.getNumDofs())
         # the feet references are at these sole-frame points (PlantConfig.feet_at_sole_centre)
@@ -185,8 +192,16 @@ class TorqueController:
                 # then the feet's and the torso's rotations now (as rotz_stack builds them), in one array (the
                 # QP multiplies them); the 3-vectors stay lists of floats, which the QP computes with (an
                 # array of them would cost a conversion each way and a view per vector, ~10 us per QP)
-                lfoot_r, rfoot_r, torso_r = np.array(rotz_entries([yaws[j] - s * rate[j] for j in range(3)])).reshape(
-                    3, 3, 3)
+                # (kept while their yaws are bit for bit those of the last QP, as they are through a
+                # straight walk's periods: ~3 us per QP for the cosines, the array and its views; read-only,
+                # since every QP holding them shares them)
+                rot_yaws = [yaws[j] - s * rate[j] for j in range(3)]
+                key = _PACK_YAWS(*rot_yaws)
+                if key != self._rot_key:
+                    rot = np.array(rotz_entries(rot_yaws)).reshape(3, 3, 3)
+                    rot.setflags(write=False)
+                    self._rot, self._rot_key = tuple(rot), key
+                lfoot_r, rfoot_r, torso_r = self._rot
                 (_, _, lfoot_a, lfoot_w), (_, _, rfoot_a, rfoot_w) = feet_refs
                 stance = (still[0] and touching[0], still[1] and touching[1])
                 t = IDTargets(
