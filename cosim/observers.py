@@ -32,36 +32,43 @@ class Observer(Protocol):
         """One communication step ended at ``t`` [s]: the plant's measurement, the FMU's outputs."""
 
 
-def measured_row(m: Measurement) -> dict[str, float]:
-    """The measured columns of ``log.csv`` [m, m/s, 0/1]."""
+#: log.csv's measured columns, in their order
+MEASURED_NAMES = ("com_x", "com_y", "com_z", "com_vx", "com_vy", "zmp_x", "zmp_y", "lfoot_x", "lfoot_y", "lfoot_z",
+                  "rfoot_x", "rfoot_y", "rfoot_z", "contact_left", "contact_right", "base_z")
+
+
+def measured_values(m: Measurement) -> tuple[float, ...]:
+    """The values of the measured columns (``MEASURED_NAMES``) [m, m/s, 0/1], as floats."""
     # tolist: the same values as Python floats, cheaper than indexing numpy arrays element by element
     cx, cy, cz = m.com_pos.tolist()
     vx, vy, _ = m.com_vel.tolist()
     zx, zy = m.zmp.tolist()
     lx, ly, lz = m.lfoot_pos.tolist()
     rx, ry, rz = m.rfoot_pos.tolist()
-    return {
-        "com_x": cx, "com_y": cy, "com_z": cz,
-        "com_vx": vx, "com_vy": vy,
-        "zmp_x": zx, "zmp_y": zy,
-        "lfoot_x": lx, "lfoot_y": ly, "lfoot_z": lz,
-        "rfoot_x": rx, "rfoot_y": ry, "rfoot_z": rz,
-        "contact_left": float(m.contact_left), "contact_right": float(m.contact_right),
-        "base_z": float(m.base_pos[2]),
-    }  # fmt: skip
+    return (cx, cy, cz, vx, vy, zx, zy, lx, ly, lz, rx, ry, rz, float(m.contact_left), float(m.contact_right),
+            float(m.base_pos[2]))
+
+
+def measured_row(m: Measurement) -> dict[str, float]:
+    """The measured columns of ``log.csv`` [m, m/s, 0/1]."""
+    return dict(zip(MEASURED_NAMES, measured_values(m)))
 
 
 def dcm_prediction_error(m_next: Measurement, out: dict[str, float], eta: float) -> dict[str, float]:
     """How far the plant's DCM x_u = c + c_dot / eta at the end of a sample is from the gait
     generator's LIP prediction for it (its CoM references, integrated one sample from the measured
     state) [m]: the plant-model mismatch of that sample (a push shows up here too)."""
+    ex, ey = _dcm_errors(m_next, out, eta)
+    return {"dcm_err_x": ex, "dcm_err_y": ey}
+
+
+def _dcm_errors(m_next: Measurement, out: dict[str, float], eta: float) -> tuple[float, float]:
+    """``dcm_prediction_error``'s (x, y) values."""
     # on Python floats (the same IEEE operations as on numpy scalars, without creating them)
     cx, cy, _ = m_next.com_pos.tolist()
     vx, vy, _ = m_next.com_vel.tolist()
-    return {
-        "dcm_err_x": cx + vx / eta - out["com_ref_x"] - out["com_ref_vx"] / eta,
-        "dcm_err_y": cy + vy / eta - out["com_ref_y"] - out["com_ref_vy"] / eta,
-    }
+    return (cx + vx / eta - out["com_ref_x"] - out["com_ref_vx"] / eta,
+            cy + vy / eta - out["com_ref_y"] - out["com_ref_vy"] / eta)
 
 
 class Recorder:
@@ -79,6 +86,10 @@ class Recorder:
         self._names: tuple[str, ...] = ()  # the names of the pending rows
         self._rows: list[tuple[float, ...]] = []  # rows not in the columns yet, values in _names order
         self._m, self._h, self._eta, self._k = initial, sampling_time, eta, 0
+        # the outputs' names of the samples whose rows are built as tuples directly, and those rows'
+        # names (None: the next sample goes through ``add``)
+        self._out_names: tuple[str, ...] | None = None
+        self._step_names: tuple[str, ...] | None = None
 
     @property
     def columns(self) -> dict[str, list[float]]:
@@ -90,8 +101,18 @@ class Recorder:
         if self._m is None:
             raise ValueError("Recorder: recording steps needs the initial measurement (Recorder(initial, h, eta))")
         start = self._k * self._h  # as the loop counts it (t - h would round differently)
-        self.add({"t": start, **measured_row(self._m), **outputs,
-                  **dcm_prediction_error(measurement, outputs, self._eta)})
+        out_names = tuple(outputs)
+        if out_names == self._out_names and self._names is self._step_names:
+            # the row ``add`` would build from the merged dictionary, as one tuple (no dictionary of ~100
+            # names per sample): the outputs have the names of the sample before, whose row showed that
+            # none of them is a measured or a DCM column's (each name is a column of its own, in order)
+            ex, ey = _dcm_errors(measurement, outputs, self._eta)
+            self._rows.append((start, *measured_values(self._m), *map(float, outputs.values()), ex, ey))
+        else:
+            self.add({"t": start, **measured_row(self._m), **outputs,
+                      **dcm_prediction_error(measurement, outputs, self._eta)})
+            separate = ("t", *MEASURED_NAMES, *out_names, "dcm_err_x", "dcm_err_y") == self._names
+            self._out_names, self._step_names = (out_names, self._names) if separate else (None, None)
         self._m, self._k = measurement, self._k + 1
 
     def add(self, row: dict[str, float]) -> None:

@@ -115,9 +115,10 @@ class TaskReferences:
 
     def __post_init__(self) -> None:
         stacked = vectors_3(self, self._VECTORS, "TaskReferences")
-        rows = tuple(stacked)
-        for name, v in zip(self._VECTORS, rows):
+        rows = []  # (collected in the loop: tuple(stacked) costs ~0.5 us more)
+        for name, v in zip(self._VECTORS, stacked):
             setattr(self, name, v)
+            rows.append(v)
         for name in self._SCALARS:
             setattr(self, name, scalar(f"TaskReferences.{name}", getattr(self, name)))
         # what was checked here: the fields' arrays and their values (check_references takes them as

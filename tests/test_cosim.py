@@ -532,3 +532,46 @@ def test_the_recorder_appends_each_value_to_its_column_and_starts_a_column_where
             assert rec.columns == spec and len(rec) == len(spec["t"])
     assert list(rec.columns) == list(spec) == ["t", "a", "b", "c"] and rec.columns == spec
     assert all(type(v) is float for col in rec.columns.values() for v in col) and len(rec) == len(rows)
+
+
+def test_the_recorder_steps_build_the_rows_add_builds():
+    """Recorder.step_finished's rows as tuples (outputs named as the sample before) are the rows
+    ``add`` builds from the merged dictionary, also when the outputs' names change, clash with a
+    measured column, or another row is added in between."""
+    from cosim.observers import Recorder, dcm_prediction_error, measured_row
+    from cosim.plant_signals import Measurement
+
+    rng = np.random.default_rng(5)
+
+    def meas() -> Measurement:
+        v = rng.standard_normal(20).tolist()
+        return Measurement(0.0, np.array(v[0:3]), np.array(v[3:6]), np.array(v[6:8]), np.array(v[8:11]),
+                           np.array(v[11:14]), v[14], v[15], v[16] > 0, v[17] > 0, np.array(v[17:20]),
+                           np.zeros(3))
+
+    def outputs(extra: dict) -> dict:
+        names = ["com_ref_x", "com_ref_y", "com_ref_vx", "com_ref_vy", "phase", "zmp_ref_x"]
+        out = {n: float(x) for n, x in zip(names, rng.standard_normal(len(names)))}
+        out["phase"] = int(rng.integers(0, 2))  # an integer output (as the FMU's enumerations)
+        out.update(extra)
+        return out
+
+    h, eta = 0.01, 3.7
+    m0 = meas()
+    rec, spec = Recorder(m0, h, eta), Recorder()
+    prev = m0
+    schedule = [{}] * 3 + [{"flag": True}] * 2 + [{"com_x": 1.5}] * 2 + [{}] * 2 + ["add"] + [{}] * 2
+    for k, extra in enumerate(schedule):
+        if extra == "add":  # a row of other names in between
+            rec.add({"t": -1.0, "other": 2.0})
+            spec.add({"t": -1.0, "other": 2.0})
+            continue
+        m, out = meas(), outputs(extra)
+        rec.step_finished(0.0, None, m, out)
+        spec.add({"t": len([e for e in schedule[:k] if e != "add"]) * h, **measured_row(prev), **out,
+                  **dcm_prediction_error(m, out, eta)})
+        prev = m
+    assert list(rec.columns) == list(spec.columns)
+    for name, col in spec.columns.items():
+        assert np.array_equal(np.array(rec.columns[name]), np.array(col), equal_nan=True), name
+        assert all(type(v) is float for v in rec.columns[name])
