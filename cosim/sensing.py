@@ -143,7 +143,7 @@ class Sensing:
         world = self._w.world
         res = world.getLastCollisionResult()
         now: set[tuple[str, str]] = set()
-        t = float(world.getTime())
+        t = None  # the world time, read from DART only for an event's contact (most steps have none)
         touching_l = touching_r = False
         pairs = self._pair_cache
         # every sum is a local in the loop and stored back below (each list-item update costs more);
@@ -178,6 +178,8 @@ class Sensing:
             gy += fy
             gz += fz
             if obstacle is not None:
+                if t is None:
+                    t = float(world.getTime())
                 self._onset(now, obstacle[0], "obstacle_contact", t, (px, py, pz), obstacle[1])
         sums.fz, sums.mx, sums.my = fz_sum, mx_sum, my_sum
         sums.grf[:] = (gx, gy, gz)
@@ -188,6 +190,8 @@ class Sensing:
         res.clear()
         left, right = self._w.sole_groups
         if left.collide(right, self._sole_option, res) and res.getNumContacts():
+            if t is None:
+                t = float(world.getTime())
             self._onset(now, ("sole_sole", ""), "sole_sole_contact", t, res.getContact(0).point, "left-right")
         for key in now:
             self._active_contacts[key] = t

@@ -55,12 +55,15 @@ def corner_drifts(skeleton, sole, corners: np.ndarray, dt: float) -> tuple[np.nd
     return np.array(z), np.array(dz)
 
 
-def _corner_drift_lists(skeleton, sole, corners: np.ndarray, dt: float) -> tuple[list[float], list[float]]:
+def _corner_drift_lists(skeleton, sole, corners: np.ndarray, dt: float, world=None) -> tuple[list[float], list[float]]:
     """``corner_drifts`` as lists of Python floats (what ``SoleDriftCorrection.drift`` reduces: numpy's
-    comparisons, ``any``, boolean indexing and ``mean`` on 4 values cost ~8 us per DART step)."""
+    comparisons, ``any``, boolean indexing and ``mean`` on 4 values cost ~8 us per DART step);
+    ``world``: DART's world frame (looked up here if not given)."""
+    if world is None:
+        world = dart.dynamics.Frame.World()
     T = sole.getTransform()  # = getWorldTransform() (world is the default frame), cheaper in dartpy
     r = corners @ T.rotation().T  # corner offsets from the sole origin, world (a matrix product: stays numpy)
-    a = (skeleton.getJacobianClassicDeriv(sole, dart.dynamics.Frame.World()) @ skeleton.getVelocities()).tolist()
+    a = (skeleton.getJacobianClassicDeriv(sole, world) @ skeleton.getVelocities()).tolist()
     wx, wy, wz = sole.getAngularVelocity().tolist()
     # z of a_lin + alpha x r + w x (w x r), with w x (w x r) = w (w . r) - r |w|^2, as one (3,) row
     # of coefficients on r (np.cross costs ~50 us per call here)
@@ -111,6 +114,7 @@ class SoleDriftCorrection:
         self._soles = tuple(soles)
         self._corners = tuple(np.asarray(c, dtype=float).reshape(4, 3) for c in corners)
         self._dt = float(dt)
+        self._world = dart.dynamics.Frame.World()  # (three attribute lookups and a call per DART step)
 
     def drift(self, touching: tuple[bool, bool]) -> float:
         """dz [m] of the next DART step: if exactly one sole is ``touching`` (DART had it in contact
@@ -119,7 +123,7 @@ class SoleDriftCorrection:
         if touching[0] == touching[1]:
             return 0.0
         k = 0 if touching[0] else 1
-        return step_drift(*_corner_drift_lists(self._skel, self._soles[k], self._corners[k], self._dt))
+        return step_drift(*_corner_drift_lists(self._skel, self._soles[k], self._corners[k], self._dt, self._world))
 
     def shift(self, dz: float) -> None:
         """Move the robot by -dz [m] vertically (the floating base; joints and velocities as they are)."""
