@@ -192,9 +192,9 @@ class TorqueController:
                 # then the feet's and the torso's rotations now (as rotz_stack builds them), in one array (the
                 # QP multiplies them); the 3-vectors stay lists of floats, which the QP computes with (an
                 # array of them would cost a conversion each way and a view per vector, ~10 us per QP)
-                # (kept while their yaws are bit for bit those of the last QP, as they are through a
-                # straight walk's periods: ~3 us per QP for the cosines, the array and its views; read-only,
-                # since every QP holding them shares them)
+                # (kept while their yaws are bit for bit those of the last QP, as through a straight walk's
+                # periods: ~2.4 us less per QP, isolated, than the cosines, the array and its views;
+                # read-only, since every QP holding them shares them)
                 rot_yaws = [yaws[j] - s * rate[j] for j in range(3)]
                 key = _PACK_YAWS(*rot_yaws)
                 if key != self._rot_key:
