@@ -68,8 +68,9 @@ def _corner_drift_lists(skeleton, sole, corners: np.ndarray, dt: float, world=No
     # z of a_lin + alpha x r + w x (w x r), with w x (w x r) = w (w . r) - r |w|^2, as one (3,) row
     # of coefficients on r (np.cross costs ~50 us per call here)
     k = np.array([wz * wx - a[1], wz * wy + a[0], wz * wz - (wx * wx + wy * wy + wz * wz)])
-    # element-wise sums and products on floats: the same IEEE operations as numpy's on the arrays
-    tz, h, az = T.translation()[2], 0.5 * dt * dt, a[5]
+    # element-wise sums and products on floats: the same IEEE operations as numpy's on the arrays (the
+    # height as a Python float too: numpy scalars make each sum and the comparisons after it slower)
+    tz, h, az = T.translation().tolist()[2], 0.5 * dt * dt, a[5]
     return [tz + x for x in r[:, 2].tolist()], [h * (az + x) for x in (r @ k).tolist()]
 
 
