@@ -45,6 +45,7 @@ and a restore replays bit-identically.
 
 from __future__ import annotations
 
+import operator
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -99,7 +100,7 @@ def joint_limit_excess(q_lo: list[float], q: list[float], q_hi: list[float]) -> 
     numpy's reductions cost several times more in the loop.  The common case first: every q in
     [lo, hi] (False for a NaN) means every excess is <= 0; one chained comparison per joint costs
     a third of the element-wise excesses."""
-    if all(lo <= x <= hi for lo, x, hi in zip(q_lo, q, q_hi)):
+    if all(map(operator.le, q_lo, q)) and all(map(operator.le, q, q_hi)):  # (C-level loops: ~1 us less)
         return 0.0, -1
     excess = []
     for lo, x, hi in zip(q_lo, q, q_hi):

@@ -60,24 +60,25 @@ _PACK_YAWS = struct.Struct("3d").pack
 TOUCHDOWN_HEIGHT = 1e-3
 
 
-def _shifted_cubic(p: list[float], v: list[float], a: list[float], j: list[float], s: float, h: float) -> list[float]:
+def _shifted_cubic(p: list[float], v: list[float], a: list[float], j: list[float], s: float,
+                   h: float) -> tuple[list[float], list[float], list[float]]:
     """Position, velocity and acceleration s earlier under the constant jerk j (h = s^2 / 2):
     p - s v + h a - s h j / 3, v - s a + h j, a - s j."""
     g = s * h / 3.0
-    return [
-        p[0] - s * v[0] + h * a[0] - g * j[0], p[1] - s * v[1] + h * a[1] - g * j[1],
-        p[2] - s * v[2] + h * a[2] - g * j[2],
-        v[0] - s * a[0] + h * j[0], v[1] - s * a[1] + h * j[1], v[2] - s * a[2] + h * j[2],
-        a[0] - s * j[0], a[1] - s * j[1], a[2] - s * j[2],
-    ]  # fmt: skip
+    return (
+        [p[0] - s * v[0] + h * a[0] - g * j[0], p[1] - s * v[1] + h * a[1] - g * j[1],
+         p[2] - s * v[2] + h * a[2] - g * j[2]],
+        [v[0] - s * a[0] + h * j[0], v[1] - s * a[1] + h * j[1], v[2] - s * a[2] + h * j[2]],
+        [a[0] - s * j[0], a[1] - s * j[1], a[2] - s * j[2]],
+    )  # fmt: skip
 
 
-def _shifted(p: list[float], v: list[float], a: list[float], s: float, h: float) -> list[float]:
+def _shifted(p: list[float], v: list[float], a: list[float], s: float, h: float) -> tuple[list[float], list[float]]:
     """Position and velocity s earlier under the constant acceleration a: p - s v + h a, v - s a (h = s^2 / 2)."""
-    return [
-        p[0] - s * v[0] + h * a[0], p[1] - s * v[1] + h * a[1], p[2] - s * v[2] + h * a[2],
-        v[0] - s * a[0], v[1] - s * a[1], v[2] - s * a[2],
-    ]  # fmt: skip
+    return (
+        [p[0] - s * v[0] + h * a[0], p[1] - s * v[1] + h * a[1], p[2] - s * v[2] + h * a[2]],
+        [v[0] - s * a[0], v[1] - s * a[1], v[2] - s * a[2]],
+    )  # fmt: skip
 
 
 class TorqueController:
@@ -174,21 +175,21 @@ class TorqueController:
             if i % every == 0:
                 s = T - i * dt  # time left to the end of the period, where the references are
                 h = 0.5 * s * s
-                # references shifted back by s (constant acceleration): x - s v + s^2/2 a and v - s a, for the
-                # CoM and each foot, built as one (6, 3) array (rows: CoM, left, right foot; position, velocity)
-                flat = _shifted_cubic(c, cv, a, jerk, s, h)
+                # references shifted back by s: the CoM's on its constant jerk, each foot's on its constant
+                # acceleration (the 3-vectors the QP takes, built as lists: no list of all of them to slice)
+                com_p, com_v, com_a = _shifted_cubic(c, cv, a, jerk, s, h)
                 # the QP's torques are held for `every` DART steps: aim at the mean of the (linearly
                 # changing) acceleration over them, the value half-way, not the one at their start
-                flat[6:9] = [x + 0.5 * every * dt * y for x, y in zip(flat[6:9], jerk)]
-                for p, v, af, _ in feet_refs:
-                    flat += _shifted(p, v, af, s, h)
+                com_a = [x + 0.5 * every * dt * y for x, y in zip(com_a, jerk)]
+                feet = [_shifted(p, v, af, s, h) for p, v, af, _ in feet_refs]  # (position, velocity) each
+                (lfoot_p, lfoot_v), (rfoot_p, rfoot_v) = feet
                 for k in (0, 1):
                     if touching[k]:
                         landing[k] = False
                     elif still[k] and landing[k] and low[k]:
                         # landed on the plan but not on the ground: aim below it (touchdown_press), or the
                         # foot hovers a fraction of a mm above it, unloaded, for ~0.13 s of the double support
-                        flat[11 + 6 * k] -= press
+                        feet[k][0][2] -= press
                 # then the feet's and the torso's rotations now (as rotz_stack builds them), in one array (the
                 # QP multiplies them); the 3-vectors stay lists of floats, which the QP computes with (an
                 # array of them would cost a conversion each way and a view per vector, ~10 us per QP)
@@ -205,9 +206,9 @@ class TorqueController:
                 (_, _, lfoot_a, lfoot_w), (_, _, rfoot_a, rfoot_w) = feet_refs
                 stance = (still[0] and touching[0], still[1] and touching[1])
                 t = IDTargets(
-                    flat[0:3], flat[3:6], flat[6:9],
-                    flat[9:12], flat[12:15], lfoot_a, lfoot_r, lfoot_w,
-                    flat[15:18], flat[18:21], rfoot_a, rfoot_r, rfoot_w,
+                    com_p, com_v, com_a,
+                    lfoot_p, lfoot_v, lfoot_a, lfoot_r, lfoot_w,
+                    rfoot_p, rfoot_v, rfoot_a, rfoot_r, rfoot_w,
                     torso_rot=torso_r, base_rot=torso_r, lfoot_stance=stance[0], rfoot_stance=stance[1],
                 )  # fmt: skip
                 self.last_solution = self.whole_body.compute(t)
