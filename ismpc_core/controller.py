@@ -46,8 +46,8 @@ from .plan import FootstepPlan, other_foot
 from .qp import AxisQPBuilder, QPSolution, solve_qp
 from .regions import ConvexRegion
 from .selection import select_region
-from .swing import (SPEED_CAP_FACTOR, SwingPlan, accel_reach_box, crossing_reach_box, crossing_route, intersect_boxes, reach_box,
-                    swing_step)
+from .reach import SwingReach
+from .swing import SPEED_CAP_FACTOR, SwingPlan, swing_step
 from .timing_search import StepTimingSearch, adapted_route
 from .iteration import ControllerState, Iteration, MPCOutput  # noqa: F401  (re-exported)
 
@@ -59,7 +59,7 @@ SOLE_GROWTH_MARGIN = 1.0e-3
 
 
 
-class ISMPC(StepTimingSearch):
+class ISMPC(SwingReach, StepTimingSearch):
     """Non-convex IS-MPC gait generator.
 
     Parameters
@@ -222,75 +222,6 @@ class ISMPC(StepTimingSearch):
             for a in (0, 1)
         )
         return decision, models
-
-    def _swing_clock(self, n: int, t_plan: float) -> tuple[float, float]:
-        """``(elapsed, duration)`` of step ``n``'s swing at plan time ``t_plan`` [s]: the plan's
-        single support, or the re-timed one after a step-timing adaptation."""
-        s, sc = self.plan.steps[n], self.state.swing_clock
-        if sc is not None and sc[0] == n:
-            return t_plan - s.t_ss_start + sc[2], sc[1]
-        return t_plan - s.t_ss_start, s.T_ss
-
-    def _reach(
-        self, n: int, stance: np.ndarray, clock: tuple[float, float], region: ConvexRegion | None = None,
-        shortened: bool = True, memo: dict | None = None,
-    ) -> tuple[float, float, float, float]:
-        """The swing-reach box (:func:`ismpc_core.swing.reach_box`) for the swing clock ``clock``;
-        with ``region``, of a ``shortened`` step (the running one, or one the timing search
-        considers): through the stance sole's corner if the tangent route must pass it to get
-        there (:func:`ismpc_core.swing.crossing_reach_box`, through the corners of
-        :func:`ismpc_core.swing.crossing_route`). With ``swing_max_accel``, cut to what the limited
-        swing reaches (:func:`ismpc_core.swing.accel_reach_box`; with ``region``, past the corner
-        its route passes). ``memo``: shared by one sample's sub-regions (what does not depend on them)."""
-        pr, s = self.params, self.plan.steps[n]
-        foot = self.state.feet_pos[s.swing_foot]
-        box = None
-        corners: tuple[tuple[float, float], ...] = ()
-        if region is not None:
-            x0, x1, y0, y1 = region.bounds
-            centre = (stance[0] + 0.5 * (x0 + x1), stance[1] + 0.5 * (y0 + y1))
-            side = 1.0 if s.swing_foot == "left" else -1.0
-            route = adapted_route(pr.crossing_swing) if shortened else pr.crossing_swing
-            if route != "direct":
-                corners = crossing_route(foot, centre, stance, side, pr.foot_length, pr.foot_width)
-            if corners and shortened and route == "tangent":  # the route must pass the stance sole's corners
-                box = crossing_reach_box(foot, stance, corners[-1], clock[0], clock[1], pr.swing_max_speed,
-                                         pr.min_region_size, corners[:-1])
-        if box is None:
-            box = reach_box(foot, stance, clock[0], clock[1], pr.swing_max_speed, pr.min_region_size)
-        if pr.swing_max_accel > 0.0:  # what the bounded swing reaches from its position and velocity
-            corner = corners[0] if len(corners) == 1 else None
-            # without a corner the box does not depend on the sub-region: once per sample
-            acc_box = None if memo is None or corner is not None else memo.get("accel")
-            if acc_box is None:  # (``memo`` also keeps the box before the corner)
-                acc_box = accel_reach_box(foot, self.state.feet_vel[s.swing_foot], stance, clock[0], clock[1],
-                                          pr.swing_max_accel, SPEED_CAP_FACTOR * pr.swing_max_speed / math.sqrt(2.0),
-                                          pr.min_region_size, corner, pr.foot_length, pr.foot_width,
-                                          None if region is None else region.bounds, memo)
-            if memo is not None and corner is None:
-                memo["accel"] = acc_box
-            box = intersect_boxes(box, acc_box, pr.min_region_size)
-        return box
-
-    def _reachable(self, regions: list[ConvexRegion], n: int, t_k: float, stance: np.ndarray) -> list[ConvexRegion]:
-        """Sub-regions cut to what the swing foot can still reach before touch-down (see
-        :func:`ismpc_core.swing.reach_box`); if none is reachable, the sub-regions as they are (the
-        swing then saturates at its speed limit and lands where it gets to). A shortened step's
-        crossing regions are reached along its route (:meth:`_reach`)."""
-        pr = self.params
-        clock = self._swing_clock(n, t_k)
-        adapted = self.state.adapted_step == n
-        if adapted or pr.swing_max_accel > 0.0:  # per region: routes through corners
-            memo: dict = {}  # what the sub-regions share (the same swing state and clock)
-            boxes = [self._reach(n, stance, clock, r, adapted, memo) for r in regions]
-        else:
-            boxes = [self._reach(n, stance, clock)] * len(regions)
-        if all(x0 <= b[0] and b[1] <= x1 and y0 <= b[2] and b[3] <= y1
-               for (x0, x1, y0, y1), b in zip(boxes, (r.bounds for r in regions))):
-            return regions  # everything is still reachable
-        out = [c for c in (r.clipped(*box, min_size=pr.min_region_size) for r, box in zip(regions, boxes))
-               if c is not None]
-        return out or regions
 
     def _solve(
         self, mx: AxisModel, my: AxisModel, u: np.ndarray, region: ConvexRegion | None, relaxed: bool,

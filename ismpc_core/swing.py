@@ -175,9 +175,11 @@ def swing_step(
         s_end = 1.0
     if route not in ("around", "tangent", "direct"):
         raise ValueError(f"route: must be 'around', 'tangent' or 'direct', got {route!r}")
+    corners = None  # crossing_route(pos, target, ...), once per sample where it is needed
     if max_accel > 0.0:
         T_h = (s_end - s) * T_ss
-        straight = route == "direct" or not crossing_route(pos, target, stance, side, foot_length, foot_width)
+        corners = () if route == "direct" else crossing_route(pos, target, stance, side, foot_length, foot_width)
+        straight = not corners
         # a straight swing whose quintic respects the limit keeps it (smooth: the plain walk's
         # nominal swings, whose acceleration steps would otherwise jolt the stance CoP), but not
         # over its last sample, where quintic_to_rest snaps to the target
@@ -185,7 +187,8 @@ def swing_step(
                                  for a in (0, 1)) <= max_accel):
             plan.bounded = True
             new_p[:2], new_v[:2] = bounded_step(pos, vel, target, stance, side, T_h, dt, foot_length, foot_width,
-                                                 plan, speed_cap / math.sqrt(2.0), route, max_accel, (1.0 - s) * T_ss)
+                                                 plan, speed_cap / math.sqrt(2.0), route, max_accel, (1.0 - s) * T_ss,
+                                                 corners)
             return new_p, new_v
     if plan.y_start_phase is None and route == "around" and needs_crossing(pos, target, stance, side, foot_length, foot_width):
         s0 = max(s, H_START)
@@ -193,7 +196,7 @@ def swing_step(
     acc = plan.acc
     if route == "tangent":
         T_h = (s_end - s) * T_ss
-        goals, T_aim = tangent_aim(pos, target, stance, side, foot_length, foot_width, T_h)
+        goals, T_aim = tangent_aim(pos, target, stance, side, foot_length, foot_width, T_h, corners)
         times = (T_aim, T_aim)
     elif plan.y_start_phase is not None and s < plan.y_start_phase:
         T_x = (plan.y_start_phase - s) * T_ss
@@ -223,7 +226,7 @@ def swing_step(
 def bounded_step(
     pos: np.ndarray, vel: np.ndarray, target: np.ndarray, stance: np.ndarray, side: float, T: float, dt: float,
     foot_length: float, foot_width: float, plan: SwingPlan, cap: float, route: str, accel: float,
-    T_touch_down: float | None = None,
+    T_touch_down: float | None = None, corners: tuple[tuple[float, float], ...] | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Next horizontal (position (2,), velocity (2,)) of a swing whose axes are time-scaled with
     the acceleration under ``accel`` [m/s^2] and the speed under ``cap`` [m/s], each
@@ -235,8 +238,10 @@ def bounded_step(
     stopping (:func:`gated_profiles`: the held axis reaches the corner's line when the lead axis
     passes it, at speed). Routes through two corners (the step after a crossing step, legs
     crossed) go to rest at the first corner in :func:`tangent_aim`'s time, then on: slower, but
-    under the same limits."""
-    corners = () if route == "direct" else crossing_route(pos, target, stance, side, foot_length, foot_width)
+    under the same limits. ``corners``: ``crossing_route(pos, target, ...)`` if the caller has it
+    (``()`` for ``"direct"``; None: computed here)."""
+    if corners is None:
+        corners = () if route == "direct" else crossing_route(pos, target, stance, side, foot_length, foot_width)
     profiles = None
     if len(corners) == 1:
         profiles = gated_profiles(pos, vel, target, stance, corners[0], foot_length, foot_width, T, accel, cap)
@@ -246,7 +251,7 @@ def bounded_step(
     if profiles is None:
         goal, T_goal = (target[0], target[1]), T
         if corners:
-            goal, T_goal = tangent_aim(pos, target, stance, side, foot_length, foot_width, T)
+            goal, T_goal = tangent_aim(pos, target, stance, side, foot_length, foot_width, T, corners)
         d = [float(goal[a]) - float(pos[a]) for a in (0, 1)]
         # where an axis cannot make it in time, both take its shortest time: from rest the path
         # stays the straight line (which crossing_route checked), not a curve into the stance sole

@@ -49,24 +49,31 @@ def _sweeps(px: float, py: float, qx: float, qy: float, sx: float, sy: float, fo
             foot_width: float) -> bool:
     """:func:`sweeps_stance_sole` from (px, py) to (qx, qy), the stance sole at (sx, sy), on Python
     floats (the same IEEE arithmetic as numpy's float64; the tangent route tests a dozen legs per
-    sub-region every sample)."""
-    p = (px - sx, py - sy)
-    d = (qx - px, qy - py)
+    sub-region every sample). The two axes' clip is unrolled and ``min``/``max`` of two floats are
+    written as the comparisons the builtins make (``min(a, b)`` is ``b if b < a else a``): the
+    same results without a loop and four builtin calls per axis."""
+    p0, p1 = px - sx, py - sy
+    d0, d1 = qx - px, qy - py
     hx, hy = foot_length - 1e-9, foot_width - 1e-9
-    tx, ty = p[0] + d[0], p[1] + d[1]
+    tx, ty = p0 + d0, p1 + d1
     if abs(tx) < hx and abs(ty) < hy:  # the target overlaps a little (a footstep at K2/K3's edge):
         hx, hy = abs(tx), abs(ty)  # that much overlap, on either axis, is the footstep's, not the route's
     t0, t1 = 0.0, 1.0
-    for a, half in ((0, hx), (1, hy)):
-        if d[a] == 0.0:
-            if abs(p[a]) >= half:
-                return False
-            continue
-        ta, tb = (-half - p[a]) / d[a], (half - p[a]) / d[a]
-        t0, t1 = max(t0, min(ta, tb)), min(t1, max(ta, tb))
+    if d0 == 0.0:
+        if abs(p0) >= hx:
+            return False
+    else:
+        ta, tb = (-hx - p0) / d0, (hx - p0) / d0
+        lo, hi = (tb if tb < ta else ta), (tb if tb > ta else ta)
+        t0, t1 = (lo if lo > t0 else t0), (hi if hi < t1 else t1)
         if t0 >= t1:
             return False
-    return True
+    if d1 == 0.0:
+        return abs(p1) < hy
+    ta, tb = (-hy - p1) / d1, (hy - p1) / d1
+    lo, hi = (tb if tb < ta else ta), (tb if tb > ta else ta)
+    t0, t1 = (lo if lo > t0 else t0), (hi if hi < t1 else t1)
+    return not t0 >= t1
 
 
 def crossing_corner(
@@ -96,21 +103,26 @@ def crossing_route(
     whose legs all clear the sole. The last case is the step after a crossing step: the swing
     foot starts on the far side of the stance sole (legs crossed) and must go back around its
     heel or toe; aiming at the crossing corner there would cut across the stance sole."""
-    if not sweeps_stance_sole(pos, target, stance, foot_length, foot_width):
+    # Python floats once (the MPC's reach box asks for every sub-region, the swing every sample);
+    # the arithmetic below is crossing_corner's and sweeps_stance_sole's, in the same order
+    px, py, tx, ty = float(pos[0]), float(pos[1]), float(target[0]), float(target[1])
+    s0, s1 = float(stance[0]), float(stance[1])
+    if not _sweeps(px, py, tx, ty, s0, s1, foot_length, foot_width):
         return ()
-    if math.hypot(float(target[0] - pos[0]), float(target[1] - pos[1])) <= CROSSING_CLEARANCE:
+    if math.hypot(tx - px, ty - py) <= CROSSING_CLEARANCE:
         # a few mm to a target at the sole's edge: straight on, keep_soles_apart keeps it out of the
         # sole; a detour to a corner would be longer than the way
         return ()
-    corner = crossing_corner(target, stance, side, foot_length, foot_width)
-    s0, s1 = float(stance[0]), float(stance[1])
+    corner = (s0 + (1.0 if tx >= s0 else -1.0) * (foot_length + CROSSING_CLEARANCE),  # crossing_corner
+              s1 + side * (foot_width + CROSSING_CLEARANCE))
+    if (not _sweeps(px, py, corner[0], corner[1], s0, s1, foot_length, foot_width)
+            and not _sweeps(corner[0], corner[1], tx, ty, s0, s1, foot_length, foot_width)):
+        return (corner,)
 
     def clear(a, b) -> bool:
-        return not _sweeps(float(a[0]), float(a[1]), float(b[0]), float(b[1]), s0, s1, foot_length, foot_width)
+        return not _sweeps(a[0], a[1], b[0], b[1], s0, s1, foot_length, foot_width)
 
-    if clear(pos, corner) and clear(corner, target):
-        return (corner,)
-    p, t = (float(pos[0]), float(pos[1])), (float(target[0]), float(target[1]))
+    p, t = (px, py), (tx, ty)
     corners = _inflated_corners(stance, foot_length, foot_width)
     routes = [(c,) for c in corners if clear(p, c) and clear(c, t)]
     if not routes:
@@ -147,14 +159,16 @@ def crossing_route(
 
 def tangent_aim(
     pos: np.ndarray, target: np.ndarray, stance: np.ndarray, side: float, foot_length: float, foot_width: float,
-    T: float,
+    T: float, route: tuple[tuple[float, float], ...] | None = None,
 ) -> tuple[tuple[float, float], float]:
     """Where the tangent route aims now, and in how much time [s] of the ``T`` left: the target in
     ``T``; or, while the straight line would sweep the stance sole, the first corner of
     :func:`crossing_route` in the share of ``T`` that its distance has in the route's length (each
     leg then runs at the same mean speed), at least ``CORNER_TIME_FLOOR`` of the share of the
-    legs up to the second corner (of ``T`` through a single corner)."""
-    route = crossing_route(pos, target, stance, side, foot_length, foot_width)
+    legs up to the second corner (of ``T`` through a single corner). ``route``: the
+    :func:`crossing_route` of these arguments if the caller has it (None: computed here)."""
+    if route is None:
+        route = crossing_route(pos, target, stance, side, foot_length, foot_width)
     if not route:
         return (float(target[0]), float(target[1])), T
     pts = [(float(pos[0]), float(pos[1])), *route, (float(target[0]), float(target[1]))]
