@@ -40,7 +40,7 @@ from .axis_model import AxisModel, DecisionColumns, Horizon
 from .zmp_constraint import Held
 from .decomposition import Obstacle, canonical_to_support_frame, decompose_for_support, kbar
 from .feasibility import AxisFeasibility, box_growth_needed, feasibility_region
-from .lip import discrete_lip, dcm, lip_acceleration
+from .lip import discrete_lip
 from .params import ISMPCParams
 from .plan import FootstepPlan, other_foot
 from .qp import AxisQPBuilder, QPSolution, solve_qp
@@ -290,9 +290,8 @@ class ISMPC(SwingReach, StepTimingSearch):
                 if not same:
                     store[name] = None
                     continue
-                w = v.copy()
-                w[first : first + C - 1] = v[first + 1 : first + C]
-                store[name] = w
+                # the copy with entries first+1 .. first+C-1 moved down by one, in one numpy call
+                store[name] = np.concatenate((v[:first], v[first + 1 : first + C], v[first + C - 1 :]))
         st.warm_key = key
 
     def plan_clock(self) -> tuple[float, int, str, Held]:
@@ -328,7 +327,8 @@ class ISMPC(SwingReach, StepTimingSearch):
         if z.shape != (2,):
             raise ValueError("zmp: expected 2 numbers (x, y) [m] or None")
         # fast path: a NaN or inf makes the sum non-finite (on Python floats: 3 ufunc calls cost more)
-        if not math.isfinite(sum(c.tolist()) + sum(cv.tolist()) + sum(z.tolist())):
+        cl, cvl = c.tolist(), cv.tolist()
+        if not math.isfinite(sum(cl) + sum(cvl) + sum(z.tolist())):
             for name, v in (("com_pos", c), ("com_vel", cv), ("zmp", z)):
                 if not all(math.isfinite(x) for x in v.tolist()):
                     raise ValueError(f"{name}: must be finite, got {v.tolist()}")
@@ -346,7 +346,9 @@ class ISMPC(SwingReach, StepTimingSearch):
         else:  # the model sees the later ramps ``held[1]`` earlier (the plan read that far ahead)
             decision, models = self._models_at(n, t_k + held[1], stance, z, held)
         F = len(decision)
-        u = dcm(c[:2], cv[:2], pr.eta)
+        eta = pr.eta  # the DCM x_c + xdot_c / eta (lip.dcm) on floats: numpy's element-wise operations
+        uf = (cl[0] + cvl[0] / eta, cl[1] + cvl[1] / eta)
+        u = np.array(uf)
         fx, fy = AxisFeasibility.from_model(models[0]), AxisFeasibility.from_model(models[1])
         # timed: decomposition + feasibility check + selection (the reach cut belongs to the
         # kinematic constraint of both modes)
@@ -358,7 +360,6 @@ class ISMPC(SwingReach, StepTimingSearch):
                 regions = self._reachable(regions, n, t_k, stance)
             t2 = time.perf_counter()
             feas = [feasibility_region(fx, fy, r) for r in regions]
-            uf = (float(u[0]), float(u[1]))
             sel = select_region([r.priority for r in regions], [f.margin(uf) for f in feas]) if regions else None
             t_selection = (t1 - t0) + (time.perf_counter() - t2)
         else:
@@ -451,14 +452,18 @@ class ISMPC(SwingReach, StepTimingSearch):
             steps_xy = np.empty((F, 2))
             steps_xy[:, 0], steps_xy[:, 1] = vx[C : C + F], vy[C : C + F]
 
-        # CoM / ZMP references: LIP integrated one sample from the measured state
+        # CoM / ZMP references: LIP integrated one sample from the measured state. The 3x3 product
+        # stays numpy's (BLAS rounds it its own way); ``+ B zdot`` and the acceleration eta^2 (x_c -
+        # x_z) (lip.lip_acceleration) are numpy's element-wise operations in order, on floats
         c, cv, z = it.com_pos, it.com_vel, it.zmp
-        com_ref, vel_ref, zmp_ref = np.empty(3), np.zeros(3), np.empty(2)
-        com_ref[2] = pr.com_height
+        Bd, zdf, ref = self._B.tolist(), zd.tolist(), []
         for a in (0, 1):
-            com_ref[a], vel_ref[a], zmp_ref[a] = self._A @ np.array([c[a], cv[a], z[a]]) + self._B * zd[a]
-        acc_ref = np.zeros(3)
-        acc_ref[:2] = lip_acceleration(com_ref[:2], zmp_ref, pr.eta)
+            x = (self._A @ np.array([c[a], cv[a], z[a]])).tolist()
+            ref.append((x[0] + Bd[0] * zdf[a], x[1] + Bd[1] * zdf[a], x[2] + Bd[2] * zdf[a]))
+        (cx, vcx, zx), (cy, vcy, zy) = ref
+        com_ref, vel_ref, zmp_ref = np.array([cx, cy, pr.com_height]), np.array([vcx, vcy, 0.0]), np.array([zx, zy])
+        e2 = pr.eta**2
+        acc_ref = np.array([e2 * (cx - zx), e2 * (cy - zy), 0.0])
         mx, my = it.models
         centre = np.array([mx.m_known[0] + mx.Md[0] @ steps_xy[:, 0], my.m_known[0] + my.Md[0] @ steps_xy[:, 1]])
 
