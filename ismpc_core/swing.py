@@ -412,7 +412,12 @@ def _crossing_accel_box(box: list[float], h: int, pos: np.ndarray, v: tuple[floa
     d1 = c_h + s_h - p_h
     t_h = min_time(d1, v_h, 0.0, accel, cap)
     # the held extent of the region bounds the held side of every box's covered part
-    held_cover = math.inf if region is None else max(region[2 * h + 1] - region[2 * h], 0.0)
+    # (max/min of two floats as the builtins' comparisons, see swing_profile: this loop runs for
+    # every crossing region of every sample)
+    held_cover = math.inf
+    if region is not None:
+        held_cover = region[2 * h + 1] - region[2 * h]
+        held_cover = 0.0 if 0.0 > held_cover else held_cover
     best = None
     for delta in (0.0, 0.01, 0.02, 0.04, 0.08):
         near = c_lead + out * delta
@@ -420,8 +425,10 @@ def _crossing_accel_box(box: list[float], h: int, pos: np.ndarray, v: tuple[floa
             break
         lead_iv = (near, far) if out > 0.0 else (far, near)
         if region is not None:  # the part of the region the box covers
-            lead_iv = (max(lead_iv[0], region[2 * lead]), min(lead_iv[1], region[2 * lead + 1]))
-        lead_len = max(lead_iv[1] - lead_iv[0], 0.0)
+            r0, r1 = region[2 * lead], region[2 * lead + 1]
+            lead_iv = (r0 if r0 > lead_iv[0] else lead_iv[0], r1 if r1 < lead_iv[1] else lead_iv[1])
+        lead_len = lead_iv[1] - lead_iv[0]
+        lead_len = 0.0 if 0.0 > lead_len else lead_len
         if best is not None and lead_len * held_cover <= best[0]:
             break  # neither this delta nor a larger one (a shorter lead side) covers more
         t_c = time_to(*fastest_to_rest(near + s_lead - p_lead, v_lead, accel, cap), line)
@@ -430,8 +437,10 @@ def _crossing_accel_box(box: list[float], h: int, pos: np.ndarray, v: tuple[floa
         lo, hi = _held_reach(d1, v_h, t_c, t_h, T, accel, cap)
         held_iv = (c_h + lo, c_h + hi)
         if region is not None:
-            held_iv = (max(held_iv[0], region[2 * h]), min(held_iv[1], region[2 * h + 1]))
-        area = lead_len * max(held_iv[1] - held_iv[0], 0.0)
+            r0, r1 = region[2 * h], region[2 * h + 1]
+            held_iv = (r0 if r0 > held_iv[0] else held_iv[0], r1 if r1 < held_iv[1] else held_iv[1])
+        held_len = held_iv[1] - held_iv[0]
+        area = lead_len * (0.0 if 0.0 > held_len else held_len)
         if best is None or area > best[0]:
             best = (area, near, lo, hi)
     out_box = list(box)

@@ -64,7 +64,7 @@ def minimax_crossing(terms: Callable[[float], tuple[float, float]], lo: float, h
     evaluated)."""
     f_hi, g_hi = terms(hi)
     if f_hi >= g_hi or hi <= lo:
-        return hi, max(f_hi, g_hi)
+        return hi, (g_hi if g_hi > f_hi else f_hi)  # max(f_hi, g_hi)
     f_lo, g_lo = terms(lo)
     if g_lo >= f_lo:
         return lo, g_lo
@@ -132,9 +132,15 @@ class Gate:
         with no swing outward first to come back faster (a lateral excursion of up to 10 cm that
         the reach box cannot count on; up to the corner the held axis only accelerates towards it),
         and not above what the rest of the way can use."""
+        if not t_c > 0.0:
+            return 0.0
         T2, s = self.T - t_c, self.sgn
-        vmax = min(self.cap, 2.0 * abs(self.d2 - self.d1) / T2 + abs(self.v_held))
-        return max(min(vmax, 2.0 * s * self.d1 / t_c - s * self.v_held), 0.0) if t_c > 0.0 else 0.0
+        # max(min(min(cap, x), y), 0.0) written as the builtins' comparisons (see swing_profile)
+        x = 2.0 * abs(self.d2 - self.d1) / T2 + abs(self.v_held)
+        vmax = x if x < self.cap else self.cap
+        y = 2.0 * s * self.d1 / t_c - s * self.v_held
+        vmax = y if y < vmax else vmax
+        return 0.0 if 0.0 > vmax else vmax
 
     def held_terms(self, t_c: float, v_c: float) -> tuple[float, float]:
         """Peak accelerations [m/s^2] of the held axis to the corner's coordinate at ``t_c`` [s]
@@ -151,7 +157,10 @@ class Gate:
             return math.inf, 0.0
         vmax = self.corner_speed_max(t_c)
         # the second term is non-decreasing above its own minimum, the constant deceleration's speed
-        v_low = min(max(min(2.0 * abs(self.d2 - self.d1) / T2, self.cap), 0.0), vmax)
+        v_low = 2.0 * abs(self.d2 - self.d1) / T2  # min(max(min(., cap), 0.0), vmax)
+        v_low = self.cap if self.cap < v_low else v_low
+        v_low = 0.0 if 0.0 > v_low else v_low
+        v_low = vmax if vmax < v_low else v_low
         v_c, peak = minimax_crossing(lambda v: self.held_terms(t_c, v), v_low, vmax)
         return peak, v_c
 

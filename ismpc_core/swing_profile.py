@@ -24,6 +24,11 @@ cap ``c``: the displacements between ``-D(-v)`` and ``D(v)``, with ``D(v) = A T^
 - v^2 / (4 A)`` (full ``+A`` then ``-A``; if its peak ``(A T + v) / 2`` exceeds ``c``: ``c T -
 ((c - v)^2 + c^2) / (2 A)``): the interval is centred on ``v T / 2``, its half-width is ``A T^2 /
 4 - v^2 / (4 A)`` without the cap.
+
+The gated swing and the reach box call these functions some 10^5 times in a DART run's crossing
+samples: where ``min``/``max`` of two floats sit in those paths they are written as the
+comparisons the builtins make (``max(a, b)`` is ``b if b > a else a``, ``min(a, b)`` is ``b if
+b < a else a``: the same result, signed zeros and NaN included, without the builtin's call).
 """
 
 from __future__ import annotations
@@ -49,7 +54,13 @@ class Profile:
 
     @property
     def peak_accel(self) -> float:
-        return max((abs(a) for t, a in self.segments if t > 0.0), default=0.0)
+        peak = None  # max((abs(a) for t, a in segments if t > 0.0), default=0.0)
+        for t, a in self.segments:
+            if t > 0.0:
+                x = abs(a)
+                if peak is None or x > peak:
+                    peak = x
+        return 0.0 if peak is None else peak
 
     def state(self, t: float) -> tuple[float, float]:
         """Displacement [m] and velocity [m/s] after ``t`` [s]."""
@@ -57,7 +68,7 @@ class Profile:
         for dur, a in self.segments:
             if t <= 0.0:
                 break
-            h = min(dur, t)
+            h = t if t < dur else dur
             p += v * h + 0.5 * a * h * h
             v += a * h
             t -= h
@@ -105,10 +116,13 @@ def _first_root(a: float, b: float, c: float, upper: float) -> float | None:
     if disc < 0.0:
         return None
     r = math.sqrt(disc)
-    roots = sorted(((-b - r) / (2.0 * a), (-b + r) / (2.0 * a)))
-    for h in roots:
-        if 0.0 <= h <= upper:
-            return h
+    h0, h1 = (-b - r) / (2.0 * a), (-b + r) / (2.0 * a)
+    if h1 < h0:  # sorted((h0, h1))
+        h0, h1 = h1, h0
+    if 0.0 <= h0 <= upper:
+        return h0
+    if 0.0 <= h1 <= upper:
+        return h1
     return None
 
 
@@ -138,15 +152,19 @@ def min_accel(d: float, v0: float, v1: float, T: float, cap: float = math.inf) -
 
 
 def _clip(v: float, cap: float) -> float:
-    return min(max(v, -cap), cap)
+    lo = -cap  # min(max(v, -cap), cap)
+    v = lo if lo > v else v
+    return cap if cap < v else v
 
 
 def _segments(s: float, a: float, vp: float, v0: float, v1: float, T: float) -> tuple[tuple[float, float], ...]:
     """The three segments of a profile accelerating first (in the direction ``s``)."""
     if a <= 1e-12:
         return ((T, 0.0),)
-    t1, t2 = max((vp - v0) / a, 0.0), max((vp - v1) / a, 0.0)
-    return ((t1, s * a), (max(T - t1 - t2, 0.0), 0.0), (t2, -s * a))
+    t1, t2 = (vp - v0) / a, (vp - v1) / a
+    t1, t2 = (0.0 if 0.0 > t1 else t1), (0.0 if 0.0 > t2 else t2)  # max(., 0.0)
+    coast = T - t1 - t2
+    return ((t1, s * a), (0.0 if 0.0 > coast else coast, 0.0), (t2, -s * a))
 
 
 def _fastest(d: float, v0: float, v1: float, accel: float, cap: float) -> tuple[tuple[float, float], ...]:
@@ -159,7 +177,7 @@ def _fastest(d: float, v0: float, v1: float, accel: float, cap: float) -> tuple[
             continue
         T = (-(u0 + u1) + math.sqrt(disc)) / accel
         vp = 0.5 * (accel * T + u0 + u1)
-        if T < 0.0 or vp < max(u0, u1) - 1e-9:
+        if T < 0.0 or vp < (u1 if u1 > u0 else u0) - 1e-9:  # max(u0, u1)
             continue
         if vp > cap:
             t1, t2 = (cap - u0) / accel, (cap - u1) / accel
@@ -168,7 +186,8 @@ def _fastest(d: float, v0: float, v1: float, accel: float, cap: float) -> tuple[
                 continue
             segs, T = ((t1, s * accel), (coast, 0.0), (t2, -s * accel)), t1 + coast + t2
         else:
-            segs = ((max(vp - u0, 0.0) / accel, s * accel), (max(vp - u1, 0.0) / accel, -s * accel))
+            r0, r1 = vp - u0, vp - u1  # max(., 0.0) of each
+            segs = (((0.0 if 0.0 > r0 else r0) / accel, s * accel), ((0.0 if 0.0 > r1 else r1) / accel, -s * accel))
         if best is None or T < best[0]:
             best = (T, segs)
     assert best is not None, "a double integrator reaches any state"

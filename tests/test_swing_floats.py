@@ -6,6 +6,7 @@ direction component)."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -76,3 +77,68 @@ def test_the_route_on_floats_is_the_route_on_arrays(px, py, qx, qy, side, sx, sy
     if (route and not _sweeps_oracle(pos[:2], corner, stance, L, W)
             and not _sweeps_oracle(corner, target, stance, L, W)):  # the crossing corner's case
         assert len(route) == 1 and np.array(route[0]).tobytes() == np.array(corner).tobytes()
+
+
+# values where min/max of two floats can differ in form: signed zeros, ties, infinities, NaN
+_SPECIAL = st.sampled_from([0.0, -0.0, 1.0, -1.0, 2.5, -2.5, 1e-300, -1e-300, float("inf"), float("-inf"),
+                            float("nan")])
+_ANY = st.one_of(_SPECIAL, st.floats(allow_nan=True, allow_infinity=True))
+
+
+def _same(a: float, b: float) -> bool:
+    """The same float to the bit (NaN equals NaN; +0.0 differs from -0.0)."""
+    return np.array(a).tobytes() == np.array(b).tobytes()
+
+
+@settings(max_examples=300, deadline=None)
+@given(v=_ANY, cap=st.one_of(_SPECIAL, st.floats(0.0, 10.0)))
+def test_the_clip_on_comparisons_is_the_builtins_clip(v, cap):
+    from ismpc_core.swing_profile import _clip
+
+    assert _same(_clip(v, cap), min(max(v, -cap), cap))
+
+
+@settings(max_examples=300, deadline=None)
+@given(segments=st.lists(st.tuples(st.one_of(_SPECIAL, st.floats(-1.0, 1.0)), _ANY), max_size=4))
+def test_the_peak_acceleration_loop_is_the_max_of_the_generator(segments):
+    from ismpc_core.swing_profile import Profile
+
+    p = Profile(0.0, tuple(segments))
+    assert _same(p.peak_accel, max((abs(a) for t, a in segments if t > 0.0), default=0.0))
+
+
+@settings(max_examples=300, deadline=None)
+@given(a=st.one_of(_SPECIAL, st.floats(-50.0, 50.0)), b=st.one_of(_SPECIAL, st.floats(-5.0, 5.0)),
+       c=st.one_of(_SPECIAL, st.floats(-1.0, 0.0)), upper=st.one_of(_SPECIAL, st.floats(0.0, 2.0)))
+def test_the_first_root_without_sorted_is_the_sorted_one(a, b, c, upper):
+    """_first_root's two roots in order by one comparison, as sorted() orders them (its stable
+    order on ties and NaN)."""
+    import math
+
+    from ismpc_core.swing_profile import _first_root
+
+    def oracle(a, b, c, upper):
+        if c >= 0.0:
+            return 0.0
+        if abs(a) < 1e-15:
+            if b <= 0.0:
+                return None
+            h = -c / b
+            return h if h <= upper else None
+        disc = b * b - 4.0 * a * c
+        if disc < 0.0:
+            return None
+        r = math.sqrt(disc)
+        for h in sorted(((-b - r) / (2.0 * a), (-b + r) / (2.0 * a))):
+            if 0.0 <= h <= upper:
+                return h
+        return None
+
+    try:
+        want = oracle(a, b, c, upper)
+    except (ValueError, ZeroDivisionError, OverflowError) as exc:  # the same inputs fail alike
+        with pytest.raises(type(exc)):
+            _first_root(a, b, c, upper)
+        return
+    got = _first_root(a, b, c, upper)
+    assert (got is None and want is None) or (got is not None and want is not None and _same(got, want))
