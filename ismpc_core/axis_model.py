@@ -163,15 +163,20 @@ class AxisModel:
         z0: float,
         half_box: float,
         columns: DecisionColumns | None = None,
+        fixed: np.ndarray | None = None,
     ) -> "AxisModel":
         """``p``: footstep vector (entries at ``decision`` are ignored), ``fhat``: the
         candidates of the decision footsteps; ``timing``: the axis-independent part, and
-        ``columns`` its decision columns (computed here if not given)."""
+        ``columns`` its decision columns (computed here if not given); ``fixed``: ``p`` with the
+        decision entries zeroed, if the caller has it (a float array of its own: read only)."""
         M, t_row = timing.M, timing.t_row
         if columns is None:
             columns = DecisionColumns.of(timing, decision)
-        pk = np.array(p, dtype=float)  # the fixed footsteps: p with the decision entries zeroed
-        pk[decision] = 0.0
+        if fixed is None:
+            pk = np.array(p, dtype=float)  # the fixed footsteps: p with the decision entries zeroed
+            pk[decision] = 0.0
+        else:
+            pk = fixed
         span = timing.columns if timing.columns is not None else slice(None)
         # M and t_row vanish outside ``span``: the products cost O(horizon), not O(plan)
         M, t_row, pk = M[:, span], t_row[span], pk[span]

@@ -214,10 +214,13 @@ class ISMPC(SwingReach, StepTimingSearch):
         lo, hi = self._kin_boxes(n, len(decision))
         timing = self._horizon.at(t_plan) if held is None else self._horizon.at(t_plan, held)
         columns = DecisionColumns.of(timing, decision)
+        # both axes' fixed footsteps and candidates in one copy each (rows: contiguous, as before)
+        fixed, cand = st.landed.copy(), self._cand[:, decision]
+        fixed[:, decision] = 0.0
         models = tuple(
             AxisModel.build(
-                pr, timing, st.landed[a], self._cand[a, decision], decision, stance[a], lo[a], hi[a], z[a],
-                (pr.footprint_x if a == 0 else pr.footprint_y) / 2, columns,
+                pr, timing, st.landed[a], cand[a], decision, stance[a], lo[a], hi[a], z[a],
+                (pr.footprint_x if a == 0 else pr.footprint_y) / 2, columns, fixed[a],
             )
             for a in (0, 1)
         )

@@ -131,9 +131,10 @@ class AxisQPBuilder:
     """Assembles the per-axis QP.
 
     Most of ``A`` is the same at every iteration: the ZMP rows' ``delta L`` block, the kinematic
-    chain's +-1 entries and the slack's column. They are written once per QP layout ``(F,
-    relaxed, first-footstep row)`` into a template that :meth:`build` copies and completes with
-    the iteration's data (the stability row, the ``-Md`` columns, the bounds).
+    chain's +-1 entries, the slack's column and the stability row's ``g`` (the same array at every
+    ``t_k`` of a plan). They are written once per QP layout ``(F, relaxed, first-footstep row)``
+    into a template that :meth:`build` copies and completes with the iteration's data (the
+    stability row's ``tD``, the ``-Md`` columns, the bounds).
     """
 
     def __init__(self, C: int, delta: float, beta: float, slack_weight: float, centering: float = 0.0) -> None:
@@ -144,7 +145,7 @@ class AxisQPBuilder:
         self.dL = delta * np.tril(np.ones((C, C)))
         self._dLtdL = centering * self.dL.T @ self.dL
         self._hessians: dict[tuple[int, bool], np.ndarray] = {}
-        self._templates: dict[tuple[int, bool, bool], np.ndarray] = {}
+        self._templates: dict[tuple[int, bool, bool], tuple[np.ndarray, np.ndarray]] = {}
 
     def _hessian(self, F: int, relaxed: bool) -> np.ndarray:
         key = (F, relaxed)
@@ -157,10 +158,12 @@ class AxisQPBuilder:
             H = self._hessians[key] = np.diag(h)
         return H
 
-    def _template(self, F: int, relaxed: bool, first: bool) -> np.ndarray:
-        """The constant entries of ``A`` for one layout (read-only; rows as in :meth:`build`)."""
+    def _template(self, F: int, relaxed: bool, first: bool, g: np.ndarray) -> np.ndarray:
+        """The constant entries of ``A`` for one layout, with the stability row's ``g`` (read-only;
+        rows as in :meth:`build`; rebuilt for another ``g`` object)."""
         key = (F, relaxed, first)
-        A = self._templates.get(key)
+        hit = self._templates.get(key)
+        A = hit[0] if hit is not None and hit[1] is g else None
         if A is None:
             C = self.C
             n_kin = F if first else F - 1
@@ -176,8 +179,9 @@ class AxisQPBuilder:
                 A[r, C + j] = 1.0
                 A[r, C + j - 1] = -1.0
                 r += 1
+            A[0, :C] = g  # stability (equality)
             A.setflags(write=False)
-            self._templates[key] = A
+            self._templates[key] = (A, g)
         return A
 
     def build(
@@ -194,12 +198,11 @@ class AxisQPBuilder:
         saves a copy of the ~100 x 100 template per sample (daqp only reads ``A``)."""
         C, F = self.C, m.F
         n = C + F + (1 if relaxed else 0)
-        A = self._template(F, relaxed, first is not None).copy() if shared_A is None else shared_A
+        A = self._template(F, relaxed, first is not None, m.g).copy() if shared_A is None else shared_A
         rows = len(A)
         lb = np.empty(rows)
         ub = np.empty(rows)
-        if shared_A is None:
-            A[0, :C] = m.g  # stability (equality)
+        if shared_A is None:  # (the stability row's g is the template's)
             A[0, C : C + F] = m.tD
             np.negative(m.Md, out=A[1 : 1 + C, C : C + F])  # moving ZMP box
         lb[0] = ub[0] = m.stability_rhs(x_u)

@@ -249,11 +249,14 @@ class MovingBoxCentres:
     def rows_and_columns(self, t_k: float, held: Held = None) -> tuple[np.ndarray, slice]:
         """:meth:`rows` and :meth:`columns` at ``t_k`` from one look-up of the window (the horizon's
         model needs both at every sample)."""
-        t = t_k + self.sample_offsets
         lo, hi, starts = self._ramps(t_k, held)
         c0, c1, first, steps = self.terms.blocks(lo, hi)
-        sigma = np.minimum(np.maximum((t[:, None] - starts) / self.ramp_durations[lo:hi], 0.0), 1.0)
-        M = np.zeros((len(t), self.n_p))
+        # sigma = clip((t - starts) / durations, 0, 1), t = t_k + i delta: the same ufuncs, in place
+        sigma = np.subtract(t_k + self.sample_offsets[:, None], starts)
+        np.divide(sigma, self.ramp_durations[lo:hi], out=sigma)
+        np.maximum(sigma, 0.0, out=sigma)
+        np.minimum(sigma, 1.0, out=sigma)
+        M = np.zeros((len(self.sample_offsets), self.n_p))
         M[:, c0:c1] = first + sigma @ steps  # a_lo: the complete ramps folded into the first anchor
         return M, slice(c0, c1)
 
