@@ -133,3 +133,54 @@ def test_shared_constraint_matrix_gives_the_same_qp_as_building_it():
             shared = mpc._qp.build(my, float(it.dcm[1]), first, relaxed, growth, px.A)
             for name in ("H", "q", "A", "lb", "ub"):
                 assert np.array_equal(getattr(alone, name), getattr(shared, name)), (k, first, relaxed, name)
+
+
+def test_the_qp_template_carries_the_stability_gains_of_the_model_it_is_built_for():
+    """The QP template holds the stability row's g (the same array at every t_k of a plan, a
+    speed-up, issue #17): A is the model's rows entry by entry, also when one builder serves models
+    of two horizons whose g differ (another anchor interpolation, another tail)."""
+    from helpers import mpc_at
+
+    p = ISMPCParams()
+    mpc = mpc_at(p, 300, mode="nonconvex")
+    other = mpc_at(p.replace(tail="truncated"), 300, mode="nonconvex")
+    C = p.C
+    for m_obj in (mpc, other, mpc):
+        it = m_obj.prepare([0.0, 0.0, p.com_height], [0.1, 0.05, 0.0], None)
+        for m in it.models:
+            for relaxed in (False, True):
+                A = mpc._qp.build(m, 0.0, (-0.1, 0.3) if m.F else None, relaxed).A
+                F = m.F
+                assert np.array_equal(A[0, :C], m.g) and np.array_equal(A[0, C : C + F], m.tD)
+                assert np.array_equal(A[1 : 1 + C, :C], mpc._qp.dL)
+                assert np.array_equal(A[1 : 1 + C, C : C + F], -m.Md)
+                assert A[0, -1] == (1.0 if relaxed else (m.tD[-1] if F else m.g[-1]))
+    assert not np.array_equal(mpc.prepare([0.0, 0.0, p.com_height], [0.1, 0.05, 0.0], None).models[0].g,
+                              other.prepare([0.0, 0.0, p.com_height], [0.1, 0.05, 0.0], None).models[0].g)
+
+
+def test_an_axis_model_from_the_callers_fixed_footsteps_is_the_one_built_from_the_plan_vector():
+    """AxisModel.build(fixed=...) (the controller zeroes both axes' decision entries in one copy)
+    gives the model built from the footstep vector itself, bit for bit, in every field."""
+    import dataclasses
+
+    from helpers import mpc_at
+
+    from ismpc_core.axis_model import AxisModel, DecisionColumns
+
+    p = ISMPCParams()
+    for k in (0, 75, 300, 900):
+        mpc = mpc_at(p, k, mode="nonconvex")
+        t_k, n, _, _ = mpc.plan_clock()
+        d = mpc._decision(n, t_k) if n < mpc.plan.n_steps else np.zeros(0, dtype=int)
+        lo, hi = mpc._kin_boxes(n, len(d))
+        timing = mpc._horizon.at(t_k)
+        cols = DecisionColumns.of(timing, d)
+        fixed = mpc.state.landed.copy()
+        fixed[:, d] = 0.0
+        for a in (0, 1):
+            args = (p, timing, mpc.state.landed[a], mpc._cand[a, d], d, 0.01, lo[a], hi[a], 0.02, 0.05, cols)
+            want, got = AxisModel.build(*args), AxisModel.build(*args, fixed[a])
+            for f in dataclasses.fields(AxisModel):
+                x, y = getattr(want, f.name), getattr(got, f.name)
+                assert np.asarray(x).tobytes() == np.asarray(y).tobytes(), (k, a, f.name)
