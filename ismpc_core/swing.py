@@ -206,14 +206,16 @@ def swing_step(
     else:
         T_h = (s_end - s) * T_ss
         goals, times = (target[0], target[1]), (T_h, T_h)
-    for a in (0, 1):  # (Python floats: the same IEEE arithmetic as numpy scalars, faster)
-        new_p[a], new_v[a], acc[a] = quintic_to_rest(float(pos[a]), float(vel[a]), float(acc[a]), float(goals[a]),
-                                                     float(times[a]), dt)
-    # horizontal speed cap, on the norm (the direction of motion is kept)
-    step = new_p[:2] - pos[:2]
-    d, v = float(np.hypot(*step)), float(np.hypot(*new_v[:2]))
+    px, py = float(pos[0]), float(pos[1])  # (Python floats: the same IEEE arithmetic as numpy scalars, faster)
+    (x, vx, ax), (y, vy, ay) = (quintic_to_rest(q, float(vel[a]), float(acc[a]), float(goals[a]), float(times[a]), dt)
+                                for a, q in ((0, px), (1, py)))
+    new_p[0], new_v[0], acc[0], new_p[1], new_v[1], acc[1] = x, vx, ax, y, vy, ay
+    # horizontal speed cap, on the norm (the direction of motion is kept); the step and the speed
+    # from the floats (np.hypot of the same float64 values)
+    d, v = float(np.hypot(x - px, y - py)), float(np.hypot(vx, vy))
     if d > speed_cap * dt or v > speed_cap:
         if d > speed_cap * dt:
+            step = new_p[:2] - pos[:2]
             new_p[:2] = pos[:2] + step * (speed_cap * dt / d)
         if v > speed_cap:
             new_v[:2] *= speed_cap / v
