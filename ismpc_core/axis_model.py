@@ -111,8 +111,15 @@ class DecisionColumns:
     gains: np.ndarray  # (F,) [-] d x_u / d f_j = Md^T w + tD (x_u written on the ZMP samples)
 
     @classmethod
-    def of(cls, timing: HorizonTiming, decision: np.ndarray) -> "DecisionColumns":
-        Md, tD = timing.M[:, decision], timing.t_row[decision]
+    def of(cls, timing: HorizonTiming, decision: np.ndarray, span: slice | None = None) -> "DecisionColumns":
+        """``span``: ``decision`` as a slice if the caller has it (consecutive footsteps): the same
+        copies as the index array gives, cheaper. Indexing M's columns by an array gives a
+        Fortran-ordered copy, and ``Md.T @ w`` rounds by its layout (BLAS): the slice is copied in
+        that order too."""
+        if span is None:
+            Md, tD = timing.M[:, decision], timing.t_row[decision]
+        else:
+            Md, tD = timing.M[:, span].copy(order="F"), timing.t_row[span].copy()
         cols = cls(Md, tD, Md.T @ timing.w + tD)
         for a in (cols.Md, cols.tD, cols.gains):
             a.setflags(write=False)  # shared by the two axes' models

@@ -213,10 +213,13 @@ class ISMPC(SwingReach, StepTimingSearch):
         decision = self._decision(n, t_plan) if n < self.plan.n_steps else np.zeros(0, dtype=int)
         lo, hi = self._kin_boxes(n, len(decision))
         timing = self._horizon.at(t_plan) if held is None else self._horizon.at(t_plan, held)
-        columns = DecisionColumns.of(timing, decision)
-        # both axes' fixed footsteps and candidates in one copy each (rows: contiguous, as before)
-        fixed, cand = st.landed.copy(), self._cand[:, decision]
-        fixed[:, decision] = 0.0
+        # the decision footsteps are p's entries 2+n .. 2+n+F-1 (_decision): sliced, not indexed by the
+        # array (numpy's fancy indexing costs ~1 us a call); both axes' fixed footsteps and candidates in
+        # one copy each (their rows contiguous, the same values as before)
+        span = slice(2 + n, 2 + n + len(decision))
+        columns = DecisionColumns.of(timing, decision, span)
+        fixed, cand = st.landed.copy(), self._cand[:, span].copy()
+        fixed[:, span] = 0.0
         models = tuple(
             AxisModel.build(
                 pr, timing, st.landed[a], cand[a], decision, stance[a], lo[a], hi[a], z[a],
@@ -293,8 +296,9 @@ class ISMPC(SwingReach, StepTimingSearch):
                 if not same:
                     store[name] = None
                     continue
-                # the copy with entries first+1 .. first+C-1 moved down by one, in one numpy call
-                store[name] = np.concatenate((v[:first], v[first + 1 : first + C], v[first + C - 1 :]))
+                w = v.copy()
+                w[first : first + C - 1] = v[first + 1 : first + C]
+                store[name] = w
         st.warm_key = key
 
     def plan_clock(self) -> tuple[float, int, str, Held]:

@@ -184,3 +184,25 @@ def test_an_axis_model_from_the_callers_fixed_footsteps_is_the_one_built_from_th
             for f in dataclasses.fields(AxisModel):
                 x, y = getattr(want, f.name), getattr(got, f.name)
                 assert np.asarray(x).tobytes() == np.asarray(y).tobytes(), (k, a, f.name)
+
+
+def test_decision_columns_from_a_slice_are_those_from_the_index_array():
+    """DecisionColumns.of(span=) (consecutive decision footsteps sliced, a speed-up) gives the
+    arrays the index array gives, bit for bit and in the same memory layout (numpy's column
+    indexing returns a Fortran-ordered copy; ``Md.T @ w`` rounds differently on a C-ordered one)."""
+    from helpers import mpc_at
+
+    from ismpc_core.axis_model import DecisionColumns
+
+    p = ISMPCParams()
+    for k in (0, 75, 300, 900):
+        mpc = mpc_at(p, k, mode="nonconvex")
+        t_k, n, _, _ = mpc.plan_clock()
+        d = mpc._decision(n, t_k) if n < mpc.plan.n_steps else np.zeros(0, dtype=int)
+        timing = mpc._horizon.at(t_k)
+        want = DecisionColumns.of(timing, d)
+        got = DecisionColumns.of(timing, d, slice(2 + n, 2 + n + len(d)))
+        for name in ("Md", "tD", "gains"):
+            x, y = getattr(want, name), getattr(got, name)
+            assert x.shape == y.shape and x.strides == y.strides and x.tobytes() == y.tobytes(), (k, name)
+            assert not y.flags.writeable
