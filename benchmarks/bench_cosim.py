@@ -6,6 +6,7 @@ time spent in the FMU's doStep (the MPC) and in the plant (whole-body control
 + DART), per 10 ms sample.
 
     .venv/bin/python benchmarks/bench_cosim.py [--scenario push_recovery] [--mode nonconvex] [--repeat 3]
+        [--push-scale 0.89]
 """
 
 from __future__ import annotations
@@ -31,8 +32,12 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--fmu", default=None)
     ap.add_argument("--controller", default=None, help="plant controller (default: the scenario's, else torque)")
+    ap.add_argument("--push-scale", type=float, default=None,
+                    help="scale the scenario's pushes (e.g. 0.89: the largest push_recovery recovers in DART)")
     a = ap.parse_args()
     sc = load_scenario(a.scenario)
+    if a.push_scale is not None:
+        sc = sc.with_pushes_scaled(a.push_scale)
     if a.controller:
         sc = sc.with_settings(plant={"controller": a.controller})
     rows = []
