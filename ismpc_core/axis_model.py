@@ -111,8 +111,15 @@ class DecisionColumns:
     gains: np.ndarray  # (F,) [-] d x_u / d f_j = Md^T w + tD (x_u written on the ZMP samples)
 
     @classmethod
-    def of(cls, timing: HorizonTiming, decision: np.ndarray) -> "DecisionColumns":
-        Md, tD = timing.M[:, decision], timing.t_row[decision]
+    def of(cls, timing: HorizonTiming, decision: np.ndarray, span: slice | None = None) -> "DecisionColumns":
+        """``span``: ``decision`` as a slice if the caller has it (consecutive footsteps): the same
+        copies as the index array gives, cheaper. Indexing M's columns by an array gives a
+        Fortran-ordered copy, and ``Md.T @ w`` rounds by its layout (BLAS): the slice is copied in
+        that order too."""
+        if span is None:
+            Md, tD = timing.M[:, decision], timing.t_row[decision]
+        else:
+            Md, tD = timing.M[:, span].copy(order="F"), timing.t_row[span].copy()
         cols = cls(Md, tD, Md.T @ timing.w + tD)
         for a in (cols.Md, cols.tD, cols.gains):
             a.setflags(write=False)  # shared by the two axes' models
@@ -163,15 +170,20 @@ class AxisModel:
         z0: float,
         half_box: float,
         columns: DecisionColumns | None = None,
+        fixed: np.ndarray | None = None,
     ) -> "AxisModel":
         """``p``: footstep vector (entries at ``decision`` are ignored), ``fhat``: the
         candidates of the decision footsteps; ``timing``: the axis-independent part, and
-        ``columns`` its decision columns (computed here if not given)."""
+        ``columns`` its decision columns (computed here if not given); ``fixed``: ``p`` with the
+        decision entries zeroed, if the caller has it (a float array of its own: read only)."""
         M, t_row = timing.M, timing.t_row
         if columns is None:
             columns = DecisionColumns.of(timing, decision)
-        pk = np.array(p, dtype=float)  # the fixed footsteps: p with the decision entries zeroed
-        pk[decision] = 0.0
+        if fixed is None:
+            pk = np.array(p, dtype=float)  # the fixed footsteps: p with the decision entries zeroed
+            pk[decision] = 0.0
+        else:
+            pk = fixed
         span = timing.columns if timing.columns is not None else slice(None)
         # M and t_row vanish outside ``span``: the products cost O(horizon), not O(plan)
         M, t_row, pk = M[:, span], t_row[span], pk[span]

@@ -40,14 +40,14 @@ from .axis_model import AxisModel, DecisionColumns, Horizon
 from .zmp_constraint import Held
 from .decomposition import Obstacle, canonical_to_support_frame, decompose_for_support, kbar
 from .feasibility import AxisFeasibility, box_growth_needed, feasibility_region
-from .lip import discrete_lip, dcm, lip_acceleration
+from .lip import discrete_lip
 from .params import ISMPCParams
 from .plan import FootstepPlan, other_foot
 from .qp import AxisQPBuilder, QPSolution, solve_qp
 from .regions import ConvexRegion
 from .selection import select_region
-from .swing import (SPEED_CAP_FACTOR, SwingPlan, accel_reach_box, crossing_reach_box, crossing_route, intersect_boxes, reach_box,
-                    swing_step)
+from .reach import SwingReach
+from .swing import SPEED_CAP_FACTOR, SwingPlan, swing_step
 from .timing_search import StepTimingSearch, adapted_route
 from .iteration import ControllerState, Iteration, MPCOutput  # noqa: F401  (re-exported)
 
@@ -59,7 +59,7 @@ SOLE_GROWTH_MARGIN = 1.0e-3
 
 
 
-class ISMPC(StepTimingSearch):
+class ISMPC(SwingReach, StepTimingSearch):
     """Non-convex IS-MPC gait generator.
 
     Parameters
@@ -213,84 +213,21 @@ class ISMPC(StepTimingSearch):
         decision = self._decision(n, t_plan) if n < self.plan.n_steps else np.zeros(0, dtype=int)
         lo, hi = self._kin_boxes(n, len(decision))
         timing = self._horizon.at(t_plan) if held is None else self._horizon.at(t_plan, held)
-        columns = DecisionColumns.of(timing, decision)
+        # the decision footsteps are p's entries 2+n .. 2+n+F-1 (_decision): sliced, not indexed by the
+        # array (numpy's fancy indexing costs ~1 us a call); both axes' fixed footsteps and candidates in
+        # one copy each (their rows contiguous, the same values as before)
+        span = slice(2 + n, 2 + n + len(decision))
+        columns = DecisionColumns.of(timing, decision, span)
+        fixed, cand = st.landed.copy(), self._cand[:, span].copy()
+        fixed[:, span] = 0.0
         models = tuple(
             AxisModel.build(
-                pr, timing, st.landed[a], self._cand[a, decision], decision, stance[a], lo[a], hi[a], z[a],
-                (pr.footprint_x if a == 0 else pr.footprint_y) / 2, columns,
+                pr, timing, st.landed[a], cand[a], decision, stance[a], lo[a], hi[a], z[a],
+                (pr.footprint_x if a == 0 else pr.footprint_y) / 2, columns, fixed[a],
             )
             for a in (0, 1)
         )
         return decision, models
-
-    def _swing_clock(self, n: int, t_plan: float) -> tuple[float, float]:
-        """``(elapsed, duration)`` of step ``n``'s swing at plan time ``t_plan`` [s]: the plan's
-        single support, or the re-timed one after a step-timing adaptation."""
-        s, sc = self.plan.steps[n], self.state.swing_clock
-        if sc is not None and sc[0] == n:
-            return t_plan - s.t_ss_start + sc[2], sc[1]
-        return t_plan - s.t_ss_start, s.T_ss
-
-    def _reach(
-        self, n: int, stance: np.ndarray, clock: tuple[float, float], region: ConvexRegion | None = None,
-        shortened: bool = True, memo: dict | None = None,
-    ) -> tuple[float, float, float, float]:
-        """The swing-reach box (:func:`ismpc_core.swing.reach_box`) for the swing clock ``clock``;
-        with ``region``, of a ``shortened`` step (the running one, or one the timing search
-        considers): through the stance sole's corner if the tangent route must pass it to get
-        there (:func:`ismpc_core.swing.crossing_reach_box`, through the corners of
-        :func:`ismpc_core.swing.crossing_route`). With ``swing_max_accel``, cut to what the limited
-        swing reaches (:func:`ismpc_core.swing.accel_reach_box`; with ``region``, past the corner
-        its route passes). ``memo``: shared by one sample's sub-regions (what does not depend on them)."""
-        pr, s = self.params, self.plan.steps[n]
-        foot = self.state.feet_pos[s.swing_foot]
-        box = None
-        corners: tuple[tuple[float, float], ...] = ()
-        if region is not None:
-            x0, x1, y0, y1 = region.bounds
-            centre = (stance[0] + 0.5 * (x0 + x1), stance[1] + 0.5 * (y0 + y1))
-            side = 1.0 if s.swing_foot == "left" else -1.0
-            route = adapted_route(pr.crossing_swing) if shortened else pr.crossing_swing
-            if route != "direct":
-                corners = crossing_route(foot, centre, stance, side, pr.foot_length, pr.foot_width)
-            if corners and shortened and route == "tangent":  # the route must pass the stance sole's corners
-                box = crossing_reach_box(foot, stance, corners[-1], clock[0], clock[1], pr.swing_max_speed,
-                                         pr.min_region_size, corners[:-1])
-        if box is None:
-            box = reach_box(foot, stance, clock[0], clock[1], pr.swing_max_speed, pr.min_region_size)
-        if pr.swing_max_accel > 0.0:  # what the bounded swing reaches from its position and velocity
-            corner = corners[0] if len(corners) == 1 else None
-            # without a corner the box does not depend on the sub-region: once per sample
-            acc_box = None if memo is None or corner is not None else memo.get("accel")
-            if acc_box is None:  # (``memo`` also keeps the box before the corner)
-                acc_box = accel_reach_box(foot, self.state.feet_vel[s.swing_foot], stance, clock[0], clock[1],
-                                          pr.swing_max_accel, SPEED_CAP_FACTOR * pr.swing_max_speed / math.sqrt(2.0),
-                                          pr.min_region_size, corner, pr.foot_length, pr.foot_width,
-                                          None if region is None else region.bounds, memo)
-            if memo is not None and corner is None:
-                memo["accel"] = acc_box
-            box = intersect_boxes(box, acc_box, pr.min_region_size)
-        return box
-
-    def _reachable(self, regions: list[ConvexRegion], n: int, t_k: float, stance: np.ndarray) -> list[ConvexRegion]:
-        """Sub-regions cut to what the swing foot can still reach before touch-down (see
-        :func:`ismpc_core.swing.reach_box`); if none is reachable, the sub-regions as they are (the
-        swing then saturates at its speed limit and lands where it gets to). A shortened step's
-        crossing regions are reached along its route (:meth:`_reach`)."""
-        pr = self.params
-        clock = self._swing_clock(n, t_k)
-        adapted = self.state.adapted_step == n
-        if adapted or pr.swing_max_accel > 0.0:  # per region: routes through corners
-            memo: dict = {}  # what the sub-regions share (the same swing state and clock)
-            boxes = [self._reach(n, stance, clock, r, adapted, memo) for r in regions]
-        else:
-            boxes = [self._reach(n, stance, clock)] * len(regions)
-        if all(x0 <= b[0] and b[1] <= x1 and y0 <= b[2] and b[3] <= y1
-               for (x0, x1, y0, y1), b in zip(boxes, (r.bounds for r in regions))):
-            return regions  # everything is still reachable
-        out = [c for c in (r.clipped(*box, min_size=pr.min_region_size) for r, box in zip(regions, boxes))
-               if c is not None]
-        return out or regions
 
     def _solve(
         self, mx: AxisModel, my: AxisModel, u: np.ndarray, region: ConvexRegion | None, relaxed: bool,
@@ -397,7 +334,8 @@ class ISMPC(StepTimingSearch):
         if z.shape != (2,):
             raise ValueError("zmp: expected 2 numbers (x, y) [m] or None")
         # fast path: a NaN or inf makes the sum non-finite (on Python floats: 3 ufunc calls cost more)
-        if not math.isfinite(sum(c.tolist()) + sum(cv.tolist()) + sum(z.tolist())):
+        cl, cvl = c.tolist(), cv.tolist()
+        if not math.isfinite(sum(cl) + sum(cvl) + sum(z.tolist())):
             for name, v in (("com_pos", c), ("com_vel", cv), ("zmp", z)):
                 if not all(math.isfinite(x) for x in v.tolist()):
                     raise ValueError(f"{name}: must be finite, got {v.tolist()}")
@@ -415,7 +353,9 @@ class ISMPC(StepTimingSearch):
         else:  # the model sees the later ramps ``held[1]`` earlier (the plan read that far ahead)
             decision, models = self._models_at(n, t_k + held[1], stance, z, held)
         F = len(decision)
-        u = dcm(c[:2], cv[:2], pr.eta)
+        eta = pr.eta  # the DCM x_c + xdot_c / eta (lip.dcm) on floats: numpy's element-wise operations
+        uf = (cl[0] + cvl[0] / eta, cl[1] + cvl[1] / eta)
+        u = np.array(uf)
         fx, fy = AxisFeasibility.from_model(models[0]), AxisFeasibility.from_model(models[1])
         # timed: decomposition + feasibility check + selection (the reach cut belongs to the
         # kinematic constraint of both modes)
@@ -427,7 +367,6 @@ class ISMPC(StepTimingSearch):
                 regions = self._reachable(regions, n, t_k, stance)
             t2 = time.perf_counter()
             feas = [feasibility_region(fx, fy, r) for r in regions]
-            uf = (float(u[0]), float(u[1]))
             sel = select_region([r.priority for r in regions], [f.margin(uf) for f in feas]) if regions else None
             t_selection = (t1 - t0) + (time.perf_counter() - t2)
         else:
@@ -520,14 +459,18 @@ class ISMPC(StepTimingSearch):
             steps_xy = np.empty((F, 2))
             steps_xy[:, 0], steps_xy[:, 1] = vx[C : C + F], vy[C : C + F]
 
-        # CoM / ZMP references: LIP integrated one sample from the measured state
+        # CoM / ZMP references: LIP integrated one sample from the measured state. The 3x3 product
+        # stays numpy's (BLAS rounds it its own way); ``+ B zdot`` and the acceleration eta^2 (x_c -
+        # x_z) (lip.lip_acceleration) are numpy's element-wise operations in order, on floats
         c, cv, z = it.com_pos, it.com_vel, it.zmp
-        com_ref, vel_ref, zmp_ref = np.empty(3), np.zeros(3), np.empty(2)
-        com_ref[2] = pr.com_height
+        Bd, zdf, ref = self._B.tolist(), zd.tolist(), []
         for a in (0, 1):
-            com_ref[a], vel_ref[a], zmp_ref[a] = self._A @ np.array([c[a], cv[a], z[a]]) + self._B * zd[a]
-        acc_ref = np.zeros(3)
-        acc_ref[:2] = lip_acceleration(com_ref[:2], zmp_ref, pr.eta)
+            x = (self._A @ np.array([c[a], cv[a], z[a]])).tolist()
+            ref.append((x[0] + Bd[0] * zdf[a], x[1] + Bd[1] * zdf[a], x[2] + Bd[2] * zdf[a]))
+        (cx, vcx, zx), (cy, vcy, zy) = ref
+        com_ref, vel_ref, zmp_ref = np.array([cx, cy, pr.com_height]), np.array([vcx, vcy, 0.0]), np.array([zx, zy])
+        e2 = pr.eta**2
+        acc_ref = np.array([e2 * (cx - zx), e2 * (cy - zy), 0.0])
         mx, my = it.models
         centre = np.array([mx.m_known[0] + mx.Md[0] @ steps_xy[:, 0], my.m_known[0] + my.Md[0] @ steps_xy[:, 1]])
 

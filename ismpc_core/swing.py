@@ -175,9 +175,11 @@ def swing_step(
         s_end = 1.0
     if route not in ("around", "tangent", "direct"):
         raise ValueError(f"route: must be 'around', 'tangent' or 'direct', got {route!r}")
+    corners = None  # crossing_route(pos, target, ...), once per sample where it is needed
     if max_accel > 0.0:
         T_h = (s_end - s) * T_ss
-        straight = route == "direct" or not crossing_route(pos, target, stance, side, foot_length, foot_width)
+        corners = () if route == "direct" else crossing_route(pos, target, stance, side, foot_length, foot_width)
+        straight = not corners
         # a straight swing whose quintic respects the limit keeps it (smooth: the plain walk's
         # nominal swings, whose acceleration steps would otherwise jolt the stance CoP), but not
         # over its last sample, where quintic_to_rest snaps to the target
@@ -185,7 +187,8 @@ def swing_step(
                                  for a in (0, 1)) <= max_accel):
             plan.bounded = True
             new_p[:2], new_v[:2] = bounded_step(pos, vel, target, stance, side, T_h, dt, foot_length, foot_width,
-                                                 plan, speed_cap / math.sqrt(2.0), route, max_accel, (1.0 - s) * T_ss)
+                                                 plan, speed_cap / math.sqrt(2.0), route, max_accel, (1.0 - s) * T_ss,
+                                                 corners)
             return new_p, new_v
     if plan.y_start_phase is None and route == "around" and needs_crossing(pos, target, stance, side, foot_length, foot_width):
         s0 = max(s, H_START)
@@ -193,7 +196,7 @@ def swing_step(
     acc = plan.acc
     if route == "tangent":
         T_h = (s_end - s) * T_ss
-        goals, T_aim = tangent_aim(pos, target, stance, side, foot_length, foot_width, T_h)
+        goals, T_aim = tangent_aim(pos, target, stance, side, foot_length, foot_width, T_h, corners)
         times = (T_aim, T_aim)
     elif plan.y_start_phase is not None and s < plan.y_start_phase:
         T_x = (plan.y_start_phase - s) * T_ss
@@ -203,14 +206,16 @@ def swing_step(
     else:
         T_h = (s_end - s) * T_ss
         goals, times = (target[0], target[1]), (T_h, T_h)
-    for a in (0, 1):  # (Python floats: the same IEEE arithmetic as numpy scalars, faster)
-        new_p[a], new_v[a], acc[a] = quintic_to_rest(float(pos[a]), float(vel[a]), float(acc[a]), float(goals[a]),
-                                                     float(times[a]), dt)
-    # horizontal speed cap, on the norm (the direction of motion is kept)
-    step = new_p[:2] - pos[:2]
-    d, v = float(np.hypot(*step)), float(np.hypot(*new_v[:2]))
+    px, py = float(pos[0]), float(pos[1])  # (Python floats: the same IEEE arithmetic as numpy scalars, faster)
+    (x, vx, ax), (y, vy, ay) = (quintic_to_rest(q, float(vel[a]), float(acc[a]), float(goals[a]), float(times[a]), dt)
+                                for a, q in ((0, px), (1, py)))
+    new_p[0], new_v[0], acc[0], new_p[1], new_v[1], acc[1] = x, vx, ax, y, vy, ay
+    # horizontal speed cap, on the norm (the direction of motion is kept); the step and the speed
+    # from the floats (np.hypot of the same float64 values)
+    d, v = float(np.hypot(x - px, y - py)), float(np.hypot(vx, vy))
     if d > speed_cap * dt or v > speed_cap:
         if d > speed_cap * dt:
+            step = new_p[:2] - pos[:2]
             new_p[:2] = pos[:2] + step * (speed_cap * dt / d)
         if v > speed_cap:
             new_v[:2] *= speed_cap / v
@@ -223,7 +228,7 @@ def swing_step(
 def bounded_step(
     pos: np.ndarray, vel: np.ndarray, target: np.ndarray, stance: np.ndarray, side: float, T: float, dt: float,
     foot_length: float, foot_width: float, plan: SwingPlan, cap: float, route: str, accel: float,
-    T_touch_down: float | None = None,
+    T_touch_down: float | None = None, corners: tuple[tuple[float, float], ...] | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Next horizontal (position (2,), velocity (2,)) of a swing whose axes are time-scaled with
     the acceleration under ``accel`` [m/s^2] and the speed under ``cap`` [m/s], each
@@ -235,8 +240,10 @@ def bounded_step(
     stopping (:func:`gated_profiles`: the held axis reaches the corner's line when the lead axis
     passes it, at speed). Routes through two corners (the step after a crossing step, legs
     crossed) go to rest at the first corner in :func:`tangent_aim`'s time, then on: slower, but
-    under the same limits."""
-    corners = () if route == "direct" else crossing_route(pos, target, stance, side, foot_length, foot_width)
+    under the same limits. ``corners``: ``crossing_route(pos, target, ...)`` if the caller has it
+    (``()`` for ``"direct"``; None: computed here)."""
+    if corners is None:
+        corners = () if route == "direct" else crossing_route(pos, target, stance, side, foot_length, foot_width)
     profiles = None
     if len(corners) == 1:
         profiles = gated_profiles(pos, vel, target, stance, corners[0], foot_length, foot_width, T, accel, cap)
@@ -246,7 +253,7 @@ def bounded_step(
     if profiles is None:
         goal, T_goal = (target[0], target[1]), T
         if corners:
-            goal, T_goal = tangent_aim(pos, target, stance, side, foot_length, foot_width, T)
+            goal, T_goal = tangent_aim(pos, target, stance, side, foot_length, foot_width, T, corners)
         d = [float(goal[a]) - float(pos[a]) for a in (0, 1)]
         # where an axis cannot make it in time, both take its shortest time: from rest the path
         # stays the straight line (which crossing_route checked), not a curve into the stance sole
@@ -407,7 +414,12 @@ def _crossing_accel_box(box: list[float], h: int, pos: np.ndarray, v: tuple[floa
     d1 = c_h + s_h - p_h
     t_h = min_time(d1, v_h, 0.0, accel, cap)
     # the held extent of the region bounds the held side of every box's covered part
-    held_cover = math.inf if region is None else max(region[2 * h + 1] - region[2 * h], 0.0)
+    # (max/min of two floats as the builtins' comparisons, see swing_profile: this loop runs for
+    # every crossing region of every sample)
+    held_cover = math.inf
+    if region is not None:
+        held_cover = region[2 * h + 1] - region[2 * h]
+        held_cover = 0.0 if 0.0 > held_cover else held_cover
     best = None
     for delta in (0.0, 0.01, 0.02, 0.04, 0.08):
         near = c_lead + out * delta
@@ -415,8 +427,10 @@ def _crossing_accel_box(box: list[float], h: int, pos: np.ndarray, v: tuple[floa
             break
         lead_iv = (near, far) if out > 0.0 else (far, near)
         if region is not None:  # the part of the region the box covers
-            lead_iv = (max(lead_iv[0], region[2 * lead]), min(lead_iv[1], region[2 * lead + 1]))
-        lead_len = max(lead_iv[1] - lead_iv[0], 0.0)
+            r0, r1 = region[2 * lead], region[2 * lead + 1]
+            lead_iv = (r0 if r0 > lead_iv[0] else lead_iv[0], r1 if r1 < lead_iv[1] else lead_iv[1])
+        lead_len = lead_iv[1] - lead_iv[0]
+        lead_len = 0.0 if 0.0 > lead_len else lead_len
         if best is not None and lead_len * held_cover <= best[0]:
             break  # neither this delta nor a larger one (a shorter lead side) covers more
         t_c = time_to(*fastest_to_rest(near + s_lead - p_lead, v_lead, accel, cap), line)
@@ -425,8 +439,10 @@ def _crossing_accel_box(box: list[float], h: int, pos: np.ndarray, v: tuple[floa
         lo, hi = _held_reach(d1, v_h, t_c, t_h, T, accel, cap)
         held_iv = (c_h + lo, c_h + hi)
         if region is not None:
-            held_iv = (max(held_iv[0], region[2 * h]), min(held_iv[1], region[2 * h + 1]))
-        area = lead_len * max(held_iv[1] - held_iv[0], 0.0)
+            r0, r1 = region[2 * h], region[2 * h + 1]
+            held_iv = (r0 if r0 > held_iv[0] else held_iv[0], r1 if r1 < held_iv[1] else held_iv[1])
+        held_len = held_iv[1] - held_iv[0]
+        area = lead_len * (0.0 if 0.0 > held_len else held_len)
         if best is None or area > best[0]:
             best = (area, near, lo, hi)
     out_box = list(box)
