@@ -26,6 +26,7 @@ that sets them, so the clearing is skipped while none are set.
 from __future__ import annotations
 
 import math
+import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from dataclasses import dataclass
 from importlib import resources
@@ -37,6 +38,7 @@ import numpy as np
 
 from cosim.plant_config import ObstacleSpec, PlantConfig
 from cosim.plant_signals import vec
+from cosim.urdf_merge import merge_fixed_links
 
 __all__ = ["GROUND", "OBSTACLE", "SOLE", "HRP4World", "Push", "WorldState", "box_corners", "default_urdf_path"]
 
@@ -152,7 +154,18 @@ class HRP4World:
         path = path.expanduser().resolve()
         if not path.is_file():
             raise ValueError(f"PlantConfig.urdf_path: no such file {path}")
-        skel = dart.utils.DartLoader().parseSkeleton(str(path))
+        loader = dart.utils.DartLoader()
+        self.merged_links: dict[str, str] = {}  # merged link -> the body it is part of
+        if cfg.merge_fixed_links:
+            try:
+                text, self.merged_links = merge_fixed_links(path.read_text(encoding="utf-8"),
+                                                            (*cfg.sole_bodies, cfg.torso_body, *cfg.keep_links))
+            except (ValueError, ET.ParseError) as e:
+                raise ValueError(f"{path}: {e} (see PlantConfig.sole_bodies / torso_body / keep_links, "
+                                 f"or merge_fixed_links=False)") from None
+            skel = loader.parseSkeletonString(text, dart.common.Uri(path.as_uri()))  # meshes resolve as from the file
+        else:
+            skel = loader.parseSkeleton(str(path))
         if skel is None:
             raise ValueError(f"PlantConfig.urdf_path: DART could not parse {path} (see the messages above)")
         if not isinstance(skel.getRootJoint(), dart.dynamics.FreeJoint):

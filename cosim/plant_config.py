@@ -119,6 +119,15 @@ class PlantConfig:
             0.71-1.08 mm; push_recovery 0.87x / 0.89x's largest 21 / 33 -> 7.3 / 7.4 mm
             (every QP optimal either way), 0.9x 27 -> 17 mm but on 2 fallback
             samples instead of none. False = DART as it is (before issue #17's last round).
+        merge_fixed_links: load the robot with every link on a ``fixed`` joint merged
+            into its parent (``cosim.urdf_merge``): the same rigid bodies (combined
+            mass, centre of mass and inertia; shapes in place) as fewer DART body
+            nodes, which DART's recursions visit at every step.  The HRP-4: 55 -> 27
+            bodies, mass matrix 1e-15 from the unmerged one.  The sole frames, the
+            torso and ``keep_links`` stay bodies of their own.  False = the URDF's links
+            as they are.
+        keep_links: link names that are never merged (e.g. a body that is pushed or
+            measured by name).
     """
 
     urdf_path: str | Path | None = None
@@ -147,6 +156,8 @@ class PlantConfig:
     feet_at_sole_centre: bool = True
     touchdown_press: float = 0.003
     sole_drift_correction: bool = True
+    merge_fixed_links: bool = True
+    keep_links: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if self.controller not in CONTROLLERS:
@@ -170,6 +181,11 @@ class PlantConfig:
                 raise ValueError(f"PlantConfig.{name}: must be a finite number, got {v!r}")
             if name in positive and v <= 0.0:
                 raise ValueError(f"PlantConfig.{name}: must be > 0, got {v!r}")
+        if not isinstance(self.merge_fixed_links, bool):
+            raise ValueError(f"PlantConfig.merge_fixed_links: expected a bool, got {self.merge_fixed_links!r}")
+        if isinstance(self.keep_links, str) or not all(isinstance(n, str) for n in self.keep_links):
+            raise ValueError(f"PlantConfig.keep_links: expected a list of link names, got {self.keep_links!r}")
+        object.__setattr__(self, "keep_links", tuple(self.keep_links))
         if not isinstance(self.sole_drift_correction, bool):
             raise ValueError(f"PlantConfig.sole_drift_correction: expected a bool, got {self.sole_drift_correction!r}")
         if not isinstance(self.ankle_torque_limit, bool):
