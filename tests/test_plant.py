@@ -146,7 +146,7 @@ def test_model_matches_reference_description():
     loader = dart.utils.DartLoader()
     ref = loader.parseSkeleton(str((REFERENCE / "urdf" / "hrp4.urdf").resolve()))
     assert ref is not None
-    plant = HRP4Plant()
+    plant = HRP4Plant(PlantConfig(merge_fixed_links=False))  # the file as shipped (merging: test_urdf_merge)
     ours = plant.skeleton
     names = [ours.getDof(i).getName() for i in range(ours.getNumDofs())]
     assert names == [ref.getDof(i).getName() for i in range(ref.getNumDofs())]

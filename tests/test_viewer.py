@@ -27,7 +27,9 @@ import umsgpack  # noqa: E402  (meshcat's dependency)
 
 from cosim.cli import main as cli_main  # noqa: E402
 from ismpc_core import KIND_CODES  # noqa: E402
+from cosim.hrp4_world import HRP4World  # noqa: E402
 from cosim.master import run_cosim  # noqa: E402
+from cosim.plant_config import PlantConfig  # noqa: E402
 from cosim.pose_log import PoseRecorder  # noqa: E402
 from cosim.scenario import load_scenario  # noqa: E402
 from cosim.viewer import KIND_COLOURS, KIND_NAMES, ROOT, _quat_xyzw, _visibility, decompositions, viewer_js_path, write_replay  # noqa: E402,E501
@@ -300,7 +302,8 @@ def test_cli_run_writes_robot_html_next_to_summary(tmp_path):
     assert cli_main(["run", str(sc), "--no-plots", "--viewer", "html", "--out", str(out)]) == 0
     summary = json.loads((out / "summary.json").read_text())
     assert Path(summary["replay"]) == out / "robot.html"
-    assert len(clips(commands((out / "robot.html").read_text()))) > 55
+    bodies = HRP4World(PlantConfig()).skeleton.getNumBodyNodes()  # 27: welded links are merged
+    assert len(clips(commands((out / "robot.html").read_text()))) > bodies  # a clip per body, and the markers'
 
 
 def test_cli_compare_writes_one_robot_html_per_variant(tmp_path):
