@@ -5,8 +5,9 @@
 by default, about 30 frames per simulated second) it keeps the skeleton's
 generalized positions q (floating base + joints) and the few signals the
 replay draws (DCM, measured and reference ZMP, the selected sub-region, the
-F^k bounds). Why q and not the bodies' world transforms: reading 55 world
-transforms through dartpy costs about 0.9 ms, a third of a sample's wall time,
+F^k bounds). Why q and not the bodies' world transforms: reading the 55 world
+transforms of the unmerged HRP-4 through dartpy costs about 0.9 ms (27 bodies since welded
+links are merged, ``cosim.urdf_merge``: still a large share of a sample's wall time),
 while ``getPositions`` costs about 2 us; the transforms are a function of q
 alone, so :meth:`PoseRecorder.poses` computes them after the run by forward
 kinematics on a kinematic clone of the plant's skeleton (taken at the first
