@@ -49,7 +49,28 @@ from cosim.plant_config import PlantConfig
 from cosim.plant_signals import Measurement, PlantEvent, copy_measurement
 from cosim.wbc import rpy_of, yaw_of
 
-__all__ = ["ContactSums", "Sensing", "SensingState"]
+__all__ = ["MAX_SANE_VELOCITY", "ContactSums", "Sensing", "SensingState", "state_is_sane"]
+
+
+#: a DART velocity at or above this magnitude [m/s or rad/s] is a divergence
+MAX_SANE_VELOCITY = 1.0e3
+
+
+def state_is_sane(q: list[float], v: list[float]) -> bool:
+    """Every position finite and every |velocity| < ``MAX_SANE_VELOCITY`` (False for a NaN or an inf).
+
+    The test np.isfinite(q).all() and np.abs(v).max() < 1e3 makes, on Python floats (numpy's
+    reductions cost several times more in the loop), and through the sums first (~1 us less per
+    sample than element by element): an inf or a NaN makes a sum non-finite, so a finite sum of q
+    means every q is finite; a sum of v that is not NaN means v has no NaN, and then its max and min
+    bound every element.  Only when a sum fails are the elements tested one by one."""
+    lim = MAX_SANE_VELOCITY
+    if not (math.isfinite(sum(q)) or all(map(math.isfinite, q))):
+        return False
+    sv = sum(v)
+    if sv == sv:
+        return not v or (max(v) < lim and min(v) > -lim)
+    return all(-lim < x < lim for x in v)
 
 
 @dataclass
@@ -122,7 +143,7 @@ class Sensing:
         world = self._w.world
         res = world.getLastCollisionResult()
         now: set[tuple[str, str]] = set()
-        t = float(world.getTime())
+        t = None  # the world time, read from DART only for an event's contact (most steps have none)
         touching_l = touching_r = False
         pairs = self._pair_cache
         # every sum is a local in the loop and stored back below (each list-item update costs more);
@@ -157,6 +178,8 @@ class Sensing:
             gy += fy
             gz += fz
             if obstacle is not None:
+                if t is None:
+                    t = float(world.getTime())
                 self._onset(now, obstacle[0], "obstacle_contact", t, (px, py, pz), obstacle[1])
         sums.fz, sums.mx, sums.my = fz_sum, mx_sum, my_sum
         sums.grf[:] = (gx, gy, gz)
@@ -167,6 +190,8 @@ class Sensing:
         res.clear()
         left, right = self._w.sole_groups
         if left.collide(right, self._sole_option, res) and res.getNumContacts():
+            if t is None:
+                t = float(world.getTime())
             self._onset(now, ("sole_sole", ""), "sole_sole_contact", t, res.getContact(0).point, "left-right")
         for key in now:
             self._active_contacts[key] = t
@@ -271,10 +296,7 @@ class Sensing:
         skel = self._w.skeleton
         q = skel.getPositions().tolist()
         v = skel.getVelocities().tolist()
-        # every q finite and every |v| < 1e3 (False for a NaN / inf in v too), on Python floats: the
-        # same test as np.isfinite(q).all() and np.abs(v).max() < 1e3, whose numpy reductions cost
-        # several times more in the loop
-        if all(map(math.isfinite, q)) and all(-1.0e3 < x < 1.0e3 for x in v):
+        if state_is_sane(q, v):
             return
         t = float(self._w.world.getTime())
         self.record_fall(t, (math.nan,) * 3, "simulation diverged")
