@@ -52,6 +52,22 @@ _CORNER_SIGNS = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for s
 _BOTTOM_SIGNS = _CORNER_SIGNS[_CORNER_SIGNS[:, 2] < 0.0]
 
 
+def parse_urdf(path: Path, merge: bool, keep: Sequence[str] = ()) -> tuple[Any, dict[str, str]]:
+    """DART's skeleton of a URDF file (None if DART cannot parse it) and, with ``merge``, its welded
+    links merged into their parents except ``keep`` (``cosim.urdf_merge``; the merged link -> body map).
+
+    Raises:
+        ValueError: from ``merge_fixed_links`` (not a URDF, a joint without its links, unknown ``keep``).
+    """
+    loader = dart.utils.DartLoader()
+    if not merge:
+        return loader.parseSkeleton(str(path)), {}
+    text, merged = merge_fixed_links(path.read_text(encoding="utf-8"), keep)
+    # meshes resolve against the file's own path (createFromPath: a file URI would be percent-encoded,
+    # which DART's resource retriever does not decode)
+    return loader.parseSkeletonString(text, dart.common.Uri.createFromPath(str(path))), merged
+
+
 def default_urdf_path() -> Path:
     """The HRP-4 model shipped with the package (``cosim/models/hrp4.urdf``)."""
     return Path(str(resources.files("cosim") / "models" / "hrp4.urdf"))
@@ -154,18 +170,19 @@ class HRP4World:
         path = path.expanduser().resolve()
         if not path.is_file():
             raise ValueError(f"PlantConfig.urdf_path: no such file {path}")
-        loader = dart.utils.DartLoader()
-        self.merged_links: dict[str, str] = {}  # merged link -> the body it is part of
         if cfg.merge_fixed_links:
             try:
-                text, self.merged_links = merge_fixed_links(path.read_text(encoding="utf-8"),
-                                                            (*cfg.sole_bodies, cfg.torso_body, *cfg.keep_links))
-            except (ValueError, ET.ParseError) as e:
-                raise ValueError(f"{path}: {e} (see PlantConfig.sole_bodies / torso_body / keep_links, "
-                                 f"or merge_fixed_links=False)") from None
-            skel = loader.parseSkeletonString(text, dart.common.Uri(path.as_uri()))  # meshes resolve as from the file
-        else:
-            skel = loader.parseSkeleton(str(path))
+                links = {el.get("name") for el in ET.fromstring(path.read_text(encoding="utf-8")).findall("link")}
+            except ET.ParseError as e:
+                raise ValueError(f"PlantConfig.urdf_path: {path} is not XML ({e})") from None
+            missing = [n for n in (*cfg.sole_bodies, cfg.torso_body) if n not in links]
+            if missing:
+                raise ValueError(self._missing_bodies(path, missing))
+        try:
+            skel, self.merged_links = parse_urdf(path, cfg.merge_fixed_links,
+                                                 (*cfg.sole_bodies, cfg.torso_body, *cfg.keep_links))
+        except ValueError as e:
+            raise ValueError(f"{path}: {e} (see PlantConfig.keep_links, or merge_fixed_links=False)") from None
         if skel is None:
             raise ValueError(f"PlantConfig.urdf_path: DART could not parse {path} (see the messages above)")
         if not isinstance(skel.getRootJoint(), dart.dynamics.FreeJoint):
@@ -173,10 +190,7 @@ class HRP4World:
         names = {skel.getBodyNode(i).getName() for i in range(skel.getNumBodyNodes())}
         missing = [n for n in (*cfg.sole_bodies, cfg.torso_body) if n not in names]
         if missing:
-            raise ValueError(
-                f"{path}: bodies {missing} not found; set PlantConfig.sole_bodies / torso_body "
-                f"to the names of the sole frames and the torso of this robot"
-            )
+            raise ValueError(self._missing_bodies(path, missing))
         self.lsole = skel.getBodyNode(cfg.sole_bodies[0])
         self.rsole = skel.getBodyNode(cfg.sole_bodies[1])
         self.torso = skel.getBodyNode(cfg.torso_body)
@@ -203,6 +217,11 @@ class HRP4World:
             if joint.getNumDofs() > 0:
                 joint.setActuatorType(dart.dynamics.ActuatorType.VELOCITY)
         return skel
+
+    @staticmethod
+    def _missing_bodies(path: Path, missing: list[str]) -> str:
+        return (f"{path}: bodies {missing} not found; set PlantConfig.sole_bodies / torso_body "
+                f"to the names of the sole frames and the torso of this robot")
 
     def _sole_groups(self) -> tuple[Any, Any]:
         """Collision groups of the left / right sole boxes (for contact detection only, see above)."""

@@ -126,8 +126,9 @@ class PlantConfig:
             bodies, mass matrix 1e-15 from the unmerged one.  The sole frames, the
             torso and ``keep_links`` stay bodies of their own.  False = the URDF's links
             as they are.
-        keep_links: link names that are never merged (e.g. a body that is pushed or
-            measured by name).
+        keep_links: link names that are never merged (e.g. a body measured by name; the
+            bodies a scenario pushes are kept by ``cosim.master.run_cosim``); unused when
+            ``merge_fixed_links`` is False.
     """
 
     urdf_path: str | Path | None = None
@@ -183,7 +184,8 @@ class PlantConfig:
                 raise ValueError(f"PlantConfig.{name}: must be > 0, got {v!r}")
         if not isinstance(self.merge_fixed_links, bool):
             raise ValueError(f"PlantConfig.merge_fixed_links: expected a bool, got {self.merge_fixed_links!r}")
-        if isinstance(self.keep_links, str) or not all(isinstance(n, str) for n in self.keep_links):
+        if isinstance(self.keep_links, str) or not isinstance(self.keep_links, (list, tuple)) or not all(
+                isinstance(n, str) for n in self.keep_links):
             raise ValueError(f"PlantConfig.keep_links: expected a list of link names, got {self.keep_links!r}")
         object.__setattr__(self, "keep_links", tuple(self.keep_links))
         if not isinstance(self.sole_drift_correction, bool):

@@ -45,13 +45,19 @@ def rpy_to_matrix(rpy: tuple[float, float, float]) -> np.ndarray:
 
 
 def matrix_to_rpy(R: np.ndarray) -> tuple[float, float, float]:
-    """The URDF roll-pitch-yaw [rad] of a rotation matrix (pitch in [-pi/2, pi/2]; at the
-    gimbal lock |pitch| = pi/2 the roll is set to 0 and the yaw carries the rotation)."""
-    sp = -float(R[2, 0])
-    if abs(sp) >= 1.0 - 1e-12:
-        pitch = math.copysign(math.pi / 2, sp)
-        return 0.0, pitch, math.atan2(-float(R[0, 1]), float(R[1, 1]))
-    return math.atan2(float(R[2, 1]), float(R[2, 2])), math.asin(sp), math.atan2(float(R[1, 0]), float(R[0, 0]))
+    """The URDF roll-pitch-yaw [rad] of a rotation matrix (pitch in [-pi/2, pi/2]).
+
+    The yaw first, atan2(R_10, R_00); then, from Rz(yaw)^T R = Ry(pitch) Rx(roll), the pitch as
+    atan2(-R_20, cos(pitch)) and the roll from that matrix's middle row.  Unlike asin(-R_20) and
+    roll = atan2(R_21, R_22), this keeps the round trip at round-off next to the gimbal lock
+    (|pitch| -> pi/2, where roll and yaw only matter through their difference or sum: there the
+    yaw is whatever the tiny entries say, 0 at the lock itself, and the roll absorbs the rest)."""
+    yaw = math.atan2(float(R[1, 0]), float(R[0, 0]))
+    c, s = math.cos(yaw), math.sin(yaw)
+    cp = c * float(R[0, 0]) + s * float(R[1, 0])  # Rz(-yaw) R: (0, 0) = cos(pitch) >= 0
+    pitch = math.atan2(-float(R[2, 0]), cp)
+    roll = math.atan2(s * float(R[0, 2]) - c * float(R[1, 2]), c * float(R[1, 1]) - s * float(R[0, 1]))
+    return roll, pitch, yaw
 
 
 def _vec(text: str | None) -> np.ndarray:
@@ -78,10 +84,13 @@ def _set_origin(el: ET.Element, T: np.ndarray) -> None:
 
 
 def _inertial(link: ET.Element) -> tuple[float, np.ndarray, np.ndarray]:
-    """A link's (mass [kg], centre of mass in the link frame [m], inertia about it in link axes)."""
+    """A link's (mass [kg], centre of mass in the link frame [m], inertia about it in link axes).
+
+    A link without ``<inertial>`` is what DART's URDF loader makes of it: 1 kg, unit moments of
+    inertia, centred at the link origin (so that merging does not change the robot DART loads)."""
     el = link.find("inertial")
     if el is None:
-        return 0.0, np.zeros(3), np.zeros((3, 3))
+        return 1.0, np.zeros(3), np.eye(3)
     m_el = el.find("mass")
     m = float(m_el.get("value", "0")) if m_el is not None else 0.0
     T = _origin(el)
@@ -96,8 +105,7 @@ def _write_inertial(link: ET.Element, m: float, c: np.ndarray, inertia: np.ndarr
     old = link.find("inertial")
     if old is not None:
         link.remove(old)
-    if m <= 0.0:
-        return
+    # (written also for a zero mass: a link without <inertial> would be 1 kg to DART)
     el = ET.Element("inertial")
     ET.SubElement(el, "origin", xyz=" ".join(repr(float(v)) for v in c), rpy="0.0 0.0 0.0")
     ET.SubElement(el, "mass", value=repr(float(m)))
@@ -109,7 +117,7 @@ def _write_inertial(link: ET.Element, m: float, c: np.ndarray, inertia: np.ndarr
 def _combined(parts: list[tuple[float, np.ndarray, np.ndarray]]) -> tuple[float, np.ndarray, np.ndarray]:
     """Mass, centre of mass and inertia about it of rigidly joined parts (module docstring)."""
     m = sum(p[0] for p in parts)
-    if m <= 0.0:
+    if m <= 0.0:  # massless parts: no centre of mass to speak of, no inertia
         return 0.0, np.zeros(3), np.zeros((3, 3))
     c = sum(p[0] * p[1] for p in parts) / m
     inertia = np.zeros((3, 3))
@@ -126,9 +134,13 @@ def merge_fixed_links(urdf: str, keep: Iterable[str] = ()) -> tuple[str, dict[st
     Chains of welded links collapse into the first moving (or kept) link above them.
 
     Raises:
-        ValueError: if ``urdf`` is not a URDF robot, or a link in ``keep`` does not exist.
+        ValueError: if ``urdf`` is not a URDF robot (or not XML), a joint lacks its parent or child
+            link, or a link in ``keep`` does not exist.
     """
-    root = ET.fromstring(urdf)
+    try:
+        root = ET.fromstring(urdf)
+    except ET.ParseError as e:
+        raise ValueError(f"not a URDF robot description ({e})") from None
     if root.tag != "robot":
         raise ValueError(f"not a URDF robot description (root element <{root.tag}>)")
     links = {el.get("name"): el for el in root.findall("link")}
@@ -137,6 +149,12 @@ def merge_fixed_links(urdf: str, keep: Iterable[str] = ()) -> tuple[str, dict[st
     if unknown:
         raise ValueError(f"links to keep {unknown} are not in the URDF (its links: {', '.join(links)})")
     joints = root.findall("joint")
+    for j in joints:
+        for end in ("parent", "child"):
+            el = j.find(end)
+            if el is None or el.get("link") not in links:
+                raise ValueError(f"joint {j.get('name')!r}: its {end} link "
+                                 f"{None if el is None else el.get('link')!r} is not a link of the URDF")
     merged: dict[str, str] = {}
     while True:
         joint = next((j for j in joints if j.get("type") == "fixed" and j.find("child").get("link") not in keep), None)

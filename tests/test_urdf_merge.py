@@ -8,6 +8,7 @@ links stay bodies; welded chains collapse into the first moving link above them.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import dartpy as dart
@@ -22,15 +23,20 @@ from cosim.urdf_merge import matrix_to_rpy, merge_fixed_links, rpy_to_matrix
 
 angle = st.floats(-math.pi, math.pi, allow_nan=False)
 # pitch sampled at and around the gimbal lock (+-pi/2) as well as inside
+_LOCK = [math.pi / 2 - d for d in (0.0, 1e-15, 1e-12, 1e-9, 4.47e-7, 1e-6, 1e-4)]
 pitch = st.one_of(st.floats(-math.pi / 2, math.pi / 2),
-                  st.sampled_from([math.pi / 2, -math.pi / 2, math.pi / 2 - 1e-9, -math.pi / 2 + 1e-9, 0.0]))
+                  st.sampled_from(_LOCK + [-p for p in _LOCK] + [0.0, -0.0]),
+                  st.floats(math.pi / 2 - 1e-5, math.pi / 2), st.floats(-math.pi / 2, -math.pi / 2 + 1e-5))
 
 
 @given(r=angle, p=pitch, y=angle)
 def test_rpy_round_trip_gives_the_same_rotation(r, p, y):
     R = rpy_to_matrix((r, p, y))
     assert np.allclose(R @ R.T, np.eye(3), atol=1e-12) and np.linalg.det(R) == pytest.approx(1.0)
-    assert np.allclose(rpy_to_matrix(matrix_to_rpy(R)), R, atol=1e-9)
+    rpy = matrix_to_rpy(R)
+    assert -math.pi / 2 <= rpy[1] <= math.pi / 2
+    # at round-off, also next to the gimbal lock (where asin-based conversions lose half the digits)
+    assert np.abs(rpy_to_matrix(rpy) - R).max() <= 1e-14
 
 
 def test_rpy_follows_the_urdf_convention():
@@ -127,3 +133,79 @@ def test_keep_and_errors():
         HRP4World(PlantConfig(keep_links=("no_such_link",)))
     with pytest.raises(ValueError, match="list of link names"):
         PlantConfig(keep_links="l_wrist")
+
+
+# ------------------------------------------------------------------ toy robots (review findings)
+_TOY = """<robot name="toy">
+  <link name="base"><inertial><origin xyz="0 0 0.1" rpy="0 0 0"/><mass value="3"/>
+    <inertia ixx="0.1" iyy="0.2" izz="0.3" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="a"><inertial><mass value="0"/><inertia ixx="0" iyy="0" izz="0" ixy="0" ixz="0" iyz="0"/></inertial>
+    <visual><origin xyz="0 0 0.05" rpy="0.3 0 0"/><geometry><mesh filename="meshes/tri.obj"/></geometry></visual></link>
+  <link name="b"/>
+  <link name="c"><inertial><origin xyz="0.02 0 0" rpy="0.1 0.2 0.3"/><mass value="0.5"/>
+    <inertia ixx="0.01" iyy="0.02" izz="0.03" ixy="0.001" ixz="0" iyz="0"/></inertial></link>
+  <joint name="ja" type="revolute"><parent link="base"/><child link="a"/><origin xyz="0 0.1 0" rpy="0 0.4 0"/>
+    <axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+  <joint name="jb" type="fixed"><parent link="a"/><child link="b"/><origin xyz="1 0 0" rpy="0.2 0 0.5"/></joint>
+  <joint name="jc" type="revolute"><parent link="b"/><child link="c"/><origin xyz="0 0 0.3" rpy="0 0 0"/>
+    <axis xyz="1 0 0"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+</robot>
+"""
+_OBJ = "v 0 0 0\nv 0.1 0 0\nv 0 0.1 0\nf 1 2 3\n"
+
+
+@pytest.fixture()
+def toy(tmp_path):
+    """The toy robot in a folder whose name has a space and a non-ASCII letter, with a mesh."""
+    folder = tmp_path / "a toy é"
+    (folder / "meshes").mkdir(parents=True)
+    (folder / "meshes" / "tri.obj").write_text(_OBJ)
+    path = folder / "toy.urdf"
+    path.write_text(_TOY, encoding="utf-8")
+    return path
+
+
+def test_a_merged_toy_keeps_dart_s_masses_and_its_mesh_in_an_awkward_folder(toy):
+    from cosim.hrp4_world import parse_urdf
+
+    full, _ = parse_urdf(toy, False)
+    merged, into = parse_urdf(toy, True)
+    assert full is not None and merged is not None  # the mesh resolved: DART returns None otherwise
+    assert into == {"b": "a"} and merged.getNumBodyNodes() == full.getNumBodyNodes() - 1
+    # b has no <inertial> (DART: 1 kg) and a an explicit 0 kg: the merged body a is b's 1 kg
+    assert merged.getBodyNode("a").getMass() == pytest.approx(full.getBodyNode("b").getMass()) == pytest.approx(1.0)
+    assert merged.getMass() == pytest.approx(full.getMass())
+    shapes = [sn.getShape() for sn in merged.getBodyNode("a").getShapeNodes()]
+    assert any(isinstance(sh, dart.dynamics.MeshShape) for sh in shapes)
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        q, qd = rng.uniform(-1, 1, full.getNumDofs()), rng.uniform(-2, 2, full.getNumDofs())
+        for s in (full, merged):
+            s.setPositions(q)
+            s.setVelocities(qd)
+        assert np.abs(merged.getMassMatrix() - full.getMassMatrix()).max() <= 1e-12
+        assert np.abs(merged.getCoriolisAndGravityForces() - full.getCoriolisAndGravityForces()).max() <= 1e-11
+        assert np.allclose(merged.getBodyNode("c").getWorldTransform().matrix(),
+                           full.getBodyNode("c").getWorldTransform().matrix(), atol=1e-14)
+
+
+def test_a_malformed_urdf_is_a_value_error(toy):
+    with pytest.raises(ValueError, match="not a link of the URDF"):
+        merge_fixed_links(_TOY.replace('<child link="b"/>', '<child link="nope"/>'))
+    with pytest.raises(ValueError, match="not a URDF robot"):
+        merge_fixed_links("<robot")
+
+
+def test_a_pushed_welded_link_is_kept_and_an_unkept_one_says_how(tmp_path):
+    from cosim.master import run_cosim
+    from cosim.plant import HRP4Plant
+    from cosim.scenario import load_scenario
+
+    with pytest.raises(ValueError, match="keep_links"):
+        HRP4Plant().apply_push([0.0, 10.0, 0.0], 0.1, "l_wrist")
+    HRP4Plant(PlantConfig(keep_links=("l_wrist",))).apply_push([0.0, 10.0, 0.0], 0.1, "l_wrist")
+    # a scenario pushing a welded link: run_cosim keeps it a body (a short run; the push lands)
+    sc = load_scenario("push_recovery").with_pushes_scaled(0.1, body="l_wrist")
+    sc = dataclasses.replace(sc, duration=sc.pushes[0].time + 0.1)
+    run = run_cosim(sc)
+    assert not run.fell and run.log.array("t")[-1] >= sc.pushes[0].time + 0.05  # (it raised at the push before)
