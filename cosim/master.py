@@ -40,6 +40,7 @@ Separate pieces, as in fmpy's own master: the scenario resolved once for the rob
 
 from __future__ import annotations
 
+import dataclasses
 import tempfile
 import time
 from dataclasses import dataclass, field
@@ -240,6 +241,10 @@ def run_cosim(
     wall0 = time.perf_counter()
     if plant_config is None:
         plant_config = plant_config_of(sc.plant)
+    keep = getattr(plant_config, "keep_links", None)  # (a PlantConfig; a custom plant's config may have none)
+    pushed = tuple(sorted({pu.body for pu in sc.pushes} - set(keep))) if keep is not None else ()
+    if pushed:  # a pushed body stays a body of its own when welded links are merged (PlantConfig.keep_links)
+        plant_config = dataclasses.replace(plant_config, keep_links=plant_config.keep_links + pushed)
     plant = make_plant(plant_config, ())
     m0 = plant.measure()
     rs = resolve(sc, (tuple(m0.lfoot_pos[:2]), tuple(m0.rfoot_pos[:2])), com_height=float(m0.com_pos[2]))

@@ -255,6 +255,10 @@ class HRP4Plant:
                 f"apply_push duration: must be >= internal_dt/2 = {self.config.internal_dt / 2} s, got {d}"
             )
         if not self._hrp4.skeleton.getBodyNode(body):
+            into = self._hrp4.merged_links.get(body)
+            if into is not None:
+                raise ValueError(f"apply_push body: {body!r} is welded to {into!r} and merged into it; list it in "
+                                 f"PlantConfig.keep_links to push it")
             raise ValueError(f"apply_push body: the robot has no body {body!r}")
         self._hrp4.add_push(body, f, n)
 
