@@ -69,7 +69,7 @@ def _sweeps(px: float, py: float, qx: float, qy: float, sx: float, sy: float, fo
         if t0 >= t1:
             return False
     if d1 == 0.0:
-        return abs(p1) < hy
+        return not abs(p1) >= hy  # (as the first axis's test: a NaN does not reject, as before)
     ta, tb = (-hy - p1) / d1, (hy - p1) / d1
     lo, hi = (tb if tb < ta else ta), (tb if tb > ta else ta)
     t0, t1 = (lo if lo > t0 else t0), (hi if hi < t1 else t1)

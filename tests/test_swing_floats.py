@@ -5,6 +5,8 @@ direction component)."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -48,10 +50,19 @@ _NEAR = st.sampled_from(_EDGES).flatmap(
         lambda sgn: st.sampled_from([0.0, 1e-15, -1e-15, 1e-9, -1e-9, 1e-6, -1e-6, 0.01, -0.03]).map(
             lambda off: sgn * e + off)))
 _COORD = st.one_of(_NEAR, st.floats(-0.6, 0.6, allow_nan=False))
+# ... and non-finite coordinates (a NaN must give the loop's verdict too, not a different one)
+_COORD_NAN = st.one_of(_COORD, st.sampled_from([math.nan, math.inf, -math.inf]))
+
+
+@pytest.mark.parametrize("s", [(0.0, math.nan), (math.nan, 0.0), (math.nan, math.nan)])
+def test_the_unrolled_sweep_test_gives_the_loops_verdict_on_a_nan_stance(s):
+    # legs along x then y with finite ends: a NaN offset on an axis the leg does not move along
+    for p, q in (((0.3, 0.0), (-0.3, 0.0)), ((0.0, 0.3), (0.0, -0.3)), ((0.3, 0.05), (-0.3, -0.05))):
+        assert _sweeps(*p, *q, *s, L, W) == _sweeps_oracle(p, q, s, L, W)
 
 
 @settings(max_examples=400, deadline=None)
-@given(px=_COORD, py=_COORD, qx=_COORD, qy=_COORD, sx=st.sampled_from([0.0, 0.3, -0.1125]),
+@given(px=_COORD, py=_COORD_NAN, qx=_COORD, qy=_COORD_NAN, sx=st.sampled_from([0.0, 0.3, -0.1125]),
        sy=st.sampled_from([0.0, 0.1016, -0.08]), same_x=st.booleans(), same_y=st.booleans())
 def test_the_unrolled_sweep_test_gives_the_loops_verdict(px, py, qx, qy, sx, sy, same_x, same_y):
     qx, qy = (px if same_x else qx), (py if same_y else qy)  # legs along an axis: d = 0 on it
