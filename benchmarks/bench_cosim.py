@@ -18,6 +18,7 @@ prints one row per run (median of ``--repeat``) and the smallest RTF of the comp
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 from pathlib import Path
@@ -46,7 +47,9 @@ ISSUE17_RUNS: tuple[tuple[str, str, str | None, float, bool], ...] = (
 def scenario(name: str, push_scale: float, timing: bool, controller: str | None) -> Scenario:
     """The scenario with its pushes scaled, step timing on if asked, and another plant controller."""
     sc = load_scenario(name)
-    if push_scale != 1.0:
+    if push_scale == 0.0:  # a plain walk: no pushes at all (not pushes of zero force)
+        sc = dataclasses.replace(sc, pushes=())
+    elif push_scale != 1.0:
         sc = sc.with_pushes_scaled(push_scale)
     if timing:
         sc = sc.with_settings(params={"timing_adaptation": True})
@@ -88,6 +91,8 @@ def main() -> None:
         sc = scenario(a.scenario, a.push_scale, a.timing, a.controller)
         print(json.dumps(measure(sc, a.mode, a.repeat, a.fmu), indent=2))
         return
+    if (a.scenario, a.mode, a.push_scale, a.timing) != ("push_recovery", None, 1.0, False):
+        ap.error("--set runs its own scenarios: drop --scenario / --mode / --push-scale / --timing")
     table = []
     for label, name, mode, scale, timing in ISSUE17_RUNS:
         r = measure(scenario(name, scale, timing, a.controller), mode, a.repeat, a.fmu)
