@@ -67,7 +67,8 @@ def test_the_unrolled_sweep_test_gives_the_loops_verdict_on_a_nan_stance(s):
 def test_the_unrolled_sweep_test_gives_the_loops_verdict(px, py, qx, qy, sx, sy, same_x, same_y):
     qx, qy = (px if same_x else qx), (py if same_y else qy)  # legs along an axis: d = 0 on it
     p, q = (px + sx, py + sy), (qx + sx, qy + sy)
-    assert _sweeps(*p, *q, sx, sy, L, W) == _sweeps_oracle(p, q, (sx, sy), L, W)
+    with np.errstate(invalid="ignore"):  # inf - inf in the numpy oracle: a NaN is what it should give
+        assert _sweeps(*p, *q, sx, sy, L, W) == _sweeps_oracle(p, q, (sx, sy), L, W)
 
 
 @settings(max_examples=400, deadline=None)
